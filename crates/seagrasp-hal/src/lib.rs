@@ -1,1 +1,179 @@
-//! placeholder
+//! # seagrasp-hal
+//!
+//! The hardware abstraction layer: the traits through which perception, control and missions
+//! talk to an arm, its gripper, its camera and time. `seagrasp-sim` implements every trait here;
+//! a driver for real hardware (SeaArm-2's RS485 servos, a USB camera) implements the same traits
+//! and the rest of seagrasp runs on it unchanged.
+//!
+//! Time is part of the interface ([`Clock::sleep`]): on hardware it waits, in the simulator it
+//! advances the physics. That is what lets the same mission code run faster than real time.
+
+use seagrasp_geometry::CameraModel;
+
+/// Errors a hardware (or simulated) device can report.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HalError {
+    /// A command had the wrong number of joints.
+    #[error("expected {expected} joint values, got {got}")]
+    JointCount {
+        /// Joints the device has.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A command value was NaN or infinite.
+    #[error("non-finite {what} command at index {index}: {value}")]
+    NonFinite {
+        /// What was commanded.
+        what: &'static str,
+        /// Index of the bad value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A parameter outside its allowed range.
+    #[error("{what} = {value} is outside [{min}, {max}]")]
+    OutOfRange {
+        /// What was commanded.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// The device failed (communication, rendering, driver error).
+    #[error("device error: {message}")]
+    Device {
+        /// Human-readable description.
+        message: String,
+    },
+}
+
+/// Joint positions and velocities at one instant, as the encoders report them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointState {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// Joint positions, radians, in the arm model's joint order.
+    pub position_rad: Vec<f64>,
+    /// Joint velocities, rad/s, as reported by the servos.
+    pub velocity_rad_s: Vec<f64>,
+}
+
+/// The gripper's state as its servo reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GripperState {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// Opening angle, radians (0 = closed).
+    pub angle_rad: f64,
+    /// Opening rate, rad/s (positive opens).
+    pub velocity_rad_s: f64,
+    /// The PWM duty currently applied, in [-1, 1] (positive closes).
+    pub pwm_duty: f64,
+}
+
+/// One camera frame.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Capture time (middle of exposure), seconds.
+    pub t_s: f64,
+    /// Frame counter since the camera started.
+    pub sequence: u64,
+    /// 8-bit sRGB image.
+    pub image: image::RgbImage,
+}
+
+/// Time: reading it and waiting.
+pub trait Clock {
+    /// The current time, seconds since the device started.
+    fn now_s(&self) -> f64;
+    /// Waits `dt_s` seconds (hardware) or advances the simulation by `dt_s` (simulator).
+    ///
+    /// # Errors
+    /// [`HalError::OutOfRange`] for a negative or non-finite duration.
+    fn sleep(&mut self, dt_s: f64) -> Result<(), HalError>;
+}
+
+/// An arm whose joints take velocity commands (SeaArm-2's servos run internal PID velocity
+/// loops, paper 1 §V.A.2).
+pub trait ArmDriver {
+    /// Number of joints.
+    fn dof(&self) -> usize;
+    /// Reads the encoders.
+    ///
+    /// # Errors
+    /// [`HalError::Device`] when the device does not answer.
+    fn read_joints(&mut self) -> Result<JointState, HalError>;
+    /// Commands joint velocities, rad/s; the device clamps to its limits.
+    ///
+    /// # Errors
+    /// [`HalError::JointCount`] or [`HalError::NonFinite`] for a malformed command.
+    fn command_velocities(&mut self, qdot_rad_s: &[f64]) -> Result<(), HalError>;
+}
+
+/// A gripper driven directly by PWM duty, which limits its force (paper 1 §V.A.2).
+pub trait GripperDriver {
+    /// Sets the PWM duty in [-1, 1]: positive closes, negative opens, its magnitude caps the
+    /// gripping force at that fraction of the stall force.
+    ///
+    /// # Errors
+    /// [`HalError::OutOfRange`] for a duty outside [-1, 1] or non-finite.
+    fn set_pwm(&mut self, duty: f64) -> Result<(), HalError>;
+    /// Reads the gripper's state.
+    ///
+    /// # Errors
+    /// [`HalError::Device`] when the device does not answer.
+    fn read_gripper(&mut self) -> Result<GripperState, HalError>;
+}
+
+/// A camera delivering frames.
+pub trait CameraSource {
+    /// The camera's calibration (intrinsics and distortion, optical frame).
+    fn camera_model(&self) -> &CameraModel;
+    /// Captures one frame now.
+    ///
+    /// # Errors
+    /// [`HalError::Device`] when no frame can be had.
+    fn capture(&mut self) -> Result<Frame, HalError>;
+}
+
+/// Checks a command vector's length and finiteness; shared by drivers.
+///
+/// # Errors
+/// [`HalError::JointCount`] or [`HalError::NonFinite`].
+pub fn check_command(what: &'static str, values: &[f64], expected: usize) -> Result<(), HalError> {
+    if values.len() != expected {
+        return Err(HalError::JointCount {
+            expected,
+            got: values.len(),
+        });
+    }
+    if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(HalError::NonFinite { what, index, value });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_command_reports_count_and_nan() {
+        assert_eq!(
+            check_command("velocity", &[1.0, 2.0], 3),
+            Err(HalError::JointCount {
+                expected: 3,
+                got: 2
+            })
+        );
+        assert!(matches!(
+            check_command("velocity", &[1.0, f64::NAN, 0.0], 3),
+            Err(HalError::NonFinite { index: 1, .. })
+        ));
+        assert!(check_command("velocity", &[1.0, 2.0, 3.0], 3).is_ok());
+    }
+}

@@ -1,1 +1,99 @@
-//! placeholder
+//! # seagrasp-sim
+//!
+//! The simulated world every seagrasp algorithm runs on until real hardware is plugged in:
+//!
+//! * [`scene`]: the pool (floor, walls), objects as triangle meshes ([`mesh`]: a procedural fish
+//!   and fish skeleton of any size, silver marker spheres, OBJ/STL files), the water and the
+//!   arm's placement; built-in scenes and TOML scene files;
+//! * [`arm`]: SeaArm-2 joints that track commanded velocities through a first-order servo lag,
+//!   with velocity and position limits and quantised, noisy encoders;
+//! * [`gripper`]: a PWM-driven, force-limited gripper;
+//! * [`render`]: the end-effector camera, a depth-buffered rasteriser with underwater image
+//!   formation ([`water`], the revised Akkaynak–Treibitz model), lamp fall-off, lens distortion,
+//!   sensor noise and blur;
+//! * [`world`]: all of it on a simulated clock, implementing the `seagrasp-hal` traits, with
+//!   ground truth of every pose (the papers' motion capture).
+//!
+//! Every random quantity takes a seed.
+
+pub mod arm;
+pub mod camera;
+pub mod config;
+pub mod gripper;
+pub mod mesh;
+pub mod render;
+pub mod scene;
+pub mod water;
+pub mod world;
+
+pub use camera::CameraConfig;
+pub use mesh::TriMesh;
+pub use render::Renderer;
+pub use scene::{ObjectClass, Scene, SceneObject};
+pub use water::WaterOptics;
+pub use world::{GroundTruth, SimConfig, SimWorld};
+
+/// Errors of the simulator.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A configuration file (or text) is malformed.
+    #[error("config '{source_name}': field '{field}'{}: {message}", if value.is_empty() { String::new() } else { format!(" = {value}") })]
+    Config {
+        /// File name (or other source description).
+        source_name: String,
+        /// Field path, like `objects[2].length_m`.
+        field: String,
+        /// The offending value, where known.
+        value: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
+    /// A mesh file could not be parsed.
+    #[error("mesh file {path}: {message}")]
+    MeshFormat {
+        /// The path.
+        path: String,
+        /// Parser message.
+        message: String,
+    },
+    /// A mesh is unusable.
+    #[error("mesh '{name}': {reason}")]
+    InvalidMesh {
+        /// Mesh or file name.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A parameter is out of range.
+    #[error("invalid {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: String,
+        /// The value.
+        value: String,
+        /// Why.
+        reason: String,
+    },
+    /// No built-in scene has this name (and no such file exists).
+    #[error("unknown scene '{name}' (built-in scenes: {valid}; or give a .toml file)")]
+    UnknownScene {
+        /// The name given.
+        name: String,
+        /// Valid names.
+        valid: String,
+    },
+    /// The arm model rejected something.
+    #[error(transparent)]
+    Arm(#[from] seagrasp_arm::ArmError),
+    /// Geometry failure.
+    #[error(transparent)]
+    Geometry(#[from] seagrasp_geometry::GeometryError),
+}

@@ -1,0 +1,332 @@
+//! The simulated world on a simulated clock, behind the `seagrasp-hal` traits.
+
+use crate::arm::{ServoConfig, SimArm};
+use crate::gripper::SimGripper;
+use crate::render::Renderer;
+use crate::scene::{ObjectClass, Scene};
+use crate::SimError;
+use nalgebra::Point3;
+use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
+use seagrasp_geometry::{CameraModel, Pose};
+use seagrasp_hal::{
+    check_command, ArmDriver, CameraSource, Clock, Frame, GripperDriver, GripperState, HalError,
+    JointState,
+};
+use std::sync::Arc;
+
+/// How the world is simulated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Physics step, seconds.
+    pub physics_dt_s: f64,
+    /// Servo and encoder parameters.
+    pub servo: ServoConfig,
+    /// Seed of every random quantity (encoder and image noise).
+    pub seed: u64,
+    /// Initial joint positions, radians.
+    pub initial_q_rad: Vec<f64>,
+    /// Initial gripper opening, radians.
+    pub initial_gripper_rad: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            physics_dt_s: 0.002,
+            servo: ServoConfig::default(),
+            seed: 0,
+            initial_q_rad: vec![0.0; 4],
+            initial_gripper_rad: 0.0,
+        }
+    }
+}
+
+/// Ground truth of one object (what motion capture would report).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectTruth {
+    /// Object name.
+    pub name: String,
+    /// Class.
+    pub class: ObjectClass,
+    /// `world_from_object`.
+    pub pose: Pose,
+    /// Marker centres in the world, metres.
+    pub markers: Vec<Point3<f64>>,
+}
+
+/// Ground truth of the whole world at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundTruth {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// True joint positions, radians.
+    pub q_rad: Vec<f64>,
+    /// True joint velocities, rad/s.
+    pub qdot_rad_s: Vec<f64>,
+    /// True gripper opening, radians.
+    pub gripper_rad: f64,
+    /// `world_from_base`.
+    pub world_from_base: Pose,
+    /// `world_from_frame8` (DH camera frame).
+    pub world_from_camera_frame: Pose,
+    /// `world_from_optical` (the rendering camera).
+    pub world_from_optical: Pose,
+    /// `world_from_frame10` (gripper centre), if the arm has a gripper frame.
+    pub world_from_gripper: Option<Pose>,
+    /// Every object.
+    pub objects: Vec<ObjectTruth>,
+}
+
+/// The simulated world: scene, arm, gripper, camera and clock.
+#[derive(Debug, Clone)]
+pub struct SimWorld {
+    scene: Scene,
+    model: Arc<ArmModel>,
+    arm: SimArm,
+    gripper: Option<SimGripper>,
+    renderer: Renderer,
+    data: ArmData,
+    camera_frame: usize,
+    gripper_frame: Option<usize>,
+    time_s: f64,
+    physics_dt_s: f64,
+    seed: u64,
+    frame_sequence: u64,
+}
+
+impl SimWorld {
+    /// A world from a scene and an arm model.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidParameter`] for a bad physics step, an arm without a `camera` frame or
+    /// an invalid camera; [`SimError::Arm`] for an invalid arm model.
+    pub fn new(scene: Scene, model: Arc<ArmModel>, config: SimConfig) -> Result<Self, SimError> {
+        model.validate()?;
+        if !(config.physics_dt_s.is_finite()
+            && config.physics_dt_s > 0.0
+            && config.physics_dt_s <= 0.05)
+        {
+            return Err(SimError::InvalidParameter {
+                name: "physics_dt_s".into(),
+                value: config.physics_dt_s.to_string(),
+                reason: "must be in (0, 0.05] s".into(),
+            });
+        }
+        let camera_frame = model.frame_index("camera")?;
+        let gripper_frame = model.frame_index("gripper").ok();
+        let renderer = Renderer::new(scene.camera)?;
+        let arm = SimArm::new(
+            model.clone(),
+            config.servo,
+            &config.initial_q_rad,
+            config.seed ^ 0xA5A5,
+        );
+        let gripper = model
+            .gripper
+            .as_ref()
+            .map(|g| SimGripper::new(g.clone(), config.initial_gripper_rad));
+        let data = ArmData::new(&model);
+        Ok(Self {
+            scene,
+            model,
+            arm,
+            gripper,
+            renderer,
+            data,
+            camera_frame,
+            gripper_frame,
+            time_s: 0.0,
+            physics_dt_s: config.physics_dt_s,
+            seed: config.seed,
+            frame_sequence: 0,
+        })
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The scene, mutable (move objects, change the water).
+    pub fn scene_mut(&mut self) -> &mut Scene {
+        &mut self.scene
+    }
+    /// The arm model.
+    pub fn model(&self) -> &Arc<ArmModel> {
+        &self.model
+    }
+    /// The simulated arm.
+    pub fn arm(&self) -> &SimArm {
+        &self.arm
+    }
+    /// The simulated gripper.
+    pub fn gripper(&self) -> Option<&SimGripper> {
+        self.gripper.as_ref()
+    }
+    /// The simulated gripper, mutable (the world's contact logic sets its contact angle).
+    pub fn gripper_mut(&mut self) -> Option<&mut SimGripper> {
+        self.gripper.as_mut()
+    }
+
+    fn true_fk(&mut self) {
+        let g = self.gripper.as_ref().map_or(0.0, |g| g.angle_rad());
+        let q = self.arm.true_positions().to_vec();
+        // The simulated arm's q is always finite and of the right length.
+        if forward_kinematics(&self.model, &mut self.data, &q, g).is_err() {
+            debug_assert!(false, "forward kinematics of the simulated arm failed");
+        }
+    }
+
+    /// True `world_from_optical` of the camera now.
+    pub fn world_from_optical(&mut self) -> Pose {
+        self.true_fk();
+        self.scene.arm_base
+            * self.data.frames()[self.camera_frame]
+            * self.scene.camera.mount.frame8_from_optical()
+    }
+
+    /// Ground truth of everything now (the papers' motion capture).
+    pub fn ground_truth(&mut self) -> GroundTruth {
+        self.true_fk();
+        let base = self.scene.arm_base;
+        let cam = base * self.data.frames()[self.camera_frame];
+        GroundTruth {
+            t_s: self.time_s,
+            q_rad: self.arm.true_positions().to_vec(),
+            qdot_rad_s: self.arm.true_velocities().to_vec(),
+            gripper_rad: self.gripper.as_ref().map_or(0.0, |g| g.angle_rad()),
+            world_from_base: base,
+            world_from_camera_frame: cam,
+            world_from_optical: cam * self.scene.camera.mount.frame8_from_optical(),
+            world_from_gripper: self.gripper_frame.map(|k| base * self.data.frames()[k]),
+            objects: self
+                .scene
+                .objects
+                .iter()
+                .map(|o| ObjectTruth {
+                    name: o.name.clone(),
+                    class: o.class,
+                    pose: o.pose,
+                    markers: o.marker_centres(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Renders the camera's current view with the next frame's noise seed.
+    pub fn render_now(&mut self) -> image::RgbImage {
+        let pose = self.world_from_optical();
+        let seed = self
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(self.frame_sequence);
+        self.frame_sequence += 1;
+        self.renderer.render(&self.scene, &pose, seed)
+    }
+
+    /// The renderer (for noise-free linear renders in measurements).
+    pub fn renderer_mut(&mut self) -> &mut Renderer {
+        &mut self.renderer
+    }
+}
+
+impl Clock for SimWorld {
+    fn now_s(&self) -> f64 {
+        self.time_s
+    }
+
+    fn sleep(&mut self, dt_s: f64) -> Result<(), HalError> {
+        if !(dt_s.is_finite() && dt_s >= 0.0) {
+            return Err(HalError::OutOfRange {
+                what: "sleep duration (s)",
+                value: dt_s,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
+        let steps = (dt_s / self.physics_dt_s).ceil().max(0.0) as usize;
+        if steps == 0 {
+            return Ok(());
+        }
+        let h = dt_s / steps as f64;
+        for _ in 0..steps {
+            self.arm.step(h);
+            if let Some(g) = &mut self.gripper {
+                g.step(h);
+            }
+        }
+        self.time_s += dt_s;
+        Ok(())
+    }
+}
+
+impl ArmDriver for SimWorld {
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    fn read_joints(&mut self) -> Result<JointState, HalError> {
+        Ok(JointState {
+            t_s: self.time_s,
+            position_rad: self.arm.read_positions(),
+            velocity_rad_s: self.arm.read_velocities(),
+        })
+    }
+
+    fn command_velocities(&mut self, qdot_rad_s: &[f64]) -> Result<(), HalError> {
+        check_command("joint velocity", qdot_rad_s, self.model.dof())?;
+        self.arm.set_command(qdot_rad_s);
+        Ok(())
+    }
+}
+
+impl GripperDriver for SimWorld {
+    fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
+        if !(duty.is_finite() && (-1.0..=1.0).contains(&duty)) {
+            return Err(HalError::OutOfRange {
+                what: "gripper PWM duty",
+                value: duty,
+                min: -1.0,
+                max: 1.0,
+            });
+        }
+        match &mut self.gripper {
+            Some(g) => {
+                g.set_duty(duty);
+                Ok(())
+            }
+            None => Err(HalError::Device {
+                message: "this arm has no gripper".into(),
+            }),
+        }
+    }
+
+    fn read_gripper(&mut self) -> Result<GripperState, HalError> {
+        match &self.gripper {
+            Some(g) => Ok(GripperState {
+                t_s: self.time_s,
+                angle_rad: g.angle_rad(),
+                velocity_rad_s: g.velocity_rad_s(),
+                pwm_duty: g.duty(),
+            }),
+            None => Err(HalError::Device {
+                message: "this arm has no gripper".into(),
+            }),
+        }
+    }
+}
+
+impl CameraSource for SimWorld {
+    fn camera_model(&self) -> &CameraModel {
+        &self.scene.camera.model
+    }
+
+    fn capture(&mut self) -> Result<Frame, HalError> {
+        let sequence = self.frame_sequence;
+        let image = self.render_now();
+        Ok(Frame {
+            t_s: self.time_s,
+            sequence,
+            image,
+        })
+    }
+}
