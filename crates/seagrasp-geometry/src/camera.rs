@@ -244,7 +244,7 @@ impl CameraModel {
     /// # Errors
     /// [`GeometryError::BehindCamera`] if `z ≤ 1e-9` m.
     pub fn project(&self, p: &Point3) -> Result<Point2, GeometryError> {
-        if !(p.z > 1e-9) {
+        if p.z.is_nan() || p.z <= 1e-9 {
             return Err(GeometryError::BehindCamera { z_m: p.z });
         }
         let (xd, yd) = self.distortion.distort(p.x / p.z, p.y / p.z);
@@ -256,7 +256,7 @@ impl CameraModel {
     /// # Errors
     /// [`GeometryError::BehindCamera`] if `z ≤ 1e-9` m.
     pub fn project_undistorted(&self, p: &Point3) -> Result<Point2, GeometryError> {
-        if !(p.z > 1e-9) {
+        if p.z.is_nan() || p.z <= 1e-9 {
             return Err(GeometryError::BehindCamera { z_m: p.z });
         }
         Ok(self.normalized_to_pixel(p.x / p.z, p.y / p.z))

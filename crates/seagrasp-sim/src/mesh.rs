@@ -348,8 +348,10 @@ impl TriMesh {
         check_positive("fish_skeleton length_m", length_m)?;
         let l = length_m;
         let bone = 0.022 * l;
-        let mut mesh = TriMesh::default();
-        mesh.normals = Some(Vec::new());
+        let mut mesh = TriMesh {
+            normals: Some(Vec::new()),
+            ..Default::default()
+        };
         // Skull: a flattened ellipsoid at the head.
         let mut skull = TriMesh::uv_sphere(1.0, 14, 8);
         for p in &mut skull.positions {

@@ -66,43 +66,52 @@ struct Canvas {
 struct AttenuationLut {
     beta_d: [f32; 3],
     beta_b: [f32; 3],
-    direct: Vec<[f32; 3]>,
-    back: Vec<[f32; 3]>,
+    /// Per range step: `exp(−β^D r)` and `1 − exp(−β^B r)` for R, G, B.
+    table: Vec<[f32; 6]>,
 }
 
 impl AttenuationLut {
     fn new(beta_d: [f32; 3], beta_b: [f32; 3]) -> Self {
         let n = (LUT_MAX_M / LUT_STEP_M) as usize + 1;
-        let mut direct = Vec::with_capacity(n);
-        let mut back = Vec::with_capacity(n);
-        for i in 0..n {
-            let r = i as f32 * LUT_STEP_M;
-            direct.push(beta_d.map(|b| (-b * r).exp()));
-            back.push(beta_b.map(|b| 1.0 - (-b * r).exp()));
-        }
+        let table = (0..n)
+            .map(|i| {
+                let r = i as f32 * LUT_STEP_M;
+                let d = beta_d.map(|b| (-b * r).exp());
+                let k = beta_b.map(|b| 1.0 - (-b * r).exp());
+                [d[0], d[1], d[2], k[0], k[1], k[2]]
+            })
+            .collect();
         Self {
             beta_d,
             beta_b,
-            direct,
-            back,
+            table,
         }
     }
+    /// Direct transmittance and backscatter fraction at range `r` (metres, ≥ 0).
     #[inline]
-    fn direct(&self, r: f32) -> [f32; 3] {
-        let i = (r / LUT_STEP_M + 0.5) as usize;
-        match self.direct.get(i) {
+    fn at(&self, r: f32) -> [f32; 6] {
+        // `as i32` is one instruction; `as usize` from f32 is a saturating sequence.
+        let i = (r * (1.0 / LUT_STEP_M) + 0.5).min(i32::MAX as f32) as i32 as usize;
+        match self.table.get(i) {
             Some(v) => *v,
-            None => self.beta_d.map(|b| (-b * r).exp()),
+            None => {
+                let d = self.beta_d.map(|b| (-b * r).exp());
+                let k = self.beta_b.map(|b| 1.0 - (-b * r).exp());
+                [d[0], d[1], d[2], k[0], k[1], k[2]]
+            }
         }
     }
-    #[inline]
-    fn back(&self, r: f32) -> [f32; 3] {
-        let i = (r / LUT_STEP_M + 0.5) as usize;
-        match self.back.get(i) {
-            Some(v) => *v,
-            None => self.beta_b.map(|b| 1.0 - (-b * r).exp()),
-        }
-    }
+}
+
+/// A material prepared for shading: albedo already divided by π (Lambert), checker tile as
+/// its inverse size.
+#[derive(Debug, Clone, Copy)]
+struct ShadeMaterial {
+    albedo: [f32; 3],
+    specular: f32,
+    shininess: f32,
+    checker: Option<([f32; 3], f32)>,
+    emissive: [f32; 3],
 }
 
 #[derive(Clone, Copy)]
@@ -111,19 +120,28 @@ struct Vert {
     n: [f32; 3],
 }
 
+/// An output pixel's line of sight: undistorted normalised coordinates `(x, y)` (the ray is
+/// `(x, y, 1)` in the optical frame), `√(1 + x² + y²)`, and the nearest canvas pixel
+/// (`u32::MAX` outside the distortion model's valid field).
+#[derive(Debug, Clone, Copy)]
+struct PixelRay {
+    x: f32,
+    y: f32,
+    len: f32,
+    canvas_idx: u32,
+}
+
 /// Renders camera frames of a [`Scene`]. Holds its buffers, so one renderer per camera and
 /// thread renders without allocating.
 #[derive(Debug, Clone)]
 pub struct Renderer {
     config: CameraConfig,
     canvas: Canvas,
-    /// For each output pixel, its canvas position (`None` = outside the distortion model).
-    remap: Option<Vec<Option<[f32; 2]>>>,
-    ray_len: Vec<f32>,
+    /// For each output pixel: its undistorted ray and the canvas pixel it samples.
+    rays: Vec<PixelRay>,
     depth: Vec<f32>,
     normal: Vec<[f32; 3]>,
     material: Vec<u16>,
-    radiance: Vec<[f32; 3]>,
     output: LinearImage,
     lut: Option<AttenuationLut>,
     srgb: Vec<u8>,
@@ -149,74 +167,69 @@ impl Renderer {
         }
         let k = config.model.intrinsics;
         let (w, h) = (k.width_px as usize, k.height_px as usize);
-        let (canvas, remap) = if config.model.distortion.is_zero() {
-            (
-                Canvas {
-                    w,
-                    h,
-                    fx: k.fx_px as f32,
-                    fy: k.fy_px as f32,
-                    cx: k.cx_px as f32,
-                    cy: k.cy_px as f32,
-                },
-                None,
-            )
-        } else {
-            // Undistorted normalised coordinates of every output pixel.
-            let mut und = Vec::with_capacity(w * h);
-            let (mut xmin, mut xmax, mut ymin, mut ymax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-            for v in 0..h {
-                for u in 0..w {
-                    let (xd, yd) = config
-                        .model
-                        .pixel_to_normalized(&seagrasp_geometry::Point2::new(u as f64, v as f64));
-                    let r = config.model.distortion.undistort(xd, yd).ok();
-                    if let Some((x, y)) = r {
-                        xmin = xmin.min(x);
-                        xmax = xmax.max(x);
-                        ymin = ymin.min(y);
-                        ymax = ymax.max(y);
-                    }
-                    und.push(r);
+        // Undistorted normalised coordinates of every output pixel.
+        let mut und = Vec::with_capacity(w * h);
+        let (mut xmin, mut xmax, mut ymin, mut ymax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for v in 0..h {
+            for u in 0..w {
+                let (xd, yd) = config
+                    .model
+                    .pixel_to_normalized(&seagrasp_geometry::Point2::new(u as f64, v as f64));
+                let r = config.model.distortion.undistort(xd, yd).ok();
+                if let Some((x, y)) = r {
+                    xmin = xmin.min(x);
+                    xmax = xmax.max(x);
+                    ymin = ymin.min(y);
+                    ymax = ymax.max(y);
                 }
-            }
-            // Cap the canvas at 3× the output size in each direction.
-            let xspan = (xmax - xmin).min(3.0 * w as f64 / k.fx_px);
-            let yspan = (ymax - ymin).min(3.0 * h as f64 / k.fy_px);
-            let xmin = xmin.max(-1.5 * w as f64 / k.fx_px);
-            let ymin = ymin.max(-1.5 * h as f64 / k.fy_px);
-            let cw = (xspan * k.fx_px).ceil() as usize + 4;
-            let ch = (yspan * k.fy_px).ceil() as usize + 4;
-            let canvas = Canvas {
-                w: cw,
-                h: ch,
-                fx: k.fx_px as f32,
-                fy: k.fy_px as f32,
-                cx: (-xmin * k.fx_px + 1.5) as f32,
-                cy: (-ymin * k.fy_px + 1.5) as f32,
-            };
-            let remap = und
-                .into_iter()
-                .map(|r| {
-                    r.map(|(x, y)| {
-                        [
-                            (x * k.fx_px) as f32 + canvas.cx,
-                            (y * k.fy_px) as f32 + canvas.cy,
-                        ]
-                    })
-                })
-                .collect();
-            (canvas, Some(remap))
-        };
-        let n = canvas.w * canvas.h;
-        let mut ray_len = Vec::with_capacity(n);
-        for v in 0..canvas.h {
-            for u in 0..canvas.w {
-                let x = (u as f32 - canvas.cx) / canvas.fx;
-                let y = (v as f32 - canvas.cy) / canvas.fy;
-                ray_len.push((1.0 + x * x + y * y).sqrt());
+                und.push(r);
             }
         }
+        // The canvas covers every output ray (capped at 3× the output size per direction).
+        let xspan = (xmax - xmin).min(3.0 * w as f64 / k.fx_px);
+        let yspan = (ymax - ymin).min(3.0 * h as f64 / k.fy_px);
+        let xmin = xmin.max(-1.5 * w as f64 / k.fx_px);
+        let ymin = ymin.max(-1.5 * h as f64 / k.fy_px);
+        let canvas = Canvas {
+            w: (xspan * k.fx_px).ceil() as usize + 4,
+            h: (yspan * k.fy_px).ceil() as usize + 4,
+            fx: k.fx_px as f32,
+            fy: k.fy_px as f32,
+            // Same fractional part as the output's principal point, so near the image centre
+            // (and everywhere without distortion) canvas and output pixel grids coincide.
+            cx: ((-xmin * k.fx_px + 1.0).ceil() + k.cx_px.rem_euclid(1.0)) as f32,
+            cy: ((-ymin * k.fy_px + 1.0).ceil() + k.cy_px.rem_euclid(1.0)) as f32,
+        };
+        let rays = und
+            .into_iter()
+            .map(|r| match r {
+                Some((x, y)) => {
+                    let cu = (x * k.fx_px + f64::from(canvas.cx)).round();
+                    let cv = (y * k.fy_px + f64::from(canvas.cy)).round();
+                    let inside = cu >= 0.0
+                        && cv >= 0.0
+                        && (cu as usize) < canvas.w
+                        && (cv as usize) < canvas.h;
+                    PixelRay {
+                        x: x as f32,
+                        y: y as f32,
+                        len: (1.0 + x * x + y * y).sqrt() as f32,
+                        canvas_idx: if inside {
+                            (cv as usize * canvas.w + cu as usize) as u32
+                        } else {
+                            u32::MAX
+                        },
+                    }
+                }
+                None => PixelRay {
+                    x: 0.0,
+                    y: 0.0,
+                    len: 1.0,
+                    canvas_idx: u32::MAX,
+                },
+            })
+            .collect();
+        let n = canvas.w * canvas.h;
         let srgb = (0..4096)
             .map(|i| {
                 let l = i as f64 / 4095.0;
@@ -231,12 +244,10 @@ impl Renderer {
         Ok(Self {
             config,
             canvas,
-            remap,
-            ray_len,
+            rays,
             depth: vec![f32::INFINITY; n],
             normal: vec![[0.0; 3]; n],
             material: vec![0; n],
-            radiance: vec![[0.0; 3]; n],
             output: LinearImage {
                 width: k.width_px,
                 height: k.height_px,
@@ -257,7 +268,6 @@ impl Renderer {
     pub fn render_linear(&mut self, scene: &Scene, world_from_optical: &Pose) -> &LinearImage {
         self.rasterize(scene, world_from_optical);
         self.shade(scene, world_from_optical);
-        self.resample(scene);
         if self.config.blur_sigma_px > 0.0 {
             self.blur();
         }
@@ -446,7 +456,7 @@ impl Renderer {
         });
         let area =
             (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[1][1] - s[0][1]) * (s[2][0] - s[0][0]);
-        if !(area.abs() > 1e-9) {
+        if area.is_nan() || area.abs() <= 1e-9 {
             return;
         }
         let minx = s[0][0].min(s[1][0]).min(s[2][0]).ceil().max(0.0);
@@ -476,30 +486,45 @@ impl Renderer {
         let e1 = edge(2, 0);
         let e2 = edge(0, 1);
         let n = v.map(|x| x.n);
-        let (x0, x1) = (minx as usize, maxx as usize);
         for y in miny as usize..=maxy as usize {
             let fy = y as f32;
-            let mut b0 = e0.0 * minx + e0.1 * fy + e0.2;
-            let mut b1 = e1.0 * minx + e1.1 * fy + e1.2;
-            let mut b2 = e2.0 * minx + e2.1 * fy + e2.2;
+            // The span of this row where all three edge functions are ≥ 0, solved per edge
+            // (e(x) = A x + C ≥ 0), so large triangles cost nothing outside themselves.
+            let (mut lo, mut hi) = (minx, maxx);
+            for e in [e0, e1, e2] {
+                let cst = e.1 * fy + e.2;
+                if e.0 > 0.0 {
+                    lo = lo.max((-cst / e.0).ceil());
+                } else if e.0 < 0.0 {
+                    hi = hi.min((-cst / e.0).floor());
+                } else if cst < 0.0 {
+                    hi = lo - 1.0;
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
+            let mut b0 = e0.0 * lo + e0.1 * fy + e0.2;
+            let mut b1 = e1.0 * lo + e1.1 * fy + e1.2;
+            let mut b2 = e2.0 * lo + e2.1 * fy + e2.2;
             let row = y * c.w;
             for x in x0..=x1 {
-                if b0 >= 0.0 && b1 >= 0.0 && b2 >= 0.0 {
-                    let iz = b0 * s[0][2] + b1 * s[1][2] + b2 * s[2][2];
-                    let z = 1.0 / iz;
-                    let idx = row + x;
-                    if z < self.depth[idx] {
-                        self.depth[idx] = z;
-                        let w0 = b0 * s[0][2];
-                        let w1 = b1 * s[1][2];
-                        let w2 = b2 * s[2][2];
-                        self.normal[idx] = [
-                            w0 * n[0][0] + w1 * n[1][0] + w2 * n[2][0],
-                            w0 * n[0][1] + w1 * n[1][1] + w2 * n[2][1],
-                            w0 * n[0][2] + w1 * n[1][2] + w2 * n[2][2],
-                        ];
-                        self.material[idx] = id;
-                    }
+                // Rounding at the span ends can leave a barycentric a hair below zero.
+                let (c0, c1, c2) = (b0.max(0.0), b1.max(0.0), b2.max(0.0));
+                let w0 = c0 * s[0][2];
+                let w1 = c1 * s[1][2];
+                let w2 = c2 * s[2][2];
+                let z = 1.0 / (w0 + w1 + w2);
+                let idx = row + x;
+                if z < self.depth[idx] {
+                    self.depth[idx] = z;
+                    self.normal[idx] = [
+                        w0 * n[0][0] + w1 * n[1][0] + w2 * n[2][0],
+                        w0 * n[0][1] + w1 * n[1][1] + w2 * n[2][1],
+                        w0 * n[0][2] + w1 * n[1][2] + w2 * n[2][2],
+                    ];
+                    self.material[idx] = id;
                 }
                 b0 += e0.0;
                 b1 += e1.0;
@@ -528,17 +553,19 @@ impl Renderer {
             vec![scene.pool.floor, scene.pool.walls, scene.pool.surface];
         materials.extend(scene.objects.iter().map(|o| o.material));
         materials.push(Material::silver());
-        let mats: Vec<([f32; 3], f32, f32, Option<([f32; 3], f32)>, [f32; 3])> = materials
+        let mats: Vec<ShadeMaterial> = materials
             .iter()
-            .map(|m| {
-                (
-                    to_f32(m.albedo).map(|a| a / std::f32::consts::PI),
-                    m.specular as f32,
-                    m.shininess as f32,
-                    m.checker
-                        .map(|(a, t)| (to_f32(a).map(|x| x / std::f32::consts::PI), t as f32)),
-                    to_f32(m.emissive),
-                )
+            .map(|m| ShadeMaterial {
+                albedo: to_f32(m.albedo).map(|a| a / std::f32::consts::PI),
+                specular: m.specular as f32,
+                shininess: m.shininess as f32,
+                checker: m.checker.map(|(a, t)| {
+                    (
+                        to_f32(a).map(|x| x / std::f32::consts::PI),
+                        1.0 / t.max(1e-6) as f32,
+                    )
+                }),
+                emissive: to_f32(m.emissive),
             })
             .collect();
         let rot = world_from_optical.rotation.to_rotation_matrix();
@@ -556,117 +583,86 @@ impl Renderer {
             (beam_m.fract() == 0.0 && (0.0..=16.0).contains(&beam_m)).then_some(beam_m as i32);
         let ambient = to_f32(scene.ambient);
         let surface_z = scene.pool.depth_m as f32;
-        let c = self.canvas;
-        for v in 0..c.h {
-            for u in 0..c.w {
-                let idx = v * c.w + u;
-                let z = self.depth[idx];
-                if !z.is_finite() {
-                    self.radiance[idx] = veil.map(|b| b * exposure);
+        let veil_exposed = veil.map(|b| b * exposure);
+        for (out_px, ray) in self.output.data.iter_mut().zip(&self.rays) {
+            let idx = ray.canvas_idx as usize;
+            let z = match self.depth.get(idx) {
+                Some(z) if z.is_finite() => *z,
+                _ => {
+                    *out_px = veil_exposed;
                     continue;
                 }
-                let xn = (u as f32 - c.cx) / c.fx;
-                let yn = (v as f32 - c.cy) / c.fy;
-                let p = [xn * z, yn * z, z];
-                let range = z * self.ray_len[idx];
-                let mut n = self.normal[idx];
-                let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                if nl > 0.0 {
-                    n = n.map(|x| x / nl);
-                }
-                if n[0] * p[0] + n[1] * p[1] + n[2] * p[2] > 0.0 {
-                    n = n.map(|x| -x);
-                }
-                let (albedo, ks, shin, checker, emissive) = mats[self.material[idx] as usize];
-                let world_z = r[(2, 0)] * p[0] + r[(2, 1)] * p[1] + r[(2, 2)] * p[2] + t[2];
-                let albedo = match checker {
-                    Some((a2, tile)) => {
-                        let wx = r[(0, 0)] * p[0] + r[(0, 1)] * p[1] + r[(0, 2)] * p[2] + t[0];
-                        let wy = r[(1, 0)] * p[0] + r[(1, 1)] * p[1] + r[(1, 2)] * p[2] + t[1];
-                        let parity = ((wx / tile).floor() as i64 + (wy / tile).floor() as i64) & 1;
-                        if parity == 0 {
-                            albedo
-                        } else {
-                            a2
-                        }
+            };
+            let p = [ray.x * z, ray.y * z, z];
+            let range = z * ray.len;
+            let mut n = self.normal[idx];
+            let nl2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+            if nl2 > 0.0 {
+                let inv = 1.0 / nl2.sqrt();
+                n = n.map(|x| x * inv);
+            }
+            if n[0] * p[0] + n[1] * p[1] + n[2] * p[2] > 0.0 {
+                n = n.map(|x| -x);
+            }
+            let m = &mats[self.material[idx] as usize];
+            let (albedo, ks, shin, emissive) = (m.albedo, m.specular, m.shininess, m.emissive);
+            let world_z = r[(2, 0)] * p[0] + r[(2, 1)] * p[1] + r[(2, 2)] * p[2] + t[2];
+            let albedo = match m.checker {
+                Some((a2, inv_tile)) => {
+                    let wx = r[(0, 0)] * p[0] + r[(0, 1)] * p[1] + r[(0, 2)] * p[2] + t[0];
+                    let wy = r[(1, 0)] * p[0] + r[(1, 1)] * p[1] + r[(1, 2)] * p[2] + t[1];
+                    if (fast_floor(wx * inv_tile) + fast_floor(wy * inv_tile)) & 1 == 0 {
+                        albedo
+                    } else {
+                        a2
                     }
-                    None => albedo,
-                };
-                // Lamp.
-                let l = [lamp[0] - p[0], lamp[1] - p[1], lamp[2] - p[2]];
-                let dl2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
-                let dl = dl2.sqrt();
-                let ld = l.map(|x| x / dl);
-                let cos_i = (n[0] * ld[0] + n[1] * ld[1] + n[2] * ld[2]).max(0.0);
-                let cos_b = (-ld[2]).max(0.0);
-                let beam = match beam_int {
-                    Some(k) => cos_b.powi(k),
-                    None => cos_b.powf(beam_m),
-                };
-                let lamp_t = lut.direct(dl);
-                let e_lamp = lamp_i * beam / dl2;
-                let spec = if ks > 0.0 && cos_i > 0.0 {
-                    let pl = range;
-                    let vd = p.map(|x| -x / pl);
-                    let h = [ld[0] + vd[0], ld[1] + vd[1], ld[2] + vd[2]];
-                    let hl = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-                    let nh = ((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hl).max(0.0);
-                    ks * nh.powf(shin) * (shin + 8.0) / (8.0 * std::f32::consts::PI)
-                } else {
-                    0.0
-                };
-                let hemi = 0.5 + 0.5 * (n[0] * up[0] + n[1] * up[1] + n[2] * up[2]);
-                let amb_t = lut.direct((surface_z - world_z).max(0.0));
-                let td = lut.direct(range);
-                let tb = lut.back(range);
-                let mut out = [0.0f32; 3];
-                for ch in 0..3 {
-                    let e = e_lamp * lamp_t[ch];
-                    let j = albedo[ch] * (e * cos_i + ambient[ch] * hemi * amb_t[ch])
-                        + spec * e
-                        + emissive[ch];
-                    out[ch] = (j * td[ch] + veil[ch] * tb[ch]) * exposure;
                 }
-                self.radiance[idx] = out;
-            }
-        }
-    }
-
-    fn resample(&mut self, scene: &Scene) {
-        let c = self.canvas;
-        let exposure = self.config.exposure as f32;
-        let veil = to_f32(scene.water.veiling_light).map(|b| b * exposure);
-        match &self.remap {
-            None => self.output.data.copy_from_slice(&self.radiance),
-            Some(map) => {
-                for (o, m) in self.output.data.iter_mut().zip(map) {
-                    *o = match m {
-                        Some([x, y])
-                            if *x >= 0.0
-                                && *y >= 0.0
-                                && *x < (c.w - 1) as f32
-                                && *y < (c.h - 1) as f32 =>
-                        {
-                            let (x0, y0) = (x.floor(), y.floor());
-                            let (fx, fy) = (x - x0, y - y0);
-                            let i = y0 as usize * c.w + x0 as usize;
-                            let (a, b, cc, d) = (
-                                self.radiance[i],
-                                self.radiance[i + 1],
-                                self.radiance[i + c.w],
-                                self.radiance[i + c.w + 1],
-                            );
-                            let mut px = [0.0; 3];
-                            for ch in 0..3 {
-                                px[ch] = (a[ch] * (1.0 - fx) + b[ch] * fx) * (1.0 - fy)
-                                    + (cc[ch] * (1.0 - fx) + d[ch] * fx) * fy;
-                            }
-                            px
-                        }
-                        _ => veil,
-                    };
+                None => albedo,
+            };
+            // Lamp.
+            let l = [lamp[0] - p[0], lamp[1] - p[1], lamp[2] - p[2]];
+            let dl2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
+            let inv_dl = 1.0 / dl2.sqrt();
+            let ld = l.map(|x| x * inv_dl);
+            let cos_i = (n[0] * ld[0] + n[1] * ld[1] + n[2] * ld[2]).max(0.0);
+            let cos_b = (-ld[2]).max(0.0);
+            let beam = match beam_int {
+                Some(2) => cos_b * cos_b,
+                Some(k) => {
+                    let mut b = 1.0;
+                    for _ in 0..k {
+                        b *= cos_b;
+                    }
+                    b
                 }
+                None => cos_b.powf(beam_m),
+            };
+            let dl = dl2 * inv_dl;
+            let e_lamp = lamp_i * beam * inv_dl * inv_dl;
+            let spec = if ks > 0.0 && cos_i > 0.0 {
+                let vd = p.map(|x| -x / range);
+                let h = [ld[0] + vd[0], ld[1] + vd[1], ld[2] + vd[2]];
+                let hl = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+                let nh = ((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hl).max(0.0);
+                ks * nh.powf(shin) * (shin + 8.0) / (8.0 * std::f32::consts::PI)
+            } else {
+                0.0
+            };
+            let hemi = 0.5 + 0.5 * (n[0] * up[0] + n[1] * up[1] + n[2] * up[2]);
+            // Three look-ups: the line of sight (direct + backscatter), the lamp's round trip
+            // lamp → surface → camera, and the downwelling path from the surface.
+            let los = lut.at(range);
+            let lamp_path = lut.at(dl + range);
+            let amb_t = lut.at((surface_z - world_z).max(0.0));
+            let lit = cos_i * e_lamp;
+            let spec_e = spec * e_lamp;
+            let mut out = [0.0f32; 3];
+            for ch in 0..3 {
+                let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + emissive[ch];
+                let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
+                out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
             }
+            *out_px = out;
         }
     }
 
@@ -708,34 +704,106 @@ impl Renderer {
     }
 
     fn encode(&self, seed: u64) -> RgbImage {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // Xoshiro256++ (rand's SmallRng): noise needs speed, not cryptographic quality.
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
         let read = self.config.read_noise as f32;
         let shot = self.config.shot_noise as f32;
         let noisy = read > 0.0 || shot > 0.0;
+        let normals = gaussian_table();
+        // σ(s) = √(read² + shot·s) tabulated over the 4096 quantisation levels.
+        let sigma: Vec<f32> = (0..4096)
+            .map(|i| (read * read + shot * i as f32 / 4095.0).sqrt())
+            .collect();
         let mut img = RgbImage::new(self.output.width, self.output.height);
+        let mut bits = 0u64;
         for (px, lin) in img.pixels_mut().zip(&self.output.data) {
             let mut out = [0u8; 3];
             for ch in 0..3 {
-                let mut s = lin[ch];
+                let mut i = (lin[ch].clamp(0.0, 1.0) * 4095.0 + 0.5) as i32 as usize;
                 if noisy {
-                    // Approximately normal deviate: Irwin–Hall sum of four 16-bit uniforms
-                    // (mean 2, variance 1/3), standardised; one u64 per sample keeps noise a
-                    // small fraction of the frame time (a Ziggurat draw costs 3–4× more).
-                    let b = rng.next_u64();
-                    let sum: f32 = (0..4)
-                        .map(|k| ((b >> (16 * k)) & 0xffff) as f32)
-                        .sum::<f32>()
-                        / 65536.0;
-                    let g = (sum - 2.0) * 3f32.sqrt();
-                    let sigma = (read * read + shot * s.max(0.0)).sqrt();
-                    s += sigma * g;
+                    // One 64-bit draw gives four 16-bit indices into a table of standard normal
+                    // quantiles; channel ch uses the ch-th.
+                    if ch == 0 {
+                        bits = rng.next_u64();
+                    }
+                    let g = normals[((bits >> (16 * ch)) & 0xffff) as usize];
+                    let s = lin[ch] + sigma[i.min(4095)] * g;
+                    i = (s.clamp(0.0, 1.0) * 4095.0 + 0.5) as i32 as usize;
                 }
-                let i = (s.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize;
                 out[ch] = self.srgb[i.min(4095)];
             }
             *px = image::Rgb(out);
         }
         img
+    }
+}
+
+/// 65 536 standard normal quantiles `Φ⁻¹((i + ½)/65 536)`, shuffled-free (indexing is random),
+/// computed once. The tails are truncated at ±4.3σ, which sensor noise never misses.
+fn gaussian_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..65_536)
+            .map(|i| inverse_normal_cdf((f64::from(i) + 0.5) / 65_536.0) as f32)
+            .collect()
+    })
+}
+
+/// Φ⁻¹(p) by Acklam's rational approximation (relative error < 1.2e-9) — a dozen lines, so no
+/// statistics crate for it.
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383_577_518_672_69e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let p_low = 0.02425;
+    if p < p_low {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - p_low {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -inverse_normal_cdf(1.0 - p)
+    }
+}
+
+/// `floor(x)` as an integer without a libm call (x86-64's baseline has no SSE4.1 `roundss`).
+#[inline]
+fn fast_floor(x: f32) -> i64 {
+    let i = x as i32 as i64;
+    if (i as f32) > x {
+        i - 1
+    } else {
+        i
     }
 }
 
@@ -746,5 +814,31 @@ pub fn srgb_to_linear(v: u8) -> f64 {
         s / 12.92
     } else {
         ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_table_has_unit_variance_and_known_quantiles() {
+        let t = gaussian_table();
+        let n = t.len() as f64;
+        let mean: f64 = t.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+        let var: f64 = t.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / n;
+        assert!(mean.abs() < 1e-6);
+        assert!((var - 1.0).abs() < 1e-3, "variance {var}");
+        // Φ⁻¹(0.975) = 1.959964, Φ⁻¹(0.5) = 0.
+        assert!((inverse_normal_cdf(0.975) - 1.959_964).abs() < 1e-6);
+        assert!(inverse_normal_cdf(0.5).abs() < 1e-12);
+        assert!((inverse_normal_cdf(0.001) + 3.090_232).abs() < 1e-5);
+    }
+
+    #[test]
+    fn fast_floor_matches_floor() {
+        for x in [-2.5f32, -2.0, -0.1, 0.0, 0.3, 1.0, 7.9] {
+            assert_eq!(fast_floor(x), x.floor() as i64);
+        }
     }
 }

@@ -123,8 +123,8 @@ mod tests {
     fn far_away_everything_is_veiling_light() {
         let w = WaterOptics::coastal();
         let i = w.observe([0.9, 0.1, 0.5], 1e3);
-        for c in 0..3 {
-            assert!((i[c] - w.veiling_light[c]).abs() < 1e-9);
+        for (got, veil) in i.iter().zip(w.veiling_light) {
+            assert!((got - veil).abs() < 1e-9);
         }
     }
 

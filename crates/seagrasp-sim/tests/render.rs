@@ -59,6 +59,8 @@ fn sphere_projects_where_the_renderer_draws_it() {
         let expected = camera.model.project(&p_opt).unwrap();
         let pinhole = camera.model.project_undistorted(&p_opt).unwrap();
         let err = ((u - expected.x).powi(2) + (v - expected.y).powi(2)).sqrt();
+        let shift = ((expected.x - pinhole.x).powi(2) + (expected.y - pinhole.y).powi(2)).sqrt();
+        eprintln!("centre {centre:?}: error {err:.3} px, distortion moves it {shift:.2} px");
         assert!(
             err < 0.35,
             "centre {centre:?}: drawn at ({u:.2}, {v:.2}), projected to ({:.2}, {:.2}), error {err:.3} px (pinhole would say ({:.2}, {:.2}))",

@@ -1,1 +1,79 @@
-fn main() {}
+//! `seagrasp`: the command-line tool of the seagrasp underwater manipulation stack.
+//!
+//! Every command takes `--json` for machine-readable output on stdout; human-readable output
+//! and progress bars go to stdout/stderr otherwise.
+
+mod arm_cmd;
+mod demo;
+mod plot;
+mod sim_cmd;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// seagrasp — autonomous underwater manipulation: kinematics, simulation, missions.
+#[derive(Debug, Parser)]
+#[command(name = "seagrasp", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Arm kinematics: forward kinematics, Jacobians, the DH table.
+    #[command(subcommand)]
+    Arm(arm_cmd::ArmCommand),
+    /// The simulator: list scenes, render camera frames.
+    #[command(subcommand)]
+    Sim(sim_cmd::SimCommand),
+    /// The main job on built-in defaults: the simulated SeaArm-2 goes to its base position and
+    /// searches (sweeps joint 1) under velocity control, writing frames, telemetry, a plot and
+    /// a report to an output folder.
+    Demo(demo::DemoArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result: Result<()> = match cli.command {
+        Command::Arm(c) => arm_cmd::run(c),
+        Command::Sim(c) => sim_cmd::run(c),
+        Command::Demo(a) => demo::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+/// Parses a comma-separated list of numbers (`0.1,-0.2,0.3`).
+pub fn parse_list(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|t| {
+            let t = t.trim();
+            t.parse::<f64>()
+                .map_err(|_| format!("'{t}' is not a number"))
+                .and_then(|v| {
+                    if v.is_finite() {
+                        Ok(v)
+                    } else {
+                        Err(format!("'{t}' is not finite"))
+                    }
+                })
+        })
+        .collect()
+}
+
+/// Loads an arm: a preset name (`seaarm2`) or a TOML file.
+pub fn load_arm(spec: &str) -> Result<seagrasp_arm::ArmModel> {
+    match spec {
+        "seaarm2" | "seaarm-2" | "SeaArm-2" => Ok(seagrasp_arm::ArmModel::seaarm2()),
+        path => {
+            let p = std::path::Path::new(path);
+            if !p.exists() {
+                anyhow::bail!("unknown arm '{path}': use the preset 'seaarm2' or a TOML file path");
+            }
+            Ok(seagrasp_arm::ArmModel::from_toml_file(p)?)
+        }
+    }
+}

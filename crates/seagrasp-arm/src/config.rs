@@ -1,0 +1,286 @@
+//! Loading and saving [`ArmModel`]s as TOML.
+//!
+//! ```toml
+//! name = "my-arm"
+//! [[joints]]
+//! name = "q1"
+//! lower_rad = -3.14
+//! upper_rad = 3.14
+//! max_velocity_rad_s = 0.6
+//! [[rows]]
+//! d_m = 0.1454
+//! theta_offset_rad = 0.0
+//! a_m = 0.0
+//! alpha_rad = 0.0
+//! joint = 0          # optional: index of the joint driving this row
+//! scale = 1.0        # optional, default 1
+//! # or: gripper = true
+//! [gripper]          # optional
+//! closed_rad = 0.0
+//! open_rad = 1.05
+//! max_velocity_rad_s = 0.8
+//! [frames]           # optional
+//! camera = 0
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::{ArmError, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec};
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    name: String,
+    joints: Vec<RawJoint>,
+    rows: Vec<RawRow>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gripper: Option<RawGripper>,
+    #[serde(default)]
+    frames: BTreeMap<String, usize>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJoint {
+    name: String,
+    lower_rad: f64,
+    upper_rad: f64,
+    max_velocity_rad_s: f64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRow {
+    d_m: f64,
+    theta_offset_rad: f64,
+    a_m: f64,
+    alpha_rad: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    joint: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gripper: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    scale: Option<f64>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGripper {
+    closed_rad: f64,
+    open_rad: f64,
+    max_velocity_rad_s: f64,
+}
+
+fn config_error(source: &str, field: impl Into<String>, message: impl Into<String>) -> ArmError {
+    ArmError::Config {
+        source_name: source.to_owned(),
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// 1-based line and column of byte offset `pos` in `text`.
+fn line_col(text: &str, pos: usize) -> (usize, usize) {
+    let before = text.get(..pos).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |nl| before.len() - nl - 1)
+        + 1;
+    (line, col)
+}
+
+/// Turns a serde error at `path` into a field path and message. serde reports a missing or
+/// unknown field at the enclosing struct; move the field name into the path.
+fn field_and_message(path: &str, message: &str) -> (String, String) {
+    let base = if path == "." || path.is_empty() {
+        String::new()
+    } else {
+        path.to_owned()
+    };
+    let join = |name: &str| {
+        if base.is_empty() {
+            name.to_owned()
+        } else {
+            format!("{base}.{name}")
+        }
+    };
+    for prefix in ["missing field `", "unknown field `"] {
+        if let Some(rest) = message.strip_prefix(prefix) {
+            if let Some(end) = rest.find('`') {
+                let name = &rest[..end];
+                let already = base == name || base.ends_with(&format!(".{name}"));
+                let field = if already { base.clone() } else { join(name) };
+                return (field, message.to_owned());
+            }
+        }
+    }
+    let field = if base.is_empty() {
+        "<document>".to_owned()
+    } else {
+        base
+    };
+    (field, message.to_owned())
+}
+
+impl ArmModel {
+    /// Parses and validates an arm model from TOML text. `source` names the text in errors
+    /// (usually the file path).
+    ///
+    /// Every error is [`ArmError::Config`] naming `source`, the field path (e.g. `rows[3].a_m`)
+    /// and the offending value: syntax errors (with line and column), missing or unknown fields,
+    /// wrong types, and the semantic checks of [`ArmModel::validate`].
+    pub fn from_toml_str(text: &str, source: &str) -> Result<ArmModel, ArmError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|s| {
+                    let (l, c) = line_col(text, s.start);
+                    format!(" (line {l}, column {c})")
+                })
+                .unwrap_or_default();
+            config_error(
+                source,
+                "<document>",
+                format!("{}{at}", e.message().trim_end()),
+            )
+        })?;
+        let raw: RawModel = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let (field, message) = field_and_message(&path, e.inner().message().trim_end());
+            config_error(source, field, message)
+        })?;
+        let model = from_raw(raw, source)?;
+        model.validate().map_err(|e| match e {
+            ArmError::InvalidModel {
+                field,
+                value,
+                reason,
+            } => config_error(source, field, format!("{reason} (got {value})")),
+            other => other,
+        })?;
+        Ok(model)
+    }
+
+    /// Reads and parses an arm model file (see [`ArmModel::from_toml_str`]); errors name the path.
+    pub fn from_toml_file(path: &Path) -> Result<ArmModel, ArmError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ArmError::Io {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Serialises the model in the TOML format read by [`ArmModel::from_toml_str`]. Numbers are
+    /// written with round-trip precision, so reading the text back gives an equal model.
+    pub fn to_toml_string(&self) -> Result<String, ArmError> {
+        let raw = RawModel {
+            name: self.name.clone(),
+            joints: self
+                .joints
+                .iter()
+                .map(|j| RawJoint {
+                    name: j.name.clone(),
+                    lower_rad: j.lower_rad,
+                    upper_rad: j.upper_rad,
+                    max_velocity_rad_s: j.max_velocity_rad_s,
+                })
+                .collect(),
+            rows: self
+                .rows
+                .iter()
+                .map(|r| {
+                    let (joint, gripper, scale) = match r.variable {
+                        DhVariable::Fixed => (None, None, None),
+                        DhVariable::Joint { index, scale } => {
+                            (Some(index), None, (scale != 1.0).then_some(scale))
+                        }
+                        DhVariable::Gripper { scale } => {
+                            (None, Some(true), (scale != 1.0).then_some(scale))
+                        }
+                    };
+                    RawRow {
+                        d_m: r.d_m,
+                        theta_offset_rad: r.theta_offset_rad,
+                        a_m: r.a_m,
+                        alpha_rad: r.alpha_rad,
+                        joint,
+                        gripper,
+                        scale,
+                    }
+                })
+                .collect(),
+            gripper: self.gripper.as_ref().map(|g| RawGripper {
+                closed_rad: g.closed_rad,
+                open_rad: g.open_rad,
+                max_velocity_rad_s: g.max_velocity_rad_s,
+            }),
+            frames: self.named_frames.clone(),
+        };
+        toml::to_string(&raw).map_err(|e| ArmError::Config {
+            source_name: self.name.clone(),
+            field: "<document>".to_owned(),
+            message: format!("cannot serialise: {e}"),
+        })
+    }
+}
+
+fn from_raw(raw: RawModel, source: &str) -> Result<ArmModel, ArmError> {
+    let mut rows = Vec::with_capacity(raw.rows.len());
+    for (i, r) in raw.rows.into_iter().enumerate() {
+        let variable = match (r.joint, r.gripper.unwrap_or(false), r.scale) {
+            (Some(_), true, _) => {
+                return Err(config_error(
+                    source,
+                    format!("rows[{i}].gripper"),
+                    "a row is driven either by a joint or by the gripper, not both (got joint and gripper = true)",
+                ))
+            }
+            (Some(index), false, scale) => DhVariable::Joint {
+                index,
+                scale: scale.unwrap_or(1.0),
+            },
+            (None, true, scale) => DhVariable::Gripper {
+                scale: scale.unwrap_or(1.0),
+            },
+            (None, false, Some(scale)) => {
+                return Err(config_error(
+                    source,
+                    format!("rows[{i}].scale"),
+                    format!("scale given for a fixed row (got {scale}); add `joint = N` or `gripper = true`"),
+                ))
+            }
+            (None, false, None) => DhVariable::Fixed,
+        };
+        rows.push(DhRow {
+            d_m: r.d_m,
+            theta_offset_rad: r.theta_offset_rad,
+            a_m: r.a_m,
+            alpha_rad: r.alpha_rad,
+            variable,
+        });
+    }
+    Ok(ArmModel {
+        name: raw.name,
+        rows,
+        joints: raw
+            .joints
+            .into_iter()
+            .map(|j| JointSpec {
+                name: j.name,
+                lower_rad: j.lower_rad,
+                upper_rad: j.upper_rad,
+                max_velocity_rad_s: j.max_velocity_rad_s,
+            })
+            .collect(),
+        gripper: raw.gripper.map(|g| GripperSpec {
+            closed_rad: g.closed_rad,
+            open_rad: g.open_rad,
+            max_velocity_rad_s: g.max_velocity_rad_s,
+        }),
+        named_frames: raw.frames,
+    })
+}

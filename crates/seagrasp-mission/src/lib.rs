@@ -1,0 +1,368 @@
+//! # seagrasp-mission
+//!
+//! The autonomous procedure of paper 1, Table IV, written only against the `seagrasp-hal`
+//! traits so it runs unchanged on the simulator and on hardware:
+//!
+//! 1. **Base**: go to the base configuration (arm folded back, camera looking ahead and down).
+//! 2. **Search**: rotate about the base (joint 1) over a preset interval.
+//! 3. Distance, 4. Grasp, 5. Retrieve: added with the perception stack.
+//!
+//! Every control tick is logged ([`Telemetry`]): desired (commanded) and measured joint
+//! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
+
+use seagrasp_arm::ArmModel;
+use seagrasp_hal::{ArmDriver, CameraSource, Clock, Frame, HalError};
+use serde::Serialize;
+
+/// The modes of paper 1, Table IV.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// 1) Base position.
+    Base,
+    /// 2) Search.
+    Search,
+    /// 3) Distance estimation.
+    Distance,
+    /// 4) Grasp.
+    Grasp,
+    /// 5) Retrieve.
+    Retrieve,
+}
+
+impl Mode {
+    /// Display name as in Table IV.
+    pub fn label(self) -> &'static str {
+        match self {
+            Mode::Base => "1 Base",
+            Mode::Search => "2 Search",
+            Mode::Distance => "3 Distance",
+            Mode::Grasp => "4 Grasp",
+            Mode::Retrieve => "5 Retrieve",
+        }
+    }
+}
+
+/// Errors of a mission.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    /// The platform failed.
+    #[error("hardware: {0}")]
+    Hal(#[from] HalError),
+    /// A configuration value is out of range.
+    #[error("mission config: {field} = {value}: {reason}")]
+    Config {
+        /// Field name.
+        field: &'static str,
+        /// Value given.
+        value: String,
+        /// Why it is wrong.
+        reason: &'static str,
+    },
+    /// A mode did not finish in its time budget.
+    #[error("{mode:?} mode timed out after {elapsed_s:.1} s")]
+    Timeout {
+        /// The mode.
+        mode: Mode,
+        /// Time spent, seconds.
+        elapsed_s: f64,
+    },
+    /// The callback asked to stop (e.g. writing a frame failed).
+    #[error("stopped by the caller: {reason}")]
+    Stopped {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Parameters of the Base and Search modes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SearchConfig {
+    /// Base configuration q1..q4, radians (folded back: camera 0.2 m up, looking 29° down).
+    pub base_q_rad: Vec<f64>,
+    /// Joint-space gain of the Base move and of holding joints 2–4 during Search, 1/s.
+    pub joint_gain_per_s: f64,
+    /// The base move is done when every joint is within this of the target, radians.
+    pub base_tolerance_rad: f64,
+    /// Search sweeps joint 1 over `[-half, +half]` around the base value, radians.
+    pub search_half_angle_rad: f64,
+    /// Joint 1 sweep speed, rad/s.
+    pub search_speed_rad_s: f64,
+    /// Control loop rate, Hz.
+    pub control_rate_hz: f64,
+    /// Camera capture rate, Hz (frames go to the callback).
+    pub camera_rate_hz: f64,
+    /// Time budget of each mode, seconds.
+    pub mode_timeout_s: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        Self {
+            base_q_rad: vec![0.0, 1.35, -1.85, 0.0],
+            joint_gain_per_s: 2.0,
+            base_tolerance_rad: 0.01,
+            search_half_angle_rad: 0.7,
+            search_speed_rad_s: 0.25,
+            control_rate_hz: 50.0,
+            camera_rate_hz: 10.0,
+            mode_timeout_s: 60.0,
+        }
+    }
+}
+
+impl SearchConfig {
+    fn validate(&self, dof: usize) -> Result<(), MissionError> {
+        let positive = [
+            ("joint_gain_per_s", self.joint_gain_per_s),
+            ("base_tolerance_rad", self.base_tolerance_rad),
+            ("search_speed_rad_s", self.search_speed_rad_s),
+            ("control_rate_hz", self.control_rate_hz),
+            ("camera_rate_hz", self.camera_rate_hz),
+            ("mode_timeout_s", self.mode_timeout_s),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(MissionError::Config {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        if !(self.search_half_angle_rad.is_finite() && self.search_half_angle_rad >= 0.0) {
+            return Err(MissionError::Config {
+                field: "search_half_angle_rad",
+                value: self.search_half_angle_rad.to_string(),
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        if self.base_q_rad.len() != dof || self.base_q_rad.iter().any(|v| !v.is_finite()) {
+            return Err(MissionError::Config {
+                field: "base_q_rad",
+                value: format!("{:?}", self.base_q_rad),
+                reason: "needs one finite value per joint",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One control tick.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Telemetry {
+    /// Time, seconds.
+    pub t_s: f64,
+    /// Mode.
+    pub mode: Mode,
+    /// Commanded (desired) joint velocities, rad/s.
+    pub qdot_desired_rad_s: Vec<f64>,
+    /// Measured joint velocities (servo reports), rad/s.
+    pub qdot_measured_rad_s: Vec<f64>,
+    /// Measured joint positions (encoders), radians.
+    pub q_measured_rad: Vec<f64>,
+}
+
+/// A mode's time span.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModeSpan {
+    /// The mode.
+    pub mode: Mode,
+    /// Start, seconds.
+    pub start_s: f64,
+    /// End, seconds.
+    pub end_s: f64,
+}
+
+/// Everything a run logged.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct MissionLog {
+    /// Control ticks.
+    pub telemetry: Vec<Telemetry>,
+    /// Mode spans in order.
+    pub modes: Vec<ModeSpan>,
+    /// Frames captured (delivered to the callback).
+    pub frames_captured: u64,
+}
+
+/// What the frame callback tells the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrameAction {
+    /// Go on.
+    Continue,
+    /// Stop the mission with this reason.
+    Stop(String),
+}
+
+struct Runner<'a, P, F> {
+    platform: &'a mut P,
+    config: &'a SearchConfig,
+    model: &'a ArmModel,
+    on_frame: F,
+    log: MissionLog,
+    next_frame_s: f64,
+}
+
+impl<P, F> Runner<'_, P, F>
+where
+    P: ArmDriver + Clock + CameraSource,
+    F: FnMut(&Frame, Mode) -> FrameAction,
+{
+    /// One control tick: read, compute with `law`, command, log, maybe capture, sleep.
+    fn tick(
+        &mut self,
+        mode: Mode,
+        law: &mut dyn FnMut(&[f64]) -> Vec<f64>,
+    ) -> Result<Vec<f64>, MissionError> {
+        let js = self.platform.read_joints()?;
+        let mut cmd = law(&js.position_rad);
+        // Respect the model's velocity limits (uniform scaling keeps the direction).
+        let mut scale: f64 = 1.0;
+        for (c, j) in cmd.iter().zip(&self.model.joints) {
+            if c.abs() > j.max_velocity_rad_s {
+                scale = scale.min(j.max_velocity_rad_s / c.abs());
+            }
+        }
+        for c in &mut cmd {
+            *c *= scale;
+        }
+        self.platform.command_velocities(&cmd)?;
+        self.log.telemetry.push(Telemetry {
+            t_s: js.t_s,
+            mode,
+            qdot_desired_rad_s: cmd.clone(),
+            qdot_measured_rad_s: js.velocity_rad_s.clone(),
+            q_measured_rad: js.position_rad.clone(),
+        });
+        if self.platform.now_s() + 1e-9 >= self.next_frame_s {
+            let frame = self.platform.capture()?;
+            self.log.frames_captured += 1;
+            self.next_frame_s += 1.0 / self.config.camera_rate_hz;
+            if let FrameAction::Stop(reason) = (self.on_frame)(&frame, mode) {
+                return Err(MissionError::Stopped { reason });
+            }
+        }
+        self.platform.sleep(1.0 / self.config.control_rate_hz)?;
+        Ok(js.position_rad)
+    }
+
+    fn run_mode(
+        &mut self,
+        mode: Mode,
+        law: &mut dyn FnMut(&[f64]) -> Vec<f64>,
+        done: &mut dyn FnMut(&[f64]) -> bool,
+    ) -> Result<(), MissionError> {
+        let start = self.platform.now_s();
+        loop {
+            let q = self.tick(mode, law)?;
+            if done(&q) {
+                break;
+            }
+            let elapsed = self.platform.now_s() - start;
+            if elapsed > self.config.mode_timeout_s {
+                return Err(MissionError::Timeout {
+                    mode,
+                    elapsed_s: elapsed,
+                });
+            }
+        }
+        self.log.modes.push(ModeSpan {
+            mode,
+            start_s: start,
+            end_s: self.platform.now_s(),
+        });
+        Ok(())
+    }
+}
+
+/// Runs Base then Search (paper 1, Table IV modes 1–2) on any platform, calling `on_frame`
+/// for every captured camera frame. Stops the arm at the end, and also on error.
+///
+/// # Errors
+/// [`MissionError::Config`] for bad parameters, [`MissionError::Hal`] for platform failures,
+/// [`MissionError::Timeout`] if a mode overruns, [`MissionError::Stopped`] if the callback
+/// stops it. The log gathered so far is returned with the error.
+pub fn run_base_and_search<P, F>(
+    platform: &mut P,
+    model: &ArmModel,
+    config: &SearchConfig,
+    on_frame: F,
+) -> Result<MissionLog, (MissionError, MissionLog)>
+where
+    P: ArmDriver + Clock + CameraSource,
+    F: FnMut(&Frame, Mode) -> FrameAction,
+{
+    if let Err(e) = config.validate(model.dof()) {
+        return Err((e, MissionLog::default()));
+    }
+    let now = platform.now_s();
+    let mut r = Runner {
+        platform,
+        config,
+        model,
+        on_frame,
+        log: MissionLog::default(),
+        next_frame_s: now,
+    };
+    let result = run_modes(&mut r);
+    // Whatever happened, stop the joints.
+    let stop = vec![0.0; model.dof()];
+    let stopped = r.platform.command_velocities(&stop);
+    let log = std::mem::take(&mut r.log);
+    match (result, stopped) {
+        (Ok(()), Ok(())) => Ok(log),
+        (Err(e), _) => Err((e, log)),
+        (Ok(()), Err(e)) => Err((e.into(), log)),
+    }
+}
+
+fn run_modes<P, F>(r: &mut Runner<'_, P, F>) -> Result<(), MissionError>
+where
+    P: ArmDriver + Clock + CameraSource,
+    F: FnMut(&Frame, Mode) -> FrameAction,
+{
+    let cfg = r.config.clone();
+    let k = cfg.joint_gain_per_s;
+    let base = cfg.base_q_rad.clone();
+    // Mode 1: joint-space proportional move to the base configuration.
+    let b = base.clone();
+    let tol = cfg.base_tolerance_rad;
+    r.run_mode(
+        Mode::Base,
+        &mut |q| q.iter().zip(&b).map(|(qi, bi)| k * (bi - qi)).collect(),
+        &mut |q| q.iter().zip(&base).all(|(qi, bi)| (qi - bi).abs() < tol),
+    )?;
+    // Mode 2: sweep joint 1 to +half, then to −half, then back to the base value, holding the
+    // other joints at base.
+    let centre = cfg.base_q_rad[0];
+    for target in [
+        centre + cfg.search_half_angle_rad,
+        centre - cfg.search_half_angle_rad,
+        centre,
+    ] {
+        let b = cfg.base_q_rad.clone();
+        let speed = cfg.search_speed_rad_s;
+        // Leg ends when q1 reaches the target; the velocity ramps down over the last 0.05 rad so
+        // the servo does not overshoot.
+        r.run_mode(
+            Mode::Search,
+            &mut |q| {
+                let mut cmd: Vec<f64> = q.iter().zip(&b).map(|(qi, bi)| k * (bi - qi)).collect();
+                let err = target - q[0];
+                cmd[0] = err.signum() * speed.min(err.abs() / 0.05 * speed);
+                cmd
+            },
+            &mut |q| (q[0] - target).abs() < 0.005,
+        )?;
+    }
+    // Merge the three Search legs into one span.
+    let n = r.log.modes.len();
+    if n >= 3 {
+        let end = r.log.modes[n - 1].end_s;
+        r.log.modes.truncate(n - 2);
+        if let Some(last) = r.log.modes.last_mut() {
+            last.end_s = end;
+        }
+    }
+    Ok(())
+}
