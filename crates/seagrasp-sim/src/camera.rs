@@ -92,7 +92,7 @@ pub struct CameraConfig {
 }
 
 fn default_exposure() -> f64 {
-    2.2
+    0.4
 }
 fn default_read_noise() -> f64 {
     0.006

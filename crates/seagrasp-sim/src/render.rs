@@ -90,14 +90,181 @@ impl AttenuationLut {
     /// Direct transmittance and backscatter fraction at range `r` (metres, ≥ 0).
     #[inline]
     fn at(&self, r: f32) -> [f32; 6] {
-        // `as i32` is one instruction; `as usize` from f32 is a saturating sequence.
-        let i = (r * (1.0 / LUT_STEP_M) + 0.5).min(i32::MAX as f32) as i32 as usize;
+        // `r` is a range (≥ 0). `as i32` is one instruction; `as usize` from f32 is a saturating
+        // sequence.
+        let i = (r * (1.0 / LUT_STEP_M) + 0.5) as i32 as usize;
         match self.table.get(i) {
-            Some(v) => *v,
-            None => {
+            Some(v) if r < LUT_MAX_M => *v,
+            _ => {
                 let d = self.beta_d.map(|b| (-b * r).exp());
                 let k = self.beta_b.map(|b| 1.0 - (-b * r).exp());
                 [d[0], d[1], d[2], k[0], k[1], k[2]]
+            }
+        }
+    }
+}
+
+/// Pixels shaded per chunk: small enough to stay in L1, long enough to vectorise.
+const CHUNK: usize = 64;
+
+/// Per-frame constants of the shading pass (optical frame unless noted).
+struct ShadeContext {
+    /// Rows of `world_from_optical`'s rotation.
+    r: [[f32; 3]; 3],
+    /// `world_from_optical`'s translation.
+    t: [f32; 3],
+    /// World up.
+    up: [f32; 3],
+    /// Lamp position.
+    lamp: [f32; 3],
+    lamp_i: f32,
+    beam_m: f32,
+    beam_int: Option<i32>,
+    /// World z of the water surface.
+    surface_z: f32,
+}
+
+/// Geometry of one chunk of pixels, structure-of-arrays so the loops vectorise.
+struct ChunkGeometry {
+    valid: [bool; CHUNK],
+    range: [f32; CHUNK],
+    lamp_path: [f32; CHUNK],
+    above: [f32; CHUNK],
+    wx: [f32; CHUNK],
+    wy: [f32; CHUNK],
+    lit: [f32; CHUNK],
+    e_lamp: [f32; CHUNK],
+    hemi: [f32; CHUNK],
+    nh: [f32; CHUNK],
+    // Gathered inputs.
+    z: [f32; CHUNK],
+    n: [[f32; CHUNK]; 3],
+    rx: [f32; CHUNK],
+    ry: [f32; CHUNK],
+    rl: [f32; CHUNK],
+}
+
+impl Default for ChunkGeometry {
+    fn default() -> Self {
+        Self {
+            valid: [false; CHUNK],
+            range: [0.0; CHUNK],
+            lamp_path: [0.0; CHUNK],
+            above: [0.0; CHUNK],
+            wx: [0.0; CHUNK],
+            wy: [0.0; CHUNK],
+            lit: [0.0; CHUNK],
+            e_lamp: [0.0; CHUNK],
+            hemi: [0.0; CHUNK],
+            nh: [0.0; CHUNK],
+            z: [0.0; CHUNK],
+            n: [[0.0; CHUNK]; 3],
+            rx: [0.0; CHUNK],
+            ry: [0.0; CHUNK],
+            rl: [1.0; CHUNK],
+        }
+    }
+}
+
+impl ChunkGeometry {
+    fn compute(&mut self, rays: &[PixelRay], depth: &[f32], normal: &[[f32; 3]], c: &ShadeContext) {
+        // Gather (scalar); a short last chunk is padded with invalid pixels so the arithmetic
+        // below always runs over the whole fixed-size chunk (constant trip count: it vectorises).
+        for k in 0..CHUNK {
+            let ray = rays.get(k).copied().unwrap_or(PixelRay {
+                x: 0.0,
+                y: 0.0,
+                len: 1.0,
+                canvas_idx: u32::MAX,
+            });
+            self.rx[k] = ray.x;
+            self.ry[k] = ray.y;
+            self.rl[k] = ray.len;
+            let idx = ray.canvas_idx as usize;
+            match (depth.get(idx), normal.get(idx)) {
+                (Some(&z), Some(n)) if z.is_finite() => {
+                    self.valid[k] = true;
+                    self.z[k] = z;
+                    self.n[0][k] = n[0];
+                    self.n[1][k] = n[1];
+                    self.n[2][k] = n[2];
+                }
+                _ => {
+                    self.valid[k] = false;
+                    self.z[k] = 1.0;
+                    self.n[0][k] = 0.0;
+                    self.n[1][k] = 0.0;
+                    self.n[2][k] = -1.0;
+                }
+            }
+        }
+        // Branch-free arithmetic over the chunk.
+        let beam2 = match c.beam_int {
+            Some(2) => 2,
+            Some(1) => 1,
+            _ => 0,
+        };
+        for k in 0..CHUNK {
+            let z = self.z[k];
+            let p = [self.rx[k] * z, self.ry[k] * z, z];
+            let range = z * self.rl[k];
+            let (mut nx, mut ny, mut nz) = (self.n[0][k], self.n[1][k], self.n[2][k]);
+            let inv_n = 1.0 / (nx * nx + ny * ny + nz * nz).max(1e-30).sqrt();
+            // Face the camera.
+            let sign = if nx * p[0] + ny * p[1] + nz * p[2] > 0.0 {
+                -inv_n
+            } else {
+                inv_n
+            };
+            nx *= sign;
+            ny *= sign;
+            nz *= sign;
+            let l = [c.lamp[0] - p[0], c.lamp[1] - p[1], c.lamp[2] - p[2]];
+            let dl2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
+            let inv_dl = 1.0 / dl2.max(1e-12).sqrt();
+            let cos_i = ((nx * l[0] + ny * l[1] + nz * l[2]) * inv_dl).max(0.0);
+            let cos_b = (-l[2] * inv_dl).max(0.0);
+            let beam = if beam2 == 2 {
+                cos_b * cos_b
+            } else if beam2 == 1 {
+                cos_b
+            } else {
+                1.0 // cos^0, and general exponents applied below
+            };
+            let e_lamp = c.lamp_i * beam * inv_dl * inv_dl;
+            self.e_lamp[k] = e_lamp;
+            self.lit[k] = cos_i * e_lamp;
+            self.range[k] = range;
+            self.lamp_path[k] = dl2 * inv_dl + range;
+            self.hemi[k] = 0.5 + 0.5 * (nx * c.up[0] + ny * c.up[1] + nz * c.up[2]);
+            let wz = c.r[2][0] * p[0] + c.r[2][1] * p[1] + c.r[2][2] * p[2] + c.t[2];
+            self.above[k] = (c.surface_z - wz).max(0.0);
+            self.wx[k] = c.r[0][0] * p[0] + c.r[0][1] * p[1] + c.r[0][2] * p[2] + c.t[0];
+            self.wy[k] = c.r[1][0] * p[0] + c.r[1][1] * p[1] + c.r[1][2] * p[2] + c.t[1];
+            // Blinn–Phong half vector between the lamp and the view direction.
+            let inv_r = 1.0 / range.max(1e-12);
+            let h = [
+                l[0] * inv_dl - p[0] * inv_r,
+                l[1] * inv_dl - p[1] * inv_r,
+                l[2] * inv_dl - p[2] * inv_r,
+            ];
+            let inv_h = 1.0 / (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).max(1e-30).sqrt();
+            self.nh[k] = ((nx * h[0] + ny * h[1] + nz * h[2]) * inv_h).max(0.0);
+        }
+        let len = rays.len().min(CHUNK);
+        // Beam profiles other than cos^0..2 (rare: configured lamps).
+        if !matches!(c.beam_int, Some(0..=2)) {
+            for k in 0..len {
+                let z = self.z[k];
+                let l = [
+                    c.lamp[0] - self.rx[k] * z,
+                    c.lamp[1] - self.ry[k] * z,
+                    c.lamp[2] - z,
+                ];
+                let dl = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).max(1e-12).sqrt();
+                let beam = (-l[2] / dl).max(0.0).powf(c.beam_m);
+                self.e_lamp[k] *= beam;
+                self.lit[k] *= beam;
             }
         }
     }
@@ -584,85 +751,72 @@ impl Renderer {
         let ambient = to_f32(scene.ambient);
         let surface_z = scene.pool.depth_m as f32;
         let veil_exposed = veil.map(|b| b * exposure);
-        for (out_px, ray) in self.output.data.iter_mut().zip(&self.rays) {
-            let idx = ray.canvas_idx as usize;
-            let z = match self.depth.get(idx) {
-                Some(z) if z.is_finite() => *z,
-                _ => {
+        let ctx = ShadeContext {
+            r: [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ],
+            t: [t[0], t[1], t[2]],
+            up,
+            lamp: [lamp[0], lamp[1], lamp[2]],
+            lamp_i,
+            beam_m,
+            beam_int,
+            surface_z,
+        };
+        let mut geo = ChunkGeometry::default();
+        let n = self.output.data.len();
+        let mut start = 0;
+        while start < n {
+            let len = CHUNK.min(n - start);
+            let rays = &self.rays[start..start + len];
+            // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
+            geo.compute(rays, &self.depth, &self.normal, &ctx);
+            // Pass 2 (scalar): materials, look-ups, colour.
+            let outs = &mut self.output.data[start..start + len];
+            for (k, (out_px, ray)) in outs.iter_mut().zip(rays).enumerate() {
+                if !geo.valid[k] {
                     *out_px = veil_exposed;
                     continue;
                 }
-            };
-            let p = [ray.x * z, ray.y * z, z];
-            let range = z * ray.len;
-            let mut n = self.normal[idx];
-            let nl2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
-            if nl2 > 0.0 {
-                let inv = 1.0 / nl2.sqrt();
-                n = n.map(|x| x * inv);
-            }
-            if n[0] * p[0] + n[1] * p[1] + n[2] * p[2] > 0.0 {
-                n = n.map(|x| -x);
-            }
-            let m = &mats[self.material[idx] as usize];
-            let (albedo, ks, shin, emissive) = (m.albedo, m.specular, m.shininess, m.emissive);
-            let world_z = r[(2, 0)] * p[0] + r[(2, 1)] * p[1] + r[(2, 2)] * p[2] + t[2];
-            let albedo = match m.checker {
-                Some((a2, inv_tile)) => {
-                    let wx = r[(0, 0)] * p[0] + r[(0, 1)] * p[1] + r[(0, 2)] * p[2] + t[0];
-                    let wy = r[(1, 0)] * p[0] + r[(1, 1)] * p[1] + r[(1, 2)] * p[2] + t[1];
-                    if (fast_floor(wx * inv_tile) + fast_floor(wy * inv_tile)) & 1 == 0 {
-                        albedo
-                    } else {
-                        a2
+                let idx = ray.canvas_idx as usize;
+                let m = &mats[self.material[idx] as usize];
+                let albedo = match m.checker {
+                    Some((a2, inv_tile)) => {
+                        let parity =
+                            fast_floor(geo.wx[k] * inv_tile) + fast_floor(geo.wy[k] * inv_tile);
+                        if parity & 1 == 0 {
+                            m.albedo
+                        } else {
+                            a2
+                        }
                     }
+                    None => m.albedo,
+                };
+                let spec = if m.specular > 0.0 && geo.lit[k] > 0.0 {
+                    m.specular * geo.nh[k].powf(m.shininess) * (m.shininess + 8.0)
+                        / (8.0 * std::f32::consts::PI)
+                } else {
+                    0.0
+                };
+                // Three look-ups: the line of sight (direct + backscatter), the lamp's round trip
+                // lamp → surface → camera, and the downwelling path from the surface.
+                let los = lut.at(geo.range[k]);
+                let lamp_path = lut.at(geo.lamp_path[k]);
+                let amb_t = lut.at(geo.above[k]);
+                let lit = geo.lit[k];
+                let spec_e = spec * geo.e_lamp[k];
+                let hemi = geo.hemi[k];
+                let mut out = [0.0f32; 3];
+                for ch in 0..3 {
+                    let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + m.emissive[ch];
+                    let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
+                    out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
                 }
-                None => albedo,
-            };
-            // Lamp.
-            let l = [lamp[0] - p[0], lamp[1] - p[1], lamp[2] - p[2]];
-            let dl2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
-            let inv_dl = 1.0 / dl2.sqrt();
-            let ld = l.map(|x| x * inv_dl);
-            let cos_i = (n[0] * ld[0] + n[1] * ld[1] + n[2] * ld[2]).max(0.0);
-            let cos_b = (-ld[2]).max(0.0);
-            let beam = match beam_int {
-                Some(2) => cos_b * cos_b,
-                Some(k) => {
-                    let mut b = 1.0;
-                    for _ in 0..k {
-                        b *= cos_b;
-                    }
-                    b
-                }
-                None => cos_b.powf(beam_m),
-            };
-            let dl = dl2 * inv_dl;
-            let e_lamp = lamp_i * beam * inv_dl * inv_dl;
-            let spec = if ks > 0.0 && cos_i > 0.0 {
-                let vd = p.map(|x| -x / range);
-                let h = [ld[0] + vd[0], ld[1] + vd[1], ld[2] + vd[2]];
-                let hl = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-                let nh = ((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hl).max(0.0);
-                ks * nh.powf(shin) * (shin + 8.0) / (8.0 * std::f32::consts::PI)
-            } else {
-                0.0
-            };
-            let hemi = 0.5 + 0.5 * (n[0] * up[0] + n[1] * up[1] + n[2] * up[2]);
-            // Three look-ups: the line of sight (direct + backscatter), the lamp's round trip
-            // lamp → surface → camera, and the downwelling path from the surface.
-            let los = lut.at(range);
-            let lamp_path = lut.at(dl + range);
-            let amb_t = lut.at((surface_z - world_z).max(0.0));
-            let lit = cos_i * e_lamp;
-            let spec_e = spec * e_lamp;
-            let mut out = [0.0f32; 3];
-            for ch in 0..3 {
-                let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + emissive[ch];
-                let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
-                out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
+                *out_px = out;
             }
-            *out_px = out;
+            start += len;
         }
     }
 
@@ -706,33 +860,43 @@ impl Renderer {
     fn encode(&self, seed: u64) -> RgbImage {
         // Xoshiro256++ (rand's SmallRng): noise needs speed, not cryptographic quality.
         let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
-        let read = self.config.read_noise as f32;
+        let read2 = (self.config.read_noise * self.config.read_noise) as f32;
         let shot = self.config.shot_noise as f32;
-        let noisy = read > 0.0 || shot > 0.0;
+        let noisy = read2 > 0.0 || shot > 0.0;
         let normals = gaussian_table();
-        // σ(s) = √(read² + shot·s) tabulated over the 4096 quantisation levels.
-        let sigma: Vec<f32> = (0..4096)
-            .map(|i| (read * read + shot * i as f32 / 4095.0).sqrt())
-            .collect();
         let mut img = RgbImage::new(self.output.width, self.output.height);
-        let mut bits = 0u64;
-        for (px, lin) in img.pixels_mut().zip(&self.output.data) {
-            let mut out = [0u8; 3];
-            for ch in 0..3 {
-                let mut i = (lin[ch].clamp(0.0, 1.0) * 4095.0 + 0.5) as i32 as usize;
-                if noisy {
-                    // One 64-bit draw gives four 16-bit indices into a table of standard normal
-                    // quantiles; channel ch uses the ch-th.
-                    if ch == 0 {
-                        bits = rng.next_u64();
+        let src = self.output.data.as_flattened();
+        let dst: &mut [u8] = &mut img;
+        const N: usize = 64;
+        let mut g = [0.0f32; N];
+        let mut q = [0i32; N];
+        for (src, dst) in src.chunks(N).zip(dst.chunks_mut(N)) {
+            if noisy {
+                // One 64-bit draw gives four 16-bit indices into a table of standard normal
+                // quantiles.
+                for quad in g.chunks_mut(4) {
+                    let bits = rng.next_u64();
+                    for (j, gj) in quad.iter_mut().enumerate() {
+                        *gj = normals[((bits >> (16 * j)) & 0xffff) as usize];
                     }
-                    let g = normals[((bits >> (16 * ch)) & 0xffff) as usize];
-                    let s = lin[ch] + sigma[i.min(4095)] * g;
-                    i = (s.clamp(0.0, 1.0) * 4095.0 + 0.5) as i32 as usize;
                 }
-                out[ch] = self.srgb[i.min(4095)];
             }
-            *px = image::Rgb(out);
+            // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
+            // (vectorisable: fixed trip count, no branches).
+            let mut buf = [0.0f32; N];
+            buf[..src.len()].copy_from_slice(src);
+            for k in 0..N {
+                let v = buf[k];
+                let noise = if noisy {
+                    (read2 + shot * v.max(0.0)).sqrt() * g[k]
+                } else {
+                    0.0
+                };
+                q[k] = ((v + noise).clamp(0.0, 1.0) * 4095.0 + 0.5) as i32;
+            }
+            for (d, &qk) in dst.iter_mut().zip(&q) {
+                *d = self.srgb[(qk as usize).min(4095)];
+            }
         }
         img
     }

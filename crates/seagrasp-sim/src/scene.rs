@@ -208,7 +208,7 @@ impl Scene {
             name: name.to_string(),
             pool: Pool::default(),
             water: WaterOptics::pool(),
-            ambient: [0.05, 0.06, 0.065],
+            ambient: [0.35, 0.42, 0.45],
             objects: Vec::new(),
             // The steel plate is 1 cm thick.
             arm_base: Isometry3::translation(0.0, 0.0, 0.01),
@@ -304,25 +304,18 @@ impl Scene {
         yaw_rad: f64,
         marker: bool,
     ) -> Result<(), SimError> {
+        // On the tail fin, raised on a short stem like a Qualisys marker.
+        let marker_at = Vector3::new(-0.42 * length_m, 0.0, 0.0095 + 0.02 * length_m);
         let mesh = TriMesh::fish(length_m)?;
-        let markers = if marker {
-            // On the tail fin, raised on a short stem like a Qualisys marker.
-            vec![Marker {
-                offset_m: Vector3::new(-0.42 * length_m, 0.0, 0.0095 + 0.02 * length_m),
-                radius_m: 0.0095,
-            }]
-        } else {
-            Vec::new()
-        };
-        self.objects.push(SceneObject {
-            name: name.into(),
-            class: ObjectClass::Fish,
-            mesh: Arc::new(mesh),
-            material: Material::fish_blue(),
-            pose: Isometry3::new(Vector3::new(x_m, y_m, 0.0), Vector3::z() * yaw_rad),
-            markers,
-            length_m: Some(length_m),
-        });
+        self.add_procedural(
+            name,
+            ObjectClass::Fish,
+            mesh,
+            Material::fish_blue(),
+            length_m,
+            [x_m, y_m, yaw_rad],
+            marker.then_some(marker_at),
+        );
         Ok(())
     }
 
@@ -339,25 +332,47 @@ impl Scene {
         yaw_rad: f64,
         marker: bool,
     ) -> Result<(), SimError> {
+        let marker_at = Vector3::new(-0.62 * length_m, 0.0, 0.0095);
         let mesh = TriMesh::fish_skeleton(length_m)?;
-        let markers = if marker {
-            vec![Marker {
-                offset_m: Vector3::new(-0.62 * length_m, 0.0, 0.0095),
-                radius_m: 0.0095,
-            }]
-        } else {
-            Vec::new()
-        };
+        self.add_procedural(
+            name,
+            ObjectClass::FishSkeleton,
+            mesh,
+            Material::bone(),
+            length_m,
+            [x_m, y_m, yaw_rad],
+            marker.then_some(marker_at),
+        );
+        Ok(())
+    }
+
+    /// Places a procedural object on the floor at `[x, y, yaw]` with an optional 9.5 mm marker.
+    #[allow(clippy::too_many_arguments)]
+    fn add_procedural(
+        &mut self,
+        name: &str,
+        class: ObjectClass,
+        mesh: TriMesh,
+        material: Material,
+        length_m: f64,
+        [x_m, y_m, yaw_rad]: [f64; 3],
+        marker_at: Option<Vector3<f64>>,
+    ) {
         self.objects.push(SceneObject {
             name: name.into(),
-            class: ObjectClass::FishSkeleton,
+            class,
             mesh: Arc::new(mesh),
-            material: Material::bone(),
+            material,
             pose: Isometry3::new(Vector3::new(x_m, y_m, 0.0), Vector3::z() * yaw_rad),
-            markers,
+            markers: marker_at
+                .map(|offset_m| Marker {
+                    offset_m,
+                    radius_m: 0.0095,
+                })
+                .into_iter()
+                .collect(),
             length_m: Some(length_m),
         });
-        Ok(())
     }
 
     /// Loads a scene from a TOML file; relative mesh paths are relative to the file.
@@ -740,5 +755,20 @@ size_m = [0.1, 0.2, 0.05]
             assert!(e.contains(field), "expected field {field} in: {e}");
             assert!(e.contains(value), "expected value {value} in: {e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod example_file {
+    use super::*;
+
+    #[test]
+    fn shipped_example_scene_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
+        let s = Scene::from_toml_file(&path).unwrap();
+        assert_eq!(s.objects.len(), 3);
+        assert_eq!(s.objects[0].class, ObjectClass::Fish);
+        assert_eq!(s.objects[1].markers.len(), 0);
+        assert!((s.camera.model.intrinsics.fx_px - 508.0).abs() < 1e-12);
     }
 }

@@ -1,6 +1,6 @@
 //! `seagrasp arm …`
 
-use crate::{load_arm, parse_list};
+use crate::{load_arm, parse_list, NumList};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -23,7 +23,7 @@ pub struct FrameArgs {
     arm: String,
     /// Joint angles q1,q2,…, radians.
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    q: Vec<f64>,
+    q: NumList,
     /// Gripper opening angle, radians (moves frame 10).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     gripper: f64,
@@ -65,7 +65,7 @@ fn fk(a: &FrameArgs) -> Result<()> {
     let model = load_arm(&a.arm)?;
     let frame = model.frame_index(&a.frame)?;
     let pose = model
-        .fk(&a.q, a.gripper, frame)
+        .fk(&a.q.0, a.gripper, frame)
         .with_context(|| format!("forward kinematics of frame {frame}"))?;
     let p = pose.translation.vector;
     let r = pose.rotation.to_rotation_matrix();
@@ -78,7 +78,7 @@ fn fk(a: &FrameArgs) -> Result<()> {
                 "arm": model.name,
                 "frame": frame,
                 "frame_name": frame_name(&model, frame),
-                "q_rad": a.q,
+                "q_rad": a.q.0,
                 "gripper_rad": a.gripper,
                 "position": [p.x, p.y, p.z],
                 "rotation": rows,
@@ -91,7 +91,7 @@ fn fk(a: &FrameArgs) -> Result<()> {
             frame_name(&model, frame)
                 .map(|n| format!(" ({n})"))
                 .unwrap_or_default(),
-            a.q,
+            a.q.0,
             a.gripper
         );
         println!(
@@ -110,7 +110,7 @@ fn jacobian(a: &FrameArgs) -> Result<()> {
     let model = load_arm(&a.arm)?;
     let frame = model.frame_index(&a.frame)?;
     let j = model
-        .jacobian(&a.q, a.gripper, frame)
+        .jacobian(&a.q.0, a.gripper, frame)
         .with_context(|| format!("Jacobian of frame {frame}"))?;
     let rows: Vec<Vec<f64>> = (0..6)
         .map(|i| (0..j.ncols()).map(|c| j[(i, c)]).collect())
@@ -122,7 +122,7 @@ fn jacobian(a: &FrameArgs) -> Result<()> {
                 "arm": model.name,
                 "frame": frame,
                 "frame_name": frame_name(&model, frame),
-                "q_rad": a.q,
+                "q_rad": a.q.0,
                 "gripper_rad": a.gripper,
                 "rows": ["vx", "vy", "vz", "wx", "wy", "wz"],
                 "jacobian": rows,

@@ -46,8 +46,12 @@ fn main() {
     }
 }
 
-/// Parses a comma-separated list of numbers (`0.1,-0.2,0.3`).
-pub fn parse_list(s: &str) -> Result<Vec<f64>, String> {
+/// A comma-separated list of numbers on the command line (`0.1,-0.2,0.3`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumList(pub Vec<f64>);
+
+/// Parses a comma-separated list of finite numbers.
+pub fn parse_list(s: &str) -> Result<NumList, String> {
     s.split(',')
         .map(|t| {
             let t = t.trim();
@@ -61,7 +65,8 @@ pub fn parse_list(s: &str) -> Result<Vec<f64>, String> {
                     }
                 })
         })
-        .collect()
+        .collect::<Result<Vec<f64>, String>>()
+        .map(NumList)
 }
 
 /// Loads an arm: a preset name (`seaarm2`) or a TOML file.

@@ -1,6 +1,6 @@
 //! `seagrasp sim …`
 
-use crate::{load_arm, parse_list};
+use crate::{load_arm, parse_list, NumList};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use seagrasp_sim::scene::BUILTIN_SCENES;
@@ -31,7 +31,7 @@ pub struct RenderArgs {
     arm: String,
     /// Joint angles q1,q2,…, radians (default: the base position 0,1.35,-1.85,0).
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    q: Option<Vec<f64>>,
+    q: Option<NumList>,
     /// Gripper opening, radians.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     gripper: f64,
@@ -69,9 +69,10 @@ pub fn run(cmd: SimCommand) -> Result<()> {
 fn render(a: &RenderArgs) -> Result<()> {
     let scene = Scene::load(&a.scene)?;
     let model = Arc::new(load_arm(&a.arm)?);
-    let q =
-        a.q.clone()
-            .unwrap_or_else(|| seagrasp_mission::SearchConfig::default().base_q_rad);
+    let q: Vec<f64> = match &a.q {
+        Some(l) => l.0.clone(),
+        None => seagrasp_mission::SearchConfig::default().base_q_rad,
+    };
     if q.len() != model.dof() {
         anyhow::bail!(
             "--q has {} values but arm '{}' has {} joints",

@@ -1,0 +1,230 @@
+//! The `seagrasp` binary, run as a user would.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn seagrasp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_seagrasp"))
+        .args(args)
+        .output()
+        .expect("run seagrasp")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = seagrasp(args);
+    assert!(
+        out.status.success(),
+        "seagrasp {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
+}
+
+fn fails_cleanly(args: &[&str], must_contain: &[&str]) {
+    let out = seagrasp(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "seagrasp {args:?} should fail");
+    assert!(
+        !stderr.contains("panicked"),
+        "seagrasp {args:?} panicked: {stderr}"
+    );
+    for s in must_contain {
+        assert!(
+            stderr.contains(s),
+            "seagrasp {args:?}: expected '{s}' in: {stderr}"
+        );
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("seagrasp-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    let a = v.as_array().unwrap();
+    [
+        a[0].as_f64().unwrap(),
+        a[1].as_f64().unwrap(),
+        a[2].as_f64().unwrap(),
+    ]
+}
+
+#[test]
+fn fk_json_matches_table_ii_by_hand() {
+    // At q = 0 the arm is stretched along base x: frame 8 sits at x = 50.1 + 112 + 80 + 50.1·0
+    // … = 0.395 m (see seagrasp-arm's FK tests for the row-by-row derivation), y = −0.025,
+    // z = 0.1454 + 0.08 = 0.2254; its x axis is base x, y = −y, z = −z.
+    let v = json(&["arm", "fk", "--q", "0,0,0,0", "--frame", "camera", "--json"]);
+    assert_eq!(v["frame"], 8);
+    let p = vec3(&v["position"]);
+    for (a, b) in p.iter().zip([0.395, -0.025, 0.2254]) {
+        assert!((a - b).abs() < 1e-12, "{p:?}");
+    }
+    let r = v["rotation"].as_array().unwrap();
+    let expected = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+    for (row, e) in r.iter().zip(expected) {
+        for (a, b) in vec3(row).iter().zip(e) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+    // Frame numbers work too; the gripper option moves frame 10 on its 40 mm circle.
+    let g0 = vec3(&json(&["arm", "fk", "--q", "0,0,0,0", "--frame", "10", "--json"])["position"]);
+    let g1 = vec3(
+        &json(&[
+            "arm",
+            "fk",
+            "--q",
+            "0,0,0,0",
+            "--frame",
+            "10",
+            "--gripper",
+            "0.6",
+            "--json",
+        ])["position"],
+    );
+    let d = ((g0[0] - g1[0]).powi(2) + (g0[1] - g1[1]).powi(2) + (g0[2] - g1[2]).powi(2)).sqrt();
+    // Chord of a 40 mm circle for a 0.3 rad turn: 2 · 0.04 · sin(0.15).
+    assert!((d - 2.0 * 0.04 * 0.15f64.sin()).abs() < 1e-9, "{d}");
+}
+
+#[test]
+fn jacobian_json_matches_finite_differences_of_fk_json() {
+    let q = [0.2, 0.5, -0.9, 0.3];
+    let qs = |q: &[f64]| {
+        q.iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let v = json(&[
+        "arm",
+        "jacobian",
+        "--q",
+        &qs(&q),
+        "--frame",
+        "gripper",
+        "--json",
+    ]);
+    let j = v["jacobian"].as_array().unwrap();
+    assert_eq!(j.len(), 6);
+    assert_eq!(j[0].as_array().unwrap().len(), 4);
+    let h = 1e-6;
+    for col in 0..4 {
+        let (mut qp, mut qm) = (q, q);
+        qp[col] += h;
+        qm[col] -= h;
+        let pp = vec3(
+            &json(&["arm", "fk", "--q", &qs(&qp), "--frame", "gripper", "--json"])["position"],
+        );
+        let pm = vec3(
+            &json(&["arm", "fk", "--q", &qs(&qm), "--frame", "gripper", "--json"])["position"],
+        );
+        for row in 0..3 {
+            let fd = (pp[row] - pm[row]) / (2.0 * h);
+            let jv = j[row][col].as_f64().unwrap();
+            assert!(
+                (fd - jv).abs() < 1e-6,
+                "J[{row}][{col}] = {jv}, finite difference {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_arguments_give_clear_errors_not_panics() {
+    fails_cleanly(&["arm", "fk", "--q", "0,0", "--frame", "camera"], &["4"]);
+    fails_cleanly(&["arm", "fk", "--q", "0,abc,0,0"], &["abc"]);
+    fails_cleanly(
+        &["arm", "fk", "--q", "0,0,0,0", "--frame", "elbow"],
+        &["elbow"],
+    );
+    fails_cleanly(&["arm", "fk", "--q", "0,0,0,0", "--frame", "42"], &["42"]);
+    fails_cleanly(
+        &["arm", "fk", "--arm", "no-such-arm.toml", "--q", "0,0,0,0"],
+        &["no-such-arm.toml"],
+    );
+    fails_cleanly(
+        &["sim", "render", "--scene", "atlantis"],
+        &["atlantis", "pool-fish"],
+    );
+    fails_cleanly(&["sim", "render", "--q", "0,9,0,0"], &["limits"]);
+    let dir = tmp("badscene");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[camera.model.intrinsics]\nwidth_px = -640\nheight_px = 480\nfx_px = 500.0\nfy_px = 500.0\ncx_px = 320.0\ncy_px = 240.0\n",
+    )
+    .unwrap();
+    let bad_s = bad.display().to_string();
+    fails_cleanly(
+        &["sim", "render", "--scene", &bad_s],
+        &["bad.toml", "camera.model.intrinsics.width_px", "-640"],
+    );
+    std::fs::write(&bad, "[[objects]]\nkind = \"fish\"\nlength_m = -0.2\n").unwrap();
+    fails_cleanly(
+        &["sim", "render", "--scene", &bad_s],
+        &["bad.toml", "objects[0].length_m", "-0.2"],
+    );
+    let arm = dir.join("arm.toml");
+    std::fs::write(&arm, "name = \"x\"\n[[joints]]\nname = \"q1\"\nlower_rad = 1.0\nupper_rad = \"two\"\nmax_velocity_rad_s = 1.0\n").unwrap();
+    fails_cleanly(
+        &["arm", "fk", "--arm", &arm.display().to_string(), "--q", "0"],
+        &["arm.toml", "upper_rad", "two"],
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn scenes_and_render() {
+    let v = json(&["sim", "scenes", "--json"]);
+    let names: Vec<&str> = v["scenes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert!(names.contains(&"pool-fish") && names.contains(&"pool-skeleton"));
+    let dir = tmp("render");
+    let out = dir.join("f.png");
+    let v = json(&[
+        "sim",
+        "render",
+        "--scene",
+        "pool-fish",
+        "--out",
+        &out.display().to_string(),
+        "--json",
+    ]);
+    assert_eq!(v["width_px"], 640);
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (640, 480));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn demo_writes_frames_telemetry_plot_and_report() {
+    let dir = tmp("demo");
+    let v = json(&["demo", "--out", &dir.display().to_string(), "--json"]);
+    assert_eq!(v["ok"], true);
+    let modes: Vec<&str> = v["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["mode"].as_str().unwrap())
+        .collect();
+    assert_eq!(modes, ["base", "search"]);
+    assert!(v["sim_time_s"].as_f64().unwrap() > 10.0);
+    assert!(v["frames_written"].as_u64().unwrap() >= 10);
+    for f in ["telemetry.csv", "joint_velocities.png", "report.json"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let frames = std::fs::read_dir(dir.join("frames")).unwrap().count() as u64;
+    assert_eq!(frames, v["frames_written"].as_u64().unwrap());
+    let csv = std::fs::read_to_string(dir.join("telemetry.csv")).unwrap();
+    assert!(csv.starts_with("t_s,mode,q1_rad"));
+    assert!(csv.lines().count() > 500);
+    std::fs::remove_dir_all(&dir).ok();
+}
