@@ -43,6 +43,9 @@ pub struct ShowArgs {
     /// Print the arm as TOML (the format `--arm FILE` reads).
     #[arg(long)]
     toml: bool,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(cmd: ArmCommand) -> Result<()> {
@@ -145,6 +148,35 @@ fn show(a: &ShowArgs) -> Result<()> {
     let model = load_arm(&a.arm)?;
     if a.toml {
         print!("{}", model.to_toml_string()?);
+        return Ok(());
+    }
+    if a.json {
+        let rows: Vec<_> = model
+            .rows
+            .iter()
+            .map(|r| {
+                let variable = match r.variable {
+                    seagrasp_arm::DhVariable::Fixed => json!(null),
+                    seagrasp_arm::DhVariable::Joint { index, scale } => {
+                        json!({"joint": index, "scale": scale})
+                    }
+                    seagrasp_arm::DhVariable::Gripper { scale } => json!({"gripper": true, "scale": scale}),
+                };
+                json!({"d_m": r.d_m, "theta_offset_rad": r.theta_offset_rad, "a_m": r.a_m,
+                       "alpha_rad": r.alpha_rad, "variable": variable})
+            })
+            .collect();
+        let joints: Vec<_> = model
+            .joints
+            .iter()
+            .map(|j| json!({"name": j.name, "lower_rad": j.lower_rad, "upper_rad": j.upper_rad,
+                            "max_velocity_rad_s": j.max_velocity_rad_s}))
+            .collect();
+        println!(
+            "{}",
+            json!({"name": model.name, "dof": model.dof(), "rows": rows, "joints": joints,
+                   "frames": model.named_frames})
+        );
         return Ok(());
     }
     println!("{} ({} joints)", model.name, model.dof());

@@ -1,0 +1,1 @@
+//! seagrasp-ranging (in progress)

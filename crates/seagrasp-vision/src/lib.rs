@@ -1,0 +1,1 @@
+//! seagrasp-vision (in progress)
