@@ -25,6 +25,7 @@ use crate::SimError;
 use image::RgbImage;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{RngCore, SeedableRng};
+use rayon::prelude::*;
 use seagrasp_geometry::Pose;
 
 /// Near clipping distance, metres.
@@ -287,6 +288,86 @@ struct Vert {
     n: [f32; 3],
 }
 
+/// One band of canvas rows: depth, normal and material slices.
+type CanvasBand<'a> = ((&'a mut [f32], &'a mut [[f32; 3]]), &'a mut [u16]);
+
+/// A triangle set up for rasterisation: per-vertex 1/z, the three edge functions (each equal
+/// to one barycentric coordinate), per-vertex normals, material id and its pixel bounds.
+#[derive(Debug, Clone, Copy)]
+struct ScreenTri {
+    iz: [f32; 3],
+    e: [[f32; 3]; 3],
+    n: [[f32; 3]; 3],
+    id: u16,
+    /// `[min x, max x, min y, max y]` of covered pixel centres, clamped to the canvas.
+    bounds: [f32; 4],
+}
+
+impl ScreenTri {
+    /// Rasterises the rows `y0..y1` of this triangle into a band of the canvas whose first row
+    /// is `y0` (depth test, perspective-correct normal, material id).
+    fn raster(
+        &self,
+        w: usize,
+        y0: usize,
+        y1: usize,
+        depth: &mut [f32],
+        normal: &mut [[f32; 3]],
+        material: &mut [u16],
+    ) {
+        let [minx, maxx, miny, maxy] = self.bounds;
+        let ya = (miny as usize).max(y0);
+        let yb = (maxy as usize + 1).min(y1);
+        let [e0, e1, e2] = self.e;
+        let iz = self.iz;
+        let n = self.n;
+        for y in ya..yb {
+            let fy = y as f32;
+            // The span of this row where all three edge functions are ≥ 0, solved per edge
+            // (e(x) = A x + C ≥ 0), so large triangles cost nothing outside themselves.
+            let (mut lo, mut hi) = (minx, maxx);
+            for e in [e0, e1, e2] {
+                let cst = e[1] * fy + e[2];
+                if e[0] > 0.0 {
+                    lo = lo.max((-cst / e[0]).ceil());
+                } else if e[0] < 0.0 {
+                    hi = hi.min((-cst / e[0]).floor());
+                } else if cst < 0.0 {
+                    hi = lo - 1.0;
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
+            let mut b0 = e0[0] * lo + e0[1] * fy + e0[2];
+            let mut b1 = e1[0] * lo + e1[1] * fy + e1[2];
+            let mut b2 = e2[0] * lo + e2[1] * fy + e2[2];
+            let row = (y - y0) * w;
+            for x in x0..=x1 {
+                // Rounding at the span ends can leave a barycentric a hair below zero.
+                let w0 = b0.max(0.0) * iz[0];
+                let w1 = b1.max(0.0) * iz[1];
+                let w2 = b2.max(0.0) * iz[2];
+                let z = 1.0 / (w0 + w1 + w2);
+                let idx = row + x;
+                if z < depth[idx] {
+                    depth[idx] = z;
+                    normal[idx] = [
+                        w0 * n[0][0] + w1 * n[1][0] + w2 * n[2][0],
+                        w0 * n[0][1] + w1 * n[1][1] + w2 * n[2][1],
+                        w0 * n[0][2] + w1 * n[1][2] + w2 * n[2][2],
+                    ];
+                    material[idx] = self.id;
+                }
+                b0 += e0[0];
+                b1 += e1[0];
+                b2 += e2[0];
+            }
+        }
+    }
+}
+
 /// An output pixel's line of sight: undistorted normalised coordinates `(x, y)` (the ray is
 /// `(x, y, 1)` in the optical frame), `√(1 + x² + y²)`, and the nearest canvas pixel
 /// (`u32::MAX` outside the distortion model's valid field).
@@ -313,6 +394,11 @@ pub struct Renderer {
     lut: Option<AttenuationLut>,
     srgb: Vec<u8>,
     scratch: Vec<[f32; 3]>,
+    tris: Vec<ScreenTri>,
+    pts: Vec<[f32; 3]>,
+    nrm: Vec<[f32; 3]>,
+    unit_sphere: TriMesh,
+    parallel: bool,
 }
 
 fn to_f32(v: [f64; 3]) -> [f32; 3] {
@@ -423,12 +509,23 @@ impl Renderer {
             lut: None,
             srgb,
             scratch: Vec::new(),
+            tris: Vec::new(),
+            pts: Vec::new(),
+            nrm: Vec::new(),
+            unit_sphere: TriMesh::uv_sphere(1.0, 16, 8),
+            parallel: false,
         })
     }
 
     /// The camera configuration.
     pub fn config(&self) -> &CameraConfig {
         &self.config
+    }
+
+    /// Renders on all of rayon's threads (`true`) or on the calling thread only (`false`, the
+    /// default). The frames are bit-identical either way.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
     }
 
     /// Renders the noise-free linear radiance image seen from `world_from_optical`.
@@ -461,7 +558,7 @@ impl Renderer {
     }
 
     fn rasterize(&mut self, scene: &Scene, world_from_optical: &Pose) {
-        self.depth.fill(f32::INFINITY);
+        self.tris.clear();
         let optical_from_world = world_from_optical.inverse();
         let pool = &scene.pool;
         let (hl, hw) = (pool.length_m / 2.0, pool.width_m / 2.0);
@@ -469,68 +566,103 @@ impl Renderer {
         // Pool: floor (material 0), walls (1), surface (2).
         let floor = TriMesh::quad(pool.length_m, pool.width_m);
         let floor_pose = Isometry3::translation(cxp, 0.0, 0.0);
-        self.draw_mesh(&floor, &(optical_from_world * floor_pose), 0);
+        self.setup_mesh(&floor, &(optical_from_world * floor_pose), 0);
         let surface_pose = Isometry3::new(
             Vector3::new(cxp, 0.0, pool.depth_m),
             Vector3::x() * std::f64::consts::PI,
         );
-        self.draw_mesh(&floor, &(optical_from_world * surface_pose), 2);
-        let walls = [
-            (
-                pool.width_m,
-                Vector3::new(cxp + hl, 0.0, pool.depth_m / 2.0),
-                -std::f64::consts::FRAC_PI_2,
-            ),
-            (
-                pool.width_m,
-                Vector3::new(cxp - hl, 0.0, pool.depth_m / 2.0),
-                std::f64::consts::FRAC_PI_2,
-            ),
-        ];
-        for (len, centre, angle) in walls {
-            let wall = TriMesh::quad(pool.depth_m, len);
-            let pose = Isometry3::new(centre, Vector3::y() * angle);
-            self.draw_mesh(&wall, &(optical_from_world * pose), 1);
-        }
-        for (centre, angle) in [
-            (
-                Vector3::new(cxp, hw, pool.depth_m / 2.0),
-                std::f64::consts::FRAC_PI_2,
-            ),
-            (
-                Vector3::new(cxp, -hw, pool.depth_m / 2.0),
-                -std::f64::consts::FRAC_PI_2,
-            ),
+        self.setup_mesh(&floor, &(optical_from_world * surface_pose), 2);
+        let end_wall = TriMesh::quad(pool.depth_m, pool.width_m);
+        for (x, angle) in [
+            (cxp + hl, -std::f64::consts::FRAC_PI_2),
+            (cxp - hl, std::f64::consts::FRAC_PI_2),
         ] {
-            let wall = TriMesh::quad(pool.length_m, pool.depth_m);
-            let pose = Isometry3::new(centre, Vector3::x() * angle);
-            self.draw_mesh(&wall, &(optical_from_world * pose), 1);
+            let pose = Isometry3::new(
+                Vector3::new(x, 0.0, pool.depth_m / 2.0),
+                Vector3::y() * angle,
+            );
+            self.setup_mesh(&end_wall, &(optical_from_world * pose), 1);
         }
-        let marker_mesh = TriMesh::uv_sphere(1.0, 16, 8);
+        let side_wall = TriMesh::quad(pool.length_m, pool.depth_m);
+        for (y, angle) in [
+            (hw, std::f64::consts::FRAC_PI_2),
+            (-hw, -std::f64::consts::FRAC_PI_2),
+        ] {
+            let pose = Isometry3::new(
+                Vector3::new(cxp, y, pool.depth_m / 2.0),
+                Vector3::x() * angle,
+            );
+            self.setup_mesh(&side_wall, &(optical_from_world * pose), 1);
+        }
         for (i, obj) in scene.objects.iter().enumerate() {
             let id = (3 + i) as u16;
-            self.draw_mesh(&obj.mesh, &(optical_from_world * obj.pose), id);
+            self.setup_mesh(&obj.mesh, &(optical_from_world * obj.pose), id);
         }
         let marker_id = (3 + scene.objects.len()) as u16;
+        let unit_sphere = std::mem::take(&mut self.unit_sphere);
         for obj in &scene.objects {
             for m in &obj.markers {
                 let c = obj.pose * Point3::from(m.offset_m);
-                let pose = Isometry3::translation(c.x, c.y, c.z);
-                let mut mesh = marker_mesh.clone();
-                mesh.scale(m.radius_m);
-                self.draw_mesh(&mesh, &(optical_from_world * pose), marker_id);
+                // Unit sphere scaled by the radius: a similarity, so normals stay unit.
+                let mut pose = optical_from_world * Isometry3::translation(c.x, c.y, c.z);
+                let scale = m.radius_m;
+                pose.translation.vector /= scale;
+                self.setup_mesh_scaled(&unit_sphere, &pose, scale as f32, marker_id);
             }
+        }
+        self.unit_sphere = unit_sphere;
+        // Rasterise: bands of rows, each owning its slice of the canvas, every band walking the
+        // triangles that overlap it. Bands are independent, so they can run on several threads,
+        // and the result does not depend on how many do.
+        let w = self.canvas.w;
+        let band_rows = if self.parallel {
+            32
+        } else {
+            self.canvas.h.max(1)
+        };
+        let tris = &self.tris;
+        let bands = self
+            .depth
+            .chunks_mut(band_rows * w)
+            .zip(self.normal.chunks_mut(band_rows * w))
+            .zip(self.material.chunks_mut(band_rows * w))
+            .enumerate();
+        let work = |(b, ((depth, normal), material)): (usize, CanvasBand<'_>)| {
+            depth.fill(f32::INFINITY);
+            let y0 = b * band_rows;
+            let y1 = y0 + depth.len() / w;
+            for t in tris {
+                t.raster(w, y0, y1, depth, normal, material);
+            }
+        };
+        if self.parallel {
+            bands.par_bridge().for_each(work);
+        } else {
+            bands.for_each(work);
         }
     }
 
-    fn draw_mesh(&mut self, mesh: &TriMesh, optical_from_object: &Isometry3<f64>, id: u16) {
+    fn setup_mesh(&mut self, mesh: &TriMesh, optical_from_object: &Isometry3<f64>, id: u16) {
+        self.setup_mesh_scaled(mesh, optical_from_object, 1.0, id);
+    }
+
+    /// Transforms a mesh (positions scaled by `scale` after the rigid transform's rotation:
+    /// `p ↦ scale · (R p + t)`), clips its triangles at the near plane and sets them up for
+    /// rasterisation.
+    fn setup_mesh_scaled(
+        &mut self,
+        mesh: &TriMesh,
+        optical_from_object: &Isometry3<f64>,
+        scale: f32,
+        id: u16,
+    ) {
         let m = optical_from_object.to_homogeneous().map(|x| x as f32);
         let xf = |p: &Point3<f64>| -> [f32; 3] {
             let (x, y, z) = (p.x as f32, p.y as f32, p.z as f32);
             [
-                m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + m[(0, 3)],
-                m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + m[(1, 3)],
-                m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)],
+                scale * (m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + m[(0, 3)]),
+                scale * (m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + m[(1, 3)]),
+                scale * (m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)]),
             ]
         };
         let rot = |n: &Vector3<f64>| -> [f32; 3] {
@@ -541,44 +673,52 @@ impl Renderer {
                 m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z,
             ]
         };
-        let pts: Vec<[f32; 3]> = mesh.positions.iter().map(xf).collect();
-        let normals: Option<Vec<[f32; 3]>> =
-            mesh.normals.as_ref().map(|ns| ns.iter().map(rot).collect());
-        for (ti, t) in mesh.triangles.iter().enumerate() {
+        self.pts.clear();
+        self.pts.extend(mesh.positions.iter().map(xf));
+        self.nrm.clear();
+        if let Some(ns) = &mesh.normals {
+            self.nrm.extend(ns.iter().map(rot));
+        }
+        let smooth = mesh.normals.is_some();
+        for t in &mesh.triangles {
             let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-            let verts = match &normals {
-                Some(ns) => [
+            let (pa, pb, pc) = (self.pts[a], self.pts[b], self.pts[c]);
+            let verts = if smooth {
+                [
                     Vert {
-                        p: pts[a],
-                        n: ns[a],
+                        p: pa,
+                        n: self.nrm[a],
                     },
                     Vert {
-                        p: pts[b],
-                        n: ns[b],
+                        p: pb,
+                        n: self.nrm[b],
                     },
                     Vert {
-                        p: pts[c],
-                        n: ns[c],
+                        p: pc,
+                        n: self.nrm[c],
                     },
-                ],
-                None => {
-                    let n = rot(&mesh.face_normal(ti));
-                    [
-                        Vert { p: pts[a], n },
-                        Vert { p: pts[b], n },
-                        Vert { p: pts[c], n },
-                    ]
-                }
+                ]
+            } else {
+                // Flat face normal from the transformed vertices (orientation does not matter:
+                // shading turns normals towards the camera).
+                let e1 = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
+                let e2 = [pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]];
+                let n = [
+                    e1[1] * e2[2] - e1[2] * e2[1],
+                    e1[2] * e2[0] - e1[0] * e2[2],
+                    e1[0] * e2[1] - e1[1] * e2[0],
+                ];
+                [Vert { p: pa, n }, Vert { p: pb, n }, Vert { p: pc, n }]
             };
-            self.clip_and_draw(verts, id);
+            self.clip_and_setup(verts, id);
         }
     }
 
-    fn clip_and_draw(&mut self, v: [Vert; 3], id: u16) {
+    fn clip_and_setup(&mut self, v: [Vert; 3], id: u16) {
         let inside = v.map(|x| x.p[2] > NEAR_M);
         let count = inside.iter().filter(|&&b| b).count();
         if count == 3 {
-            self.draw_triangle(&v, id);
+            self.setup_triangle(&v, id);
             return;
         }
         if count == 0 {
@@ -611,11 +751,11 @@ impl Renderer {
             }
         }
         for k in 1..n.saturating_sub(1) {
-            self.draw_triangle(&[poly[0], poly[k], poly[k + 1]], id);
+            self.setup_triangle(&[poly[0], poly[k], poly[k + 1]], id);
         }
     }
 
-    fn draw_triangle(&mut self, v: &[Vert; 3], id: u16) {
+    fn setup_triangle(&mut self, v: &[Vert; 3], id: u16) {
         let c = self.canvas;
         let s: [[f32; 3]; 3] = v.map(|x| {
             let iz = 1.0 / x.p[2];
@@ -642,62 +782,21 @@ impl Renderer {
             return;
         }
         let inv_area = 1.0 / area;
-        // Edge function e_i(p) = A_i x + B_i y + C_i for the edge opposite vertex i.
+        // Edge function e_i(p) = A_i x + B_i y + C_i for the edge opposite vertex i, scaled so
+        // that e_i is vertex i's barycentric coordinate.
         let edge = |a: usize, b: usize| {
             let ea = s[a][1] - s[b][1];
             let eb = s[b][0] - s[a][0];
             let ec = s[a][0] * s[b][1] - s[a][1] * s[b][0];
-            (ea * inv_area, eb * inv_area, ec * inv_area)
+            [ea * inv_area, eb * inv_area, ec * inv_area]
         };
-        let e0 = edge(1, 2);
-        let e1 = edge(2, 0);
-        let e2 = edge(0, 1);
-        let n = v.map(|x| x.n);
-        for y in miny as usize..=maxy as usize {
-            let fy = y as f32;
-            // The span of this row where all three edge functions are ≥ 0, solved per edge
-            // (e(x) = A x + C ≥ 0), so large triangles cost nothing outside themselves.
-            let (mut lo, mut hi) = (minx, maxx);
-            for e in [e0, e1, e2] {
-                let cst = e.1 * fy + e.2;
-                if e.0 > 0.0 {
-                    lo = lo.max((-cst / e.0).ceil());
-                } else if e.0 < 0.0 {
-                    hi = hi.min((-cst / e.0).floor());
-                } else if cst < 0.0 {
-                    hi = lo - 1.0;
-                }
-            }
-            if lo > hi {
-                continue;
-            }
-            let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
-            let mut b0 = e0.0 * lo + e0.1 * fy + e0.2;
-            let mut b1 = e1.0 * lo + e1.1 * fy + e1.2;
-            let mut b2 = e2.0 * lo + e2.1 * fy + e2.2;
-            let row = y * c.w;
-            for x in x0..=x1 {
-                // Rounding at the span ends can leave a barycentric a hair below zero.
-                let (c0, c1, c2) = (b0.max(0.0), b1.max(0.0), b2.max(0.0));
-                let w0 = c0 * s[0][2];
-                let w1 = c1 * s[1][2];
-                let w2 = c2 * s[2][2];
-                let z = 1.0 / (w0 + w1 + w2);
-                let idx = row + x;
-                if z < self.depth[idx] {
-                    self.depth[idx] = z;
-                    self.normal[idx] = [
-                        w0 * n[0][0] + w1 * n[1][0] + w2 * n[2][0],
-                        w0 * n[0][1] + w1 * n[1][1] + w2 * n[2][1],
-                        w0 * n[0][2] + w1 * n[1][2] + w2 * n[2][2],
-                    ];
-                    self.material[idx] = id;
-                }
-                b0 += e0.0;
-                b1 += e1.0;
-                b2 += e2.0;
-            }
-        }
+        self.tris.push(ScreenTri {
+            iz: [s[0][2], s[1][2], s[2][2]],
+            e: [edge(1, 2), edge(2, 0), edge(0, 1)],
+            n: v.map(|x| x.n),
+            id,
+            bounds: [minx, maxx, miny, maxy],
+        });
     }
 
     fn shade(&mut self, scene: &Scene, world_from_optical: &Pose) {
@@ -765,58 +864,74 @@ impl Renderer {
             beam_int,
             surface_z,
         };
-        let mut geo = ChunkGeometry::default();
-        let n = self.output.data.len();
-        let mut start = 0;
-        while start < n {
-            let len = CHUNK.min(n - start);
-            let rays = &self.rays[start..start + len];
-            // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
-            geo.compute(rays, &self.depth, &self.normal, &ctx);
-            // Pass 2 (scalar): materials, look-ups, colour.
-            let outs = &mut self.output.data[start..start + len];
-            for (k, (out_px, ray)) in outs.iter_mut().zip(rays).enumerate() {
-                if !geo.valid[k] {
-                    *out_px = veil_exposed;
-                    continue;
-                }
-                let idx = ray.canvas_idx as usize;
-                let m = &mats[self.material[idx] as usize];
-                let albedo = match m.checker {
-                    Some((a2, inv_tile)) => {
-                        let parity =
-                            fast_floor(geo.wx[k] * inv_tile) + fast_floor(geo.wy[k] * inv_tile);
-                        if parity & 1 == 0 {
-                            m.albedo
-                        } else {
-                            a2
-                        }
+        let (all_rays, depth, normal, material) =
+            (&self.rays, &self.depth, &self.normal, &self.material);
+        // Blocks of output pixels (whole chunks), shaded independently: on one thread or many.
+        let block = CHUNK * 80;
+        let work = |(b, outs): (usize, &mut [[f32; 3]])| {
+            let mut geo = ChunkGeometry::default();
+            let start = b * block;
+            let rays_block = &all_rays[start..start + outs.len()];
+            for (outs, rays) in outs.chunks_mut(CHUNK).zip(rays_block.chunks(CHUNK)) {
+                // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
+                geo.compute(rays, depth, normal, &ctx);
+                // Pass 2 (scalar): materials, look-ups, colour.
+                for (k, (out_px, ray)) in outs.iter_mut().zip(rays).enumerate() {
+                    if !geo.valid[k] {
+                        *out_px = veil_exposed;
+                        continue;
                     }
-                    None => m.albedo,
-                };
-                let spec = if m.specular > 0.0 && geo.lit[k] > 0.0 {
-                    m.specular * geo.nh[k].powf(m.shininess) * (m.shininess + 8.0)
-                        / (8.0 * std::f32::consts::PI)
-                } else {
-                    0.0
-                };
-                // Three look-ups: the line of sight (direct + backscatter), the lamp's round trip
-                // lamp → surface → camera, and the downwelling path from the surface.
-                let los = lut.at(geo.range[k]);
-                let lamp_path = lut.at(geo.lamp_path[k]);
-                let amb_t = lut.at(geo.above[k]);
-                let lit = geo.lit[k];
-                let spec_e = spec * geo.e_lamp[k];
-                let hemi = geo.hemi[k];
-                let mut out = [0.0f32; 3];
-                for ch in 0..3 {
-                    let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + m.emissive[ch];
-                    let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
-                    out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
+                    let idx = ray.canvas_idx as usize;
+                    let m = &mats[material[idx] as usize];
+                    let albedo = match m.checker {
+                        Some((a2, inv_tile)) => {
+                            let parity =
+                                fast_floor(geo.wx[k] * inv_tile) + fast_floor(geo.wy[k] * inv_tile);
+                            if parity & 1 == 0 {
+                                m.albedo
+                            } else {
+                                a2
+                            }
+                        }
+                        None => m.albedo,
+                    };
+                    let spec = if m.specular > 0.0 && geo.lit[k] > 0.0 {
+                        m.specular * geo.nh[k].powf(m.shininess) * (m.shininess + 8.0)
+                            / (8.0 * std::f32::consts::PI)
+                    } else {
+                        0.0
+                    };
+                    // Three look-ups: the line of sight (direct + backscatter), the lamp's
+                    // round trip lamp → surface → camera, and the downwelling path from the
+                    // surface.
+                    let los = lut.at(geo.range[k]);
+                    let lamp_path = lut.at(geo.lamp_path[k]);
+                    let amb_t = lut.at(geo.above[k]);
+                    let lit = geo.lit[k];
+                    let spec_e = spec * geo.e_lamp[k];
+                    let hemi = geo.hemi[k];
+                    let mut out = [0.0f32; 3];
+                    for ch in 0..3 {
+                        let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + m.emissive[ch];
+                        let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
+                        out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
+                    }
+                    *out_px = out;
                 }
-                *out_px = out;
             }
-            start += len;
+        };
+        if self.parallel {
+            self.output
+                .data
+                .par_chunks_mut(block)
+                .enumerate()
+                .for_each(work);
+        } else {
+            self.output
+                .data
+                .chunks_mut(block)
+                .enumerate()
+                .for_each(work);
         }
     }
 
@@ -858,45 +973,64 @@ impl Renderer {
     }
 
     fn encode(&self, seed: u64) -> RgbImage {
-        // Xoshiro256++ (rand's SmallRng): noise needs speed, not cryptographic quality.
-        let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
         let read2 = (self.config.read_noise * self.config.read_noise) as f32;
         let shot = self.config.shot_noise as f32;
         let noisy = read2 > 0.0 || shot > 0.0;
         let normals = gaussian_table();
+        let srgb = &self.srgb;
         let mut img = RgbImage::new(self.output.width, self.output.height);
+        let row_len = 3 * self.output.width as usize;
         let src = self.output.data.as_flattened();
-        let dst: &mut [u8] = &mut img;
-        const N: usize = 64;
-        let mut g = [0.0f32; N];
-        let mut q = [0i32; N];
-        for (src, dst) in src.chunks(N).zip(dst.chunks_mut(N)) {
-            if noisy {
-                // One 64-bit draw gives four 16-bit indices into a table of standard normal
-                // quantiles.
-                for quad in g.chunks_mut(4) {
-                    let bits = rng.next_u64();
-                    for (j, gj) in quad.iter_mut().enumerate() {
-                        *gj = normals[((bits >> (16 * j)) & 0xffff) as usize];
+        // Each row has its own generator (Xoshiro256++, rand's SmallRng: noise needs speed, not
+        // cryptographic quality) seeded from the frame seed and the row, so rows can be encoded
+        // in any order on any number of threads with identical results.
+        let work = |(row, (src, dst)): (usize, (&[f32], &mut [u8]))| {
+            let mut rng = rand::rngs::SmallRng::seed_from_u64(
+                seed ^ (row as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            const N: usize = 64;
+            let mut g = [0.0f32; N];
+            let mut q = [0i32; N];
+            for (src, dst) in src.chunks(N).zip(dst.chunks_mut(N)) {
+                if noisy {
+                    // One 64-bit draw gives four 16-bit indices into a table of standard normal
+                    // quantiles.
+                    for quad in g.chunks_mut(4) {
+                        let bits = rng.next_u64();
+                        for (j, gj) in quad.iter_mut().enumerate() {
+                            *gj = normals[((bits >> (16 * j)) & 0xffff) as usize];
+                        }
                     }
                 }
+                // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
+                // (vectorisable: fixed trip count, no branches).
+                let mut buf = [0.0f32; N];
+                buf[..src.len()].copy_from_slice(src);
+                for k in 0..N {
+                    let v = buf[k];
+                    let noise = if noisy {
+                        (read2 + shot * v.max(0.0)).sqrt() * g[k]
+                    } else {
+                        0.0
+                    };
+                    q[k] = ((v + noise).clamp(0.0, 1.0) * 4095.0 + 0.5) as i32;
+                }
+                for (d, &qk) in dst.iter_mut().zip(&q) {
+                    *d = srgb[(qk as usize).min(4095)];
+                }
             }
-            // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
-            // (vectorisable: fixed trip count, no branches).
-            let mut buf = [0.0f32; N];
-            buf[..src.len()].copy_from_slice(src);
-            for k in 0..N {
-                let v = buf[k];
-                let noise = if noisy {
-                    (read2 + shot * v.max(0.0)).sqrt() * g[k]
-                } else {
-                    0.0
-                };
-                q[k] = ((v + noise).clamp(0.0, 1.0) * 4095.0 + 0.5) as i32;
-            }
-            for (d, &qk) in dst.iter_mut().zip(&q) {
-                *d = self.srgb[(qk as usize).min(4095)];
-            }
+        };
+        let dst: &mut [u8] = &mut img;
+        if self.parallel {
+            src.par_chunks(row_len)
+                .zip(dst.par_chunks_mut(row_len))
+                .enumerate()
+                .for_each(work);
+        } else {
+            src.chunks(row_len)
+                .zip(dst.chunks_mut(row_len))
+                .enumerate()
+                .for_each(work);
         }
         img
     }

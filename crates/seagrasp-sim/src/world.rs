@@ -27,6 +27,8 @@ pub struct SimConfig {
     pub initial_q_rad: Vec<f64>,
     /// Initial gripper opening, radians.
     pub initial_gripper_rad: f64,
+    /// Render camera frames on all of rayon's threads (frames are identical either way).
+    pub parallel_render: bool,
 }
 
 impl Default for SimConfig {
@@ -37,6 +39,7 @@ impl Default for SimConfig {
             seed: 0,
             initial_q_rad: vec![0.0; 4],
             initial_gripper_rad: 0.0,
+            parallel_render: true,
         }
     }
 }
@@ -114,7 +117,8 @@ impl SimWorld {
         }
         let camera_frame = model.frame_index("camera")?;
         let gripper_frame = model.frame_index("gripper").ok();
-        let renderer = Renderer::new(scene.camera)?;
+        let mut renderer = Renderer::new(scene.camera)?;
+        renderer.set_parallel(config.parallel_render);
         let arm = SimArm::new(
             model.clone(),
             config.servo,

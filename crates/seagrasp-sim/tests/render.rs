@@ -180,21 +180,44 @@ fn same_seed_same_frame_other_seed_other_noise() {
 fn blur_keeps_mean_brightness_and_softens_edges() {
     let mut s = patch_scene(0.6, 0.2);
     let pose = looking_along_x(Vector3::new(0.0, 0.0, 0.7));
-    let sharp = Renderer::new(s.camera).unwrap().render_linear(&s, &pose).clone();
+    let sharp = Renderer::new(s.camera)
+        .unwrap()
+        .render_linear(&s, &pose)
+        .clone();
     s.camera.blur_sigma_px = 2.0;
-    let blurred = Renderer::new(s.camera).unwrap().render_linear(&s, &pose).clone();
+    let blurred = Renderer::new(s.camera)
+        .unwrap()
+        .render_linear(&s, &pose)
+        .clone();
     let mean = |img: &seagrasp_sim::render::LinearImage| {
         img.data.iter().map(|p| f64::from(p[1])).sum::<f64>() / img.data.len() as f64
     };
     // A normalised kernel with clamped borders preserves the mean to well under 1 %.
     assert!((mean(&sharp) / mean(&blurred) - 1.0).abs() < 0.01);
-    // Total variation along rows (edge energy) drops.
-    let tv = |img: &seagrasp_sim::render::LinearImage| {
+    // Gradient energy Σ(Δ)² along rows drops (sharp edges spread out; total variation would
+    // not, smooth ramps keep theirs).
+    let energy = |img: &seagrasp_sim::render::LinearImage| {
         let w = img.width as usize;
         img.data
             .chunks(w)
-            .flat_map(|row| row.windows(2).map(|p| f64::from((p[1][1] - p[0][1]).abs())))
+            .flat_map(|row| row.windows(2).map(|p| f64::from(p[1][1] - p[0][1]).powi(2)))
             .sum::<f64>()
     };
-    assert!(tv(&blurred) < 0.8 * tv(&sharp), "{} vs {}", tv(&blurred), tv(&sharp));
+    assert!(
+        energy(&blurred) < 0.5 * energy(&sharp),
+        "{} vs {}",
+        energy(&blurred),
+        energy(&sharp)
+    );
+}
+
+#[test]
+fn parallel_rendering_is_bit_identical_to_sequential() {
+    let s = Scene::builtin("pool-both").unwrap();
+    let pose =
+        looking_along_x(Vector3::new(0.25, 0.0, 0.2)) * Isometry3::rotation(Vector3::x() * 0.5);
+    let mut seq = Renderer::new(s.camera).unwrap();
+    let mut par = Renderer::new(s.camera).unwrap();
+    par.set_parallel(true);
+    assert_eq!(seq.render(&s, &pose, 9), par.render(&s, &pose, 9));
 }

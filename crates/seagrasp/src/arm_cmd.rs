@@ -160,7 +160,9 @@ fn show(a: &ShowArgs) -> Result<()> {
                     seagrasp_arm::DhVariable::Joint { index, scale } => {
                         json!({"joint": index, "scale": scale})
                     }
-                    seagrasp_arm::DhVariable::Gripper { scale } => json!({"gripper": true, "scale": scale}),
+                    seagrasp_arm::DhVariable::Gripper { scale } => {
+                        json!({"gripper": true, "scale": scale})
+                    }
                 };
                 json!({"d_m": r.d_m, "theta_offset_rad": r.theta_offset_rad, "a_m": r.a_m,
                        "alpha_rad": r.alpha_rad, "variable": variable})
@@ -169,8 +171,10 @@ fn show(a: &ShowArgs) -> Result<()> {
         let joints: Vec<_> = model
             .joints
             .iter()
-            .map(|j| json!({"name": j.name, "lower_rad": j.lower_rad, "upper_rad": j.upper_rad,
-                            "max_velocity_rad_s": j.max_velocity_rad_s}))
+            .map(|j| {
+                json!({"name": j.name, "lower_rad": j.lower_rad, "upper_rad": j.upper_rad,
+                            "max_velocity_rad_s": j.max_velocity_rad_s})
+            })
             .collect();
         println!(
             "{}",

@@ -73,7 +73,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         bar.set_message(mode.label());
         if frame.t_s + 1e-9 >= next_write_s {
             let path = frames_dir2.join(format!("frame_{:05}.png", frame.sequence));
-            if let Err(e) = frame.image.save(&path) {
+            if let Err(e) = save_png_fast(&path, &frame.image) {
                 return FrameAction::Stop(format!("writing {}: {e}", path.display()));
             }
             written += 1;
@@ -144,6 +144,24 @@ pub fn run(a: DemoArgs) -> Result<()> {
             a.out.display()
         );
     }
+    Ok(())
+}
+
+/// Writes a PNG with fast compression (3–4× quicker than the default level, ~20 % larger).
+pub fn save_png_fast(path: &Path, img: &image::RgbImage) -> Result<()> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
+    let file = std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+    );
+    PngEncoder::new_with_quality(file, CompressionType::Fast, FilterType::Sub)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
