@@ -19,6 +19,7 @@
 pub mod arm;
 pub mod camera;
 pub mod config;
+pub mod grasp;
 pub mod gripper;
 pub mod mesh;
 pub mod render;

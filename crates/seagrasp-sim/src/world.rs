@@ -1,6 +1,7 @@
 //! The simulated world on a simulated clock, behind the `seagrasp-hal` traits.
 
 use crate::arm::{ServoConfig, SimArm};
+use crate::grasp::{check_grasp, GraspCheck, JawGeometry};
 use crate::gripper::SimGripper;
 use crate::render::Renderer;
 use crate::scene::{ObjectClass, Scene};
@@ -29,6 +30,8 @@ pub struct SimConfig {
     pub initial_gripper_rad: f64,
     /// Render camera frames on all of rayon's threads (frames are identical either way).
     pub parallel_render: bool,
+    /// The gripper's jaws, for judging grasps ([`crate::grasp`]).
+    pub jaws: JawGeometry,
 }
 
 impl Default for SimConfig {
@@ -40,6 +43,7 @@ impl Default for SimConfig {
             initial_q_rad: vec![0.0; 4],
             initial_gripper_rad: 0.0,
             parallel_render: true,
+            jaws: JawGeometry::default(),
         }
     }
 }
@@ -78,6 +82,8 @@ pub struct GroundTruth {
     pub world_from_gripper: Option<Pose>,
     /// Every object.
     pub objects: Vec<ObjectTruth>,
+    /// The object the gripper holds, by name.
+    pub held_object: Option<String>,
 }
 
 /// The simulated world: scene, arm, gripper, camera and clock.
@@ -95,6 +101,11 @@ pub struct SimWorld {
     physics_dt_s: f64,
     seed: u64,
     frame_sequence: u64,
+    jaws: JawGeometry,
+    /// The held object's index and `gripper_from_object`.
+    held: Option<(usize, Pose)>,
+    /// The object the fingers would close on (index and verdict), from the last step.
+    contact: Option<(usize, GraspCheck)>,
 }
 
 impl SimWorld {
@@ -143,6 +154,9 @@ impl SimWorld {
             physics_dt_s: config.physics_dt_s,
             seed: config.seed,
             frame_sequence: 0,
+            jaws: config.jaws,
+            held: None,
+            contact: None,
         })
     }
 
@@ -213,6 +227,128 @@ impl SimWorld {
                     markers: o.marker_centres(),
                 })
                 .collect(),
+            held_object: self.held.map(|(i, _)| self.scene.objects[i].name.clone()),
+        }
+    }
+
+    /// The held object's index in the scene, if any.
+    pub fn held_object(&self) -> Option<usize> {
+        self.held.map(|(i, _)| i)
+    }
+
+    /// The object the fingers would close on now and the grasp verdict (module [`crate::grasp`]).
+    pub fn grasp_contact(&self) -> Option<&(usize, GraspCheck)> {
+        self.contact.as_ref()
+    }
+
+    /// `world_from_gripper` (DH frame 10) now, if the arm has a gripper frame.
+    pub fn world_from_gripper(&mut self) -> Option<Pose> {
+        self.true_fk();
+        let k = self.gripper_frame?;
+        Some(self.scene.arm_base * self.data.frames()[k])
+    }
+
+    /// `world_from_hinge`: the gripper's hinge frame (frame `gripper − 1` moved along its z by
+    /// the gripper row's `d`, see [`crate::grasp`]).
+    pub fn world_from_hinge(&mut self) -> Option<Pose> {
+        self.true_fk();
+        let k = self.gripper_frame?.checked_sub(1)?;
+        let d = self.model.rows.get(k)?.d_m;
+        Some(
+            self.scene.arm_base
+                * self.data.frames()[k]
+                * nalgebra::Isometry3::translation(0.0, 0.0, d),
+        )
+    }
+
+    /// Judges every object near the jaws and tells the gripper where its fingers meet one.
+    fn update_contact(&mut self) {
+        let Some(g) = self.gripper.as_ref() else {
+            return;
+        };
+        let angle = g.angle_rad();
+        let (Some(wg), Some(wh)) = (self.world_from_gripper(), self.world_from_hinge()) else {
+            return;
+        };
+        if let Some((i, _)) = self.held {
+            // Keep squeezing the held object at its contact angle.
+            let c = self.contact.as_ref().and_then(|(_, c)| c.contact_angle_rad);
+            if let Some(g) = self.gripper.as_mut() {
+                g.set_contact_angle(c);
+            }
+            let _ = i;
+            return;
+        }
+        let mut best: Option<(usize, GraspCheck)> = None;
+        for (i, o) in self.scene.objects.iter().enumerate() {
+            let reach = o.mesh.aabb().size().norm() + self.jaws.finger_length_m;
+            if (o.pose.translation.vector - wh.translation.vector).norm() > reach {
+                continue;
+            }
+            let c = check_grasp(&self.jaws, &wh, &wg, angle, o);
+            if c.between_fingers
+                && best
+                    .as_ref()
+                    .is_none_or(|(_, b)| c.contact_angle_rad > b.contact_angle_rad)
+            {
+                best = Some((i, c));
+            }
+        }
+        // A moving finger already past the object's edge pushes it towards the fixed finger:
+        // turn it about the hinge so its edge stays on the finger.
+        if let Some((i, c)) = &mut best {
+            let push = angle - c.phi_max_rad;
+            if push < 0.0 {
+                let turn = nalgebra::Isometry3::rotation(nalgebra::Vector3::z() * push);
+                let o = &mut self.scene.objects[*i];
+                o.pose = wh * turn * wh.inverse() * o.pose;
+                c.phi_max_rad += push;
+            }
+        }
+        if let Some(g) = self.gripper.as_mut() {
+            g.set_contact_angle(best.as_ref().and_then(|(_, c)| c.contact_angle_rad));
+        }
+        self.contact = best;
+    }
+
+    /// After a physics step: pick up, carry or drop objects.
+    fn update_held(&mut self) {
+        let Some(wg) = self.world_from_gripper() else {
+            return;
+        };
+        let Some(g) = self.gripper.as_ref() else {
+            return;
+        };
+        match self.held {
+            None => {
+                if let Some((i, c)) = &self.contact {
+                    if c.aligned && g.in_contact() && g.force_n() >= self.jaws.min_hold_force_n {
+                        self.held = Some((*i, wg.inverse() * self.scene.objects[*i].pose));
+                    }
+                }
+            }
+            Some((i, gripper_from_object)) => {
+                let contact = self.contact.as_ref().and_then(|(_, c)| c.contact_angle_rad);
+                let opened = contact.is_none_or(|c| g.angle_rad() > c + 0.02);
+                if opened {
+                    // Released: it sinks to the floor, keeping its heading.
+                    let pose = self.scene.objects[i].pose;
+                    let x = pose.rotation * nalgebra::Vector3::x();
+                    let yaw = x.y.atan2(x.x);
+                    let t = pose.translation.vector;
+                    self.scene.objects[i].pose = nalgebra::Isometry3::new(
+                        nalgebra::Vector3::new(t.x, t.y, 0.0),
+                        nalgebra::Vector3::z() * yaw,
+                    );
+                    self.held = None;
+                    self.contact = None;
+                    if let Some(g) = self.gripper.as_mut() {
+                        g.set_contact_angle(None);
+                    }
+                } else {
+                    self.scene.objects[i].pose = wg * gripper_from_object;
+                }
+            }
         }
     }
 
@@ -253,10 +389,12 @@ impl Clock for SimWorld {
         }
         let h = dt_s / steps as f64;
         for _ in 0..steps {
+            self.update_contact();
             self.arm.step(h);
             if let Some(g) = &mut self.gripper {
                 g.step(h);
             }
+            self.update_held();
         }
         self.time_s += dt_s;
         Ok(())
