@@ -10,6 +10,8 @@
 //! Every control tick is logged ([`Telemetry`]): desired (commanded) and measured joint
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
+pub mod servo;
+
 use seagrasp_arm::ArmModel;
 use seagrasp_hal::{ArmDriver, CameraSource, Clock, Frame, HalError};
 use serde::Serialize;
