@@ -50,6 +50,7 @@
 mod config;
 mod control;
 mod error;
+pub mod ik;
 mod kinematics;
 mod model;
 
