@@ -8,7 +8,7 @@
 //! Time is part of the interface ([`Clock::sleep`]): on hardware it waits, in the simulator it
 //! advances the physics. That is what lets the same mission code run faster than real time.
 
-use seagrasp_geometry::CameraModel;
+use seagrasp_geometry::{CameraModel, Pose};
 
 /// Errors a hardware (or simulated) device can report.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -133,6 +133,10 @@ pub trait GripperDriver {
 pub trait CameraSource {
     /// The camera's calibration (intrinsics and distortion, optical frame).
     fn camera_model(&self) -> &CameraModel;
+    /// The camera body's pose (x along the optical axis, y along image columns, z along rows)
+    /// in the arm frame it is attached to (SeaArm-2: DH frame 8), from the camera-to-arm
+    /// calibration.
+    fn mount(&self) -> Pose;
     /// Captures one frame now.
     ///
     /// # Errors

@@ -10,6 +10,7 @@
 //! Every control tick is logged ([`Telemetry`]): desired (commanded) and measured joint
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
+pub mod grasp;
 pub mod servo;
 
 use seagrasp_arm::ArmModel;
@@ -75,12 +76,49 @@ pub enum MissionError {
         /// Why.
         reason: String,
     },
+    /// The perception failed.
+    #[error("perception: {message}")]
+    Perception {
+        /// What it said.
+        message: String,
+    },
+    /// The controller failed (kinematics, pseudo-inverse).
+    #[error("control: {message}")]
+    Control {
+        /// What it said.
+        message: String,
+    },
+    /// Search swept its whole interval without locking on an object.
+    #[error("Search found no object in a sweep of {swept_rad:.2} rad")]
+    NothingFound {
+        /// Sweep width, radians.
+        swept_rad: f64,
+    },
+    /// The locked object was not seen when it was needed.
+    #[error("lost the target in {mode:?} mode")]
+    LostTarget {
+        /// Mode.
+        mode: Mode,
+    },
+    /// The range estimator gave no estimate.
+    #[error("no size/distance estimate: {message}")]
+    Estimate {
+        /// Why.
+        message: String,
+    },
+    /// No joint configuration puts the jaws on the object.
+    #[error("the grasp is out of reach (best IK position error {position_error_m:.3} m)")]
+    Unreachable {
+        /// Position error of the best IK solution, metres.
+        position_error_m: f64,
+    },
 }
 
 /// Parameters of the Base and Search modes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SearchConfig {
-    /// Base configuration q1..q4, radians (folded back: camera 0.2 m up, looking 29° down).
+    /// Base configuration q1..q4, radians (folded back: camera 0.29 m above the plate, looking
+    /// 71° down with the default 60° camera tilt, its axis on the floor 0.35 m from the base).
     pub base_q_rad: Vec<f64>,
     /// Joint-space gain of the Base move and of holding joints 2–4 during Search, 1/s.
     pub joint_gain_per_s: f64,
@@ -101,7 +139,7 @@ pub struct SearchConfig {
 impl Default for SearchConfig {
     fn default() -> Self {
         Self {
-            base_q_rad: vec![0.0, 1.35, -1.85, 0.0],
+            base_q_rad: vec![0.0, 1.75, -1.95, 0.0],
             joint_gain_per_s: 2.0,
             base_tolerance_rad: 0.01,
             search_half_angle_rad: 0.7,

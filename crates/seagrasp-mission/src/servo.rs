@@ -10,6 +10,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use seagrasp_arm::{dls_pseudo_inverse, ArmData, ArmError, ArmModel};
+use seagrasp_geometry::Pose;
 
 /// A camera-frame velocity command.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,22 +40,28 @@ pub fn centring_rates(
     (tilt, pan)
 }
 
-/// Joint velocities realising `twist` of the camera frame `camera_frame`, via Eq. (19) with
+/// Joint velocities realising `twist` of the camera (frame `camera_frame` composed with the
+/// camera's `mount`, [`seagrasp_hal::CameraSource::mount`]), via Eq. (19) with
 /// damping `lambda`; `lateral_weight` weights the `v_y = v_z = 0` rows. `data` must hold forward
 /// kinematics at the current joints. The result is scaled uniformly to the joint speed limits.
 ///
 /// # Errors
 /// [`ArmError`] from the Jacobian or the pseudo-inverse.
+#[allow(clippy::too_many_arguments)]
 pub fn camera_twist_to_joint_velocities(
     model: &ArmModel,
     data: &mut ArmData,
     camera_frame: usize,
+    mount: &Pose,
     twist: &CameraTwist,
     lateral_weight: f64,
     lambda: f64,
 ) -> Result<Vec<f64>, ArmError> {
     data.update_jacobian(model, camera_frame)?;
-    let r = data.frame(camera_frame)?.rotation.to_rotation_matrix();
+    // The task frame is the camera body: frame 8 composed with its mount. Its origin's velocity
+    // differs from frame 8's by ω × r; with a mount offset of a few centimetres and slow turns
+    // that term is neglected (the approach is re-measured at every step anyway).
+    let r = (data.frame(camera_frame)?.rotation * mount.rotation).to_rotation_matrix();
     let rt = r.matrix().transpose();
     let j = data.jacobian();
     let n = model.dof();
@@ -120,8 +127,16 @@ mod tests {
         let dt = 0.01;
         for _ in 0..100 {
             forward_kinematics(&model, &mut data, &q, 0.0).unwrap();
-            let qd = camera_twist_to_joint_velocities(&model, &mut data, cam, &twist, 0.3, 1e-4)
-                .unwrap();
+            let qd = camera_twist_to_joint_velocities(
+                &model,
+                &mut data,
+                cam,
+                &Pose::identity(),
+                &twist,
+                0.3,
+                1e-4,
+            )
+            .unwrap();
             for (qi, v) in q.iter_mut().zip(&qd) {
                 *qi += v * dt;
             }

@@ -12,8 +12,12 @@
 //! * a 10 W class LED lamp 4 cm above the lens, pointing along the optical axis.
 //!
 //! The mount is the camera body's pose in DH frame 8 (x forward, y along u, z along v). Paper 1
-//! says the real camera is tilted 60° towards the gripper but neglects it in the DH table; the
-//! default mount is therefore the identity (optical axis = x8), and a tilt is one config line.
+//! says the real camera "is tilted 60° toward the gripper to obtain a better view of the
+//! gripper" but neglects it in the DH table. seagrasp keeps it: the default mount pitches the
+//! optical axis 60° down from x8 (`rpy_rad = [0, −π/3, 0]`), which is what lets the camera see
+//! the floor within the arm's grasping reach (≈ 0.25–0.40 m from the base) from 0.3 m away.
+//! Everything that needs the camera's pose composes FK of frame 8 with this mount
+//! ([`seagrasp_hal::CameraSource::mount`]).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{frames, BrownConrady, CameraModel, PinholeIntrinsics, Pose};
@@ -43,25 +47,40 @@ impl Default for Lamp {
 }
 
 /// The camera body's pose in DH frame 8.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Mount {
     /// Translation in frame 8, metres.
     pub xyz_m: [f64; 3],
-    /// Roll, pitch, yaw about frame 8's x, y, z (applied z-y-x), radians. A pitch of +60° tilts
-    /// the optical axis down towards the gripper like the real SeaArm-2 camera.
+    /// Roll, pitch, yaw about frame 8's x, y, z (applied z-y-x), radians. A pitch of −60° (the
+    /// default) tilts the optical axis towards +z8 (image down), towards the gripper like the
+    /// real SeaArm-2 camera.
     pub rpy_rad: [f64; 3],
 }
 
+impl Default for Mount {
+    fn default() -> Self {
+        Self {
+            xyz_m: [0.0; 3],
+            rpy_rad: [0.0, -std::f64::consts::FRAC_PI_3, 0.0],
+        }
+    }
+}
+
 impl Mount {
-    /// `frame8_from_optical`: maps optical-frame coordinates into DH frame 8.
-    pub fn frame8_from_optical(&self) -> Pose {
+    /// `frame8_from_camera`: the camera body (x along the optical axis, y along u, z along v)
+    /// in DH frame 8.
+    pub fn frame8_from_camera(&self) -> Pose {
         let [r, p, y] = self.rpy_rad;
-        let body = Isometry3::from_parts(
+        Isometry3::from_parts(
             Translation3::from(Vector3::from(self.xyz_m)),
             UnitQuaternion::from_euler_angles(r, p, y),
-        );
-        body * frames::xforward_from_optical_pose()
+        )
+    }
+
+    /// `frame8_from_optical`: maps optical-frame coordinates into DH frame 8.
+    pub fn frame8_from_optical(&self) -> Pose {
+        self.frame8_from_camera() * frames::xforward_from_optical_pose()
     }
 }
 

@@ -50,7 +50,7 @@ pub struct JawGeometry {
 impl Default for JawGeometry {
     fn default() -> Self {
         Self {
-            finger_length_m: 0.08,
+            finger_length_m: 0.10,
             finger_inner_m: 0.015,
             finger_width_m: 0.03,
             max_misalignment_rad: 25f64.to_radians(),
@@ -213,8 +213,8 @@ mod tests {
     #[test]
     fn gap_formula_and_inverse() {
         let j = JawGeometry::default();
-        // 2 · 0.08 · sin(15°) = 0.041411 m at 30°.
-        assert!((j.gap_m(30f64.to_radians()) - 0.041_411).abs() < 1e-6);
+        // 2 · 0.10 · sin(15°) = 0.051764 m at 30°.
+        assert!((j.gap_m(30f64.to_radians()) - 0.051_764).abs() < 1e-6);
         let a = j.angle_for_gap(0.05).unwrap();
         assert!((j.gap_m(a) - 0.05).abs() < 1e-12);
         assert!(j.angle_for_gap(0.5).is_none());

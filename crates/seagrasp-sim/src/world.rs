@@ -462,6 +462,10 @@ impl CameraSource for SimWorld {
         &self.scene.camera.model
     }
 
+    fn mount(&self) -> Pose {
+        self.scene.camera.mount.frame8_from_camera()
+    }
+
     fn capture(&mut self) -> Result<Frame, HalError> {
         let sequence = self.frame_sequence;
         let image = self.render_now();

@@ -4,7 +4,9 @@
 //! and progress bars go to stdout/stderr otherwise.
 
 mod arm_cmd;
+mod camera_file;
 mod demo;
+mod estimate;
 mod plot;
 mod sim_cmd;
 
@@ -31,6 +33,9 @@ enum Command {
     /// searches (sweeps joint 1) under velocity control, writing frames, telemetry, a plot and
     /// a report to an output folder.
     Demo(demo::DemoArgs),
+    /// Object size, distance and position from logged samples (camera poses + boxes), with the
+    /// paper's estimator (Eqs. 1–13) and seagrasp's robust one side by side.
+    Estimate(estimate::EstimateArgs),
 }
 
 fn main() {
@@ -39,6 +44,7 @@ fn main() {
         Command::Arm(c) => arm_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
         Command::Demo(a) => demo::run(a),
+        Command::Estimate(a) => estimate::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -228,3 +228,110 @@ fn demo_writes_frames_telemetry_plot_and_report() {
     assert!(csv.lines().count() > 500);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn estimate_recovers_size_and_distance_from_exact_boxes() {
+    // Camera looking along base +x (frame 8 at q = 0 orientation: x fwd, y = −y_base,
+    // z = −z_base → quaternion (w, x, y, z) = (0, 1, 0, 0)), stepping towards an object 0.25 m
+    // wide and 0.07 m high centred at (1.0, 0.05, 0.2). fx = fy = 500, cx = 320, cy = 240.
+    let dir = tmp("estimate");
+    let cam = dir.join("cam.toml");
+    std::fs::write(
+        &cam,
+        "[intrinsics]\nwidth_px = 640\nheight_px = 480\nfx_px = 500.0\nfy_px = 500.0\ncx_px = 320.0\ncy_px = 240.0\n",
+    )
+    .unwrap();
+    let (w, h, p) = (0.25, 0.07, [1.0, 0.05, 0.2]);
+    let mut csv = String::from("t_s,x,y,z,qw,qx,qy,qz,u,v,w,h\n");
+    for k in 0..6 {
+        let cx = 0.2 + 0.08 * f64::from(k);
+        let (cy, cz) = (0.0, 0.2);
+        // In frame 8: X = p.x − cx, Y = −(p.y − cy), Z = −(p.z − cz).
+        let (x, y, z) = (p[0] - cx, -(p[1] - cy), -(p[2] - cz));
+        let (u, v) = (320.0 + 500.0 * y / x, 240.0 + 500.0 * z / x);
+        csv += &format!(
+            "{k},{cx},{cy},{cz},0,1,0,0,{u},{v},{},{}\n",
+            500.0 * w / x,
+            500.0 * h / x
+        );
+    }
+    let samples = dir.join("samples.csv");
+    std::fs::write(&samples, csv).unwrap();
+    let v = json(&[
+        "estimate",
+        "--samples",
+        &samples.display().to_string(),
+        "--camera",
+        &cam.display().to_string(),
+        "--json",
+    ]);
+    assert_eq!(v["samples"], 6);
+    for est in ["paper", "seagrasp"] {
+        let e = &v[est];
+        assert!(
+            (e["width_m"].as_f64().unwrap() - w).abs() < 1e-9,
+            "{est}: {e}"
+        );
+        assert!(
+            (e["height_m"].as_f64().unwrap() - h).abs() < 1e-9,
+            "{est}: {e}"
+        );
+        // Latest camera at x = 0.6: 0.4 m to the object.
+        assert!(
+            (e["distance_m"].as_f64().unwrap() - 0.4).abs() < 1e-9,
+            "{est}: {e}"
+        );
+        let pos = vec3(&e["position_m"]);
+        for (a, b) in pos.iter().zip(p) {
+            assert!((a - b).abs() < 1e-9, "{est}: {pos:?}");
+        }
+    }
+    assert!(v["seagrasp"]["distance_sd_m"].as_f64().is_some());
+    // A bad row names the file, the line and the column.
+    std::fs::write(
+        &samples,
+        "x,y,z,qw,qx,qy,qz,u,v,w,h\n0,0,0,1,0,0,0,320,240,abc,10\n",
+    )
+    .unwrap();
+    fails_cleanly(
+        &[
+            "estimate",
+            "--samples",
+            &samples.display().to_string(),
+            "--camera",
+            &cam.display().to_string(),
+        ],
+        &["samples.csv", "line 2", "'w'", "abc"],
+    );
+    // One sample is degenerate for both estimators.
+    std::fs::write(
+        &samples,
+        "x,y,z,qw,qx,qy,qz,u,v,w,h\n0,0,0,1,0,0,0,320,240,50,10\n",
+    )
+    .unwrap();
+    fails_cleanly(
+        &[
+            "estimate",
+            "--samples",
+            &samples.display().to_string(),
+            "--camera",
+            &cam.display().to_string(),
+        ],
+        &["no estimate"],
+    );
+    // ROS camera_info YAML works too.
+    let yaml = dir.join("cam.yaml");
+    std::fs::write(&yaml, "image_width: 640\nimage_height: 480\ncamera_name: c\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [500.0, 0.0, 320.0, 0.0, 500.0, 240.0, 0.0, 0.0, 1.0]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [0.0, 0.0, 0.0, 0.0, 0.0]\n").unwrap();
+    let out = seagrasp(&[
+        "estimate",
+        "--samples",
+        &samples.display().to_string(),
+        "--camera",
+        &yaml.display().to_string(),
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no estimate"),
+        "yaml camera loads, then the single sample fails"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,780 @@
+//! seagrasp's estimator: a robust maximum-likelihood fit of the object's centre and size to all
+//! boxes, over the full 3-D camera poses, with uncertainties.
+
+use crate::model::{eval, NoiseModel, ObjectParams, Pinhole, Pre};
+use crate::types::{validate_next, validate_samples};
+use crate::{ObjectEstimate, RangeEstimator, RangingError, Sample};
+use nalgebra::{Cholesky, Matrix3, Matrix5, Vector5};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use seagrasp_geometry::{CameraModel, Point3, Pose, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// The 99.9 % quantile of the χ² distribution with 4 degrees of freedom.
+pub const CHI2_4DOF_999: f64 = 18.467_4;
+
+/// Settings of [`SeagraspEstimator`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeagraspConfig {
+    /// Standard deviations of the box measurements (pixels) that weight the residuals.
+    pub noise: NoiseModel,
+    /// A sample whose normalised squared residual `Σ ((meas − pred)/σ)²` over its four box
+    /// components exceeds this is an outlier and is left out of the fit. Default
+    /// [`CHI2_4DOF_999`] (a 0.1 % false-rejection rate under the noise model).
+    pub outlier_chi2: f64,
+    /// Camera positions closer than this (metres) count as the same position. Default 1 mm.
+    pub min_baseline_m: f64,
+    /// Rays through the box centres within this angle (radians) of the first count as parallel.
+    /// Default 1e-6 rad.
+    pub min_ray_angle_rad: f64,
+    /// Boxes whose |ln(w_k/w_0)| and |ln(h_k/h_0)| stay below this count as the same size.
+    /// Default 1e-6.
+    pub min_relative_size_change: f64,
+    /// Levenberg–Marquardt iterations per fit. Default 100.
+    pub max_iterations: usize,
+    /// Two-sample hypotheses tried by the robust initialisation: all pairs if there are at most
+    /// this many, otherwise this many pairs drawn with `seed`. 0 disables the robust start (the
+    /// linear least-squares start is always tried). Default 128.
+    pub max_hypotheses: usize,
+    /// Seed of the pair sampling (used only with more than `max_hypotheses` pairs).
+    pub seed: u64,
+    /// Scale the covariance by the residual variance factor `χ²/(m − 5)` (true, default) or
+    /// trust the noise model as given (false).
+    pub scale_covariance: bool,
+    /// Fits whose scaled information matrix has a condition number above this are refused as
+    /// ill-conditioned. Default 1e12.
+    pub max_condition_number: f64,
+}
+
+impl Default for SeagraspConfig {
+    fn default() -> Self {
+        Self {
+            noise: NoiseModel::default(),
+            outlier_chi2: CHI2_4DOF_999,
+            min_baseline_m: 1e-3,
+            min_ray_angle_rad: 1e-6,
+            min_relative_size_change: 1e-6,
+            max_iterations: 100,
+            max_hypotheses: 128,
+            seed: 0,
+            scale_covariance: true,
+            max_condition_number: 1e12,
+        }
+    }
+}
+
+impl SeagraspConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`RangingError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), RangingError> {
+        self.noise.validate()?;
+        let bad = |name, value, reason| RangingError::InvalidConfig {
+            name,
+            value,
+            reason,
+        };
+        if !(self.outlier_chi2.is_finite() && self.outlier_chi2 > 0.0) {
+            return Err(bad(
+                "outlier_chi2",
+                self.outlier_chi2,
+                "must be finite and positive",
+            ));
+        }
+        for (name, value) in [
+            ("min_baseline_m", self.min_baseline_m),
+            ("min_ray_angle_rad", self.min_ray_angle_rad),
+            ("min_relative_size_change", self.min_relative_size_change),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(bad(
+                    name,
+                    value,
+                    "threshold must be finite and non-negative",
+                ));
+            }
+        }
+        if self.max_iterations == 0 {
+            return Err(bad("max_iterations", 0.0, "must be at least 1"));
+        }
+        if !(self.max_condition_number.is_finite() && self.max_condition_number > 1.0) {
+            return Err(bad(
+                "max_condition_number",
+                self.max_condition_number,
+                "must be finite and above 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A value with its standard deviation (same unit).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Measured {
+    /// The estimate.
+    pub value: f64,
+    /// Its standard deviation (1σ).
+    pub std: f64,
+}
+
+/// The result of [`SeagraspEstimator`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeagraspEstimate {
+    /// Object width W (along image columns), metres.
+    pub width_m: Measured,
+    /// Object height H (along image rows), metres.
+    pub height_m: Measured,
+    /// Distance to the object's centre along the optical axis of the latest sample, metres
+    /// (the quantity of paper 1's Eq. (9)).
+    pub distance_m: Measured,
+    /// Object centre P in the arm's base frame, metres.
+    pub position_base_m: Point3,
+    /// Standard deviations of `position_base_m` per base axis, metres.
+    pub position_base_std_m: Vector3,
+    /// Object centre in the latest sample's camera frame 8 (x = `distance_m`), metres.
+    pub position_camera_m: Vector3,
+    /// Standard deviations of `position_camera_m` per camera axis, metres.
+    pub position_camera_std_m: Vector3,
+    /// Covariance of (Px, Py, Pz, W, H), base frame, m².
+    pub covariance: Matrix5<f64>,
+    /// Per sample: true if it was used in the fit, false if it was rejected as an outlier.
+    pub inliers: Vec<bool>,
+    /// Number of inlier samples.
+    pub n_inliers: usize,
+    /// Root-mean-square of the inliers' box residuals (u, v, w, h pooled), pixels.
+    pub rms_residual_px: f64,
+    /// `χ²/(m − 5)` of the fit (≈ 1 when the noise model is right); the covariance is scaled by
+    /// it if [`SeagraspConfig::scale_covariance`].
+    pub variance_factor: f64,
+    /// Levenberg–Marquardt iterations of the final fit.
+    pub iterations: usize,
+    /// False if the final fit stopped at `max_iterations` before its step became negligible.
+    pub converged: bool,
+    /// Index of the latest sample (the one `distance_m` and `position_camera_m` refer to).
+    pub sample_index: usize,
+}
+
+impl SeagraspEstimate {
+    /// The fitted object (centre in the base frame, width, height).
+    pub fn object(&self) -> ObjectParams {
+        ObjectParams {
+            center_base_m: self.position_base_m,
+            width_m: self.width_m.value,
+            height_m: self.height_m.value,
+        }
+    }
+
+    /// Distance along the optical axis of a camera at `base_from_camera` (e.g. any sample, or
+    /// a planned pose), with its standard deviation propagated from the covariance.
+    pub fn distance_for_pose(&self, base_from_camera: &Pose) -> Measured {
+        let axis = base_from_camera.rotation * Vector3::x();
+        let value = axis.dot(&(self.position_base_m.coords - base_from_camera.translation.vector));
+        let cov = self.covariance.fixed_view::<3, 3>(0, 0).into_owned();
+        Measured {
+            value,
+            std: (axis.dot(&(cov * axis))).max(0.0).sqrt(),
+        }
+    }
+}
+
+/// seagrasp's estimator, incremental: push samples and estimate after each. Every estimate
+/// re-solves the full problem, so it equals [`seagrasp_estimate`] on the same samples.
+///
+/// The model (crate docs): each box `(u, v, w, h)` is the pinhole projection of an object of
+/// centre P (base frame), width W and height H facing the camera, plus Gaussian noise of the
+/// [`NoiseModel`]. The estimator
+///
+/// 1. checks observability (two distinct positions; rays not all parallel or boxes changing
+///    size),
+/// 2. solves a linear least-squares problem (every measurement is linear in (P, W, H) once
+///    multiplied by the depth: `w·X = fx·W`, `Y − X·(u − cx)/fx = 0`, …), reweighted once by
+///    the depths, on all samples and on two-sample subsets, and keeps the one that explains
+///    most samples (MSAC score, truncated at [`SeagraspConfig::outlier_chi2`]),
+/// 3. refines it by Levenberg–Marquardt on the inliers, re-classifies every sample by its χ²
+///    and repeats until the inlier set is stable,
+/// 4. reports the covariance `s²·(JᵀΣ⁻¹J)⁻¹` and derived standard deviations.
+#[derive(Debug, Clone)]
+pub struct SeagraspEstimator {
+    pin: Pinhole,
+    config: SeagraspConfig,
+    samples: Vec<Sample>,
+}
+
+impl SeagraspEstimator {
+    /// An empty estimator for `camera` (its pinhole intrinsics; boxes must be undistorted).
+    ///
+    /// # Errors
+    /// [`RangingError::InvalidCamera`] or [`RangingError::InvalidConfig`].
+    pub fn new(camera: &CameraModel, config: SeagraspConfig) -> Result<Self, RangingError> {
+        config.validate()?;
+        Ok(Self {
+            pin: Pinhole::from_camera(camera)?,
+            config,
+            samples: Vec::new(),
+        })
+    }
+
+    /// Adds a sample. On error the estimator is unchanged.
+    ///
+    /// # Errors
+    /// [`RangingError::InvalidSample`] or [`RangingError::TimeNotIncreasing`].
+    pub fn push(&mut self, sample: Sample) -> Result<(), RangingError> {
+        validate_next(
+            &sample,
+            self.samples.len(),
+            self.samples.last().map(|s| s.t_s),
+        )?;
+        self.samples.push(sample);
+        Ok(())
+    }
+
+    /// The samples pushed so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Number of samples pushed.
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// True if no sample was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// Forgets all samples.
+    pub fn clear(&mut self) {
+        self.samples.clear();
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SeagraspConfig {
+        &self.config
+    }
+
+    /// Fits all samples pushed so far.
+    ///
+    /// # Errors
+    /// [`RangingError::TooFewSamples`], [`RangingError::NoDistinctPositions`],
+    /// [`RangingError::DepthUnobservable`], [`RangingError::NonPhysicalEstimate`],
+    /// [`RangingError::ObjectBehindCamera`], [`RangingError::TooFewInliers`],
+    /// [`RangingError::IllConditioned`].
+    pub fn estimate(&self) -> Result<SeagraspEstimate, RangingError> {
+        fit(&self.pin, &self.config, &self.samples)
+    }
+}
+
+impl RangeEstimator for SeagraspEstimator {
+    fn push(&mut self, sample: Sample) -> Result<(), RangingError> {
+        SeagraspEstimator::push(self, sample)
+    }
+
+    fn samples(&self) -> &[Sample] {
+        SeagraspEstimator::samples(self)
+    }
+
+    fn object_estimate(&self) -> Result<ObjectEstimate, RangingError> {
+        let e = self.estimate()?;
+        Ok(ObjectEstimate {
+            width_m: e.width_m.value,
+            height_m: e.height_m.value,
+            distance_m: e.distance_m.value,
+            position_base_m: e.position_base_m,
+        })
+    }
+}
+
+/// seagrasp's estimator on a whole sequence (see [`SeagraspEstimator`]).
+///
+/// # Errors
+/// As [`SeagraspEstimator::new`], [`SeagraspEstimator::push`] and
+/// [`SeagraspEstimator::estimate`].
+pub fn seagrasp_estimate(
+    camera: &CameraModel,
+    config: &SeagraspConfig,
+    samples: &[Sample],
+) -> Result<SeagraspEstimate, RangingError> {
+    config.validate()?;
+    let pin = Pinhole::from_camera(camera)?;
+    validate_samples(samples)?;
+    fit(&pin, config, samples)
+}
+
+/// Checks that at least two camera positions are `min_baseline_m` apart.
+pub(crate) fn check_baseline(pre: &[Pre], min_baseline_m: f64) -> Result<(), RangingError> {
+    let p0 = pre.first().map(|s| s.p).unwrap_or_else(Vector3::zeros);
+    let max_baseline_m = pre.iter().map(|s| (s.p - p0).norm()).fold(0.0, f64::max);
+    if max_baseline_m < min_baseline_m {
+        return Err(RangingError::NoDistinctPositions {
+            max_baseline_m,
+            threshold_m: min_baseline_m,
+        });
+    }
+    Ok(())
+}
+
+/// Base-frame direction of the ray through the box centre of `s`.
+fn ray(pin: &Pinhole, s: &Pre) -> Vector3 {
+    let local = Vector3::new(
+        1.0,
+        (s.meas[0] - pin.cx) / pin.fx,
+        (s.meas[1] - pin.cy) / pin.fy,
+    );
+    (s.rt.transpose() * local).normalize()
+}
+
+/// Depth needs triangulation (non-parallel rays) or a scale cue (a size change).
+fn check_depth_cue(pin: &Pinhole, cfg: &SeagraspConfig, pre: &[Pre]) -> Result<(), RangingError> {
+    let Some(first) = pre.first() else {
+        return Ok(());
+    };
+    let d0 = ray(pin, first);
+    let mut max_angle = 0.0_f64;
+    let mut max_size = 0.0_f64;
+    for s in pre {
+        let d = ray(pin, s);
+        max_angle = max_angle.max(d0.cross(&d).norm().atan2(d0.dot(&d)));
+        let dw = (s.meas[2] / first.meas[2]).ln().abs();
+        let dh = (s.meas[3] / first.meas[3]).ln().abs();
+        max_size = max_size.max(dw).max(dh);
+    }
+    if max_angle < cfg.min_ray_angle_rad && max_size < cfg.min_relative_size_change {
+        return Err(RangingError::DepthUnobservable {
+            max_ray_angle_rad: max_angle,
+            max_relative_size_change: max_size,
+        });
+    }
+    Ok(())
+}
+
+/// Linear least squares for θ = (P, W, H) on the samples `idx`, reweighted once by the depths.
+///
+/// Multiplying the model by the depth X = aᵀ(P − p) makes every measurement linear in θ:
+/// `(b − ū·a)ᵀP = (b − ū·a)ᵀp` (ū = (u − cx)/fx), `(c − v̄·a)ᵀP = (c − v̄·a)ᵀp`,
+/// `w·aᵀP − fx·W = w·aᵀp`, `h·aᵀP − fy·H = h·aᵀp`. Their residuals are the pixel residuals
+/// times X/fx, X/fy, X, X, so rows are weighted by fx/(σX), fy/(σX), 1/(σX), 1/(σX), with X = 1
+/// in the first pass and the first pass's depths in the second.
+fn linear_solve(pin: &Pinhole, sig: &[f64; 4], pre: &[Pre], idx: &[usize]) -> Option<Vector5<f64>> {
+    let mut theta: Option<Vector5<f64>> = None;
+    for _pass in 0..2 {
+        let mut n = Matrix5::<f64>::zeros();
+        let mut g = Vector5::<f64>::zeros();
+        for &k in idx {
+            let s = &pre[k];
+            let depth = theta.map_or(1.0, |t| s.depth(&t));
+            let depth = if depth.is_finite() && depth > 1e-6 {
+                depth
+            } else {
+                1.0
+            };
+            let a = s.rt.row(0).transpose();
+            let b = s.rt.row(1).transpose();
+            let c = s.rt.row(2).transpose();
+            let ub = (s.meas[0] - pin.cx) / pin.fx;
+            let vb = (s.meas[1] - pin.cy) / pin.fy;
+            let gu = b - a * ub;
+            let gv = c - a * vb;
+            let rows: [(Vector5<f64>, f64, f64); 4] = [
+                (
+                    Vector5::new(gu.x, gu.y, gu.z, 0.0, 0.0),
+                    gu.dot(&s.p),
+                    pin.fx / (sig[0] * depth),
+                ),
+                (
+                    Vector5::new(gv.x, gv.y, gv.z, 0.0, 0.0),
+                    gv.dot(&s.p),
+                    pin.fy / (sig[1] * depth),
+                ),
+                (
+                    Vector5::new(
+                        s.meas[2] * a.x,
+                        s.meas[2] * a.y,
+                        s.meas[2] * a.z,
+                        -pin.fx,
+                        0.0,
+                    ),
+                    s.meas[2] * a.dot(&s.p),
+                    1.0 / (sig[2] * depth),
+                ),
+                (
+                    Vector5::new(
+                        s.meas[3] * a.x,
+                        s.meas[3] * a.y,
+                        s.meas[3] * a.z,
+                        0.0,
+                        -pin.fy,
+                    ),
+                    s.meas[3] * a.dot(&s.p),
+                    1.0 / (sig[3] * depth),
+                ),
+            ];
+            for (row, rhs, wt) in rows {
+                let w2 = wt * wt;
+                n += row * row.transpose() * w2;
+                g += row * (rhs * w2);
+            }
+        }
+        let solved = Cholesky::new(n)?.solve(&g);
+        if !solved.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        theta = Some(solved);
+    }
+    theta
+}
+
+/// Normalised squared residual of one sample, +∞ if the object is behind its camera.
+fn chi2(pin: &Pinhole, sig: &[f64; 4], s: &Pre, theta: &Vector5<f64>) -> f64 {
+    match eval(pin, s, theta) {
+        Some(e) => (0..4)
+            .map(|c| ((s.meas[c] - e.pred[c]) / sig[c]).powi(2))
+            .sum(),
+        None => f64::INFINITY,
+    }
+}
+
+/// Normal equations `JᵀJ`, gradient `Jᵀr` and cost `rᵀr` of the whitened residuals over the
+/// inliers; `None` if an inlier is behind its camera.
+fn normal_equations(
+    pin: &Pinhole,
+    sig: &[f64; 4],
+    pre: &[Pre],
+    inliers: &[bool],
+    theta: &Vector5<f64>,
+) -> Option<(Matrix5<f64>, Vector5<f64>, f64)> {
+    let mut n = Matrix5::<f64>::zeros();
+    let mut g = Vector5::<f64>::zeros();
+    let mut cost = 0.0;
+    for (s, _) in pre.iter().zip(inliers).filter(|(_, &inl)| inl) {
+        let e = eval(pin, s, theta)?;
+        for (c, sc) in sig.iter().enumerate() {
+            let r = (s.meas[c] - e.pred[c]) / sc;
+            // Jacobian of the whitened residual: −∂pred/∂θ / σ.
+            let j = Vector5::from_iterator(e.jac[c].iter().map(|v| -v / sc));
+            n += j * j.transpose();
+            g += j * r;
+            cost += r * r;
+        }
+    }
+    Some((n, g, cost))
+}
+
+struct LmResult {
+    theta: Vector5<f64>,
+    normal: Matrix5<f64>,
+    cost: f64,
+    iterations: usize,
+    converged: bool,
+}
+
+/// Levenberg–Marquardt (Marquardt's diagonal scaling) on the inliers from `theta0`. Steps that
+/// would put an inlier behind its camera are rejected like steps that increase the cost.
+fn levenberg_marquardt(
+    pin: &Pinhole,
+    sig: &[f64; 4],
+    pre: &[Pre],
+    inliers: &[bool],
+    theta0: Vector5<f64>,
+    max_iterations: usize,
+) -> Option<LmResult> {
+    let mut theta = theta0;
+    let (mut normal, mut grad, mut cost) = normal_equations(pin, sig, pre, inliers, &theta)?;
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    let mut iterations = 0;
+    while iterations < max_iterations {
+        iterations += 1;
+        let mut damped = normal;
+        for d in 0..5 {
+            damped[(d, d)] += lambda * normal[(d, d)].max(1e-300);
+        }
+        let Some(ch) = Cholesky::new(damped) else {
+            lambda *= 10.0;
+            if lambda > 1e16 {
+                converged = true;
+                break;
+            }
+            continue;
+        };
+        let delta = ch.solve(&(-grad));
+        let candidate = theta + delta;
+        match normal_equations(pin, sig, pre, inliers, &candidate) {
+            Some((n2, g2, c2)) if c2 <= cost && c2.is_finite() => {
+                let small = delta.norm() <= 1e-12 * (theta.norm() + 1e-12);
+                theta = candidate;
+                normal = n2;
+                grad = g2;
+                cost = c2;
+                lambda = (lambda * 0.1).max(1e-12);
+                if small || cost == 0.0 {
+                    converged = true;
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 10.0;
+                if lambda > 1e16 {
+                    // No step decreases the cost any more: a minimum to machine precision.
+                    converged = true;
+                    break;
+                }
+            }
+        }
+    }
+    Some(LmResult {
+        theta,
+        normal,
+        cost,
+        iterations,
+        converged,
+    })
+}
+
+/// Pairs (i, j) for the two-sample hypotheses.
+fn hypothesis_pairs(n: usize, max: usize, seed: u64) -> Vec<(usize, usize)> {
+    let total = n * (n - 1) / 2;
+    if total <= max {
+        let mut v = Vec::with_capacity(total);
+        for i in 0..n {
+            for j in i + 1..n {
+                v.push((i, j));
+            }
+        }
+        return v;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..max)
+        .map(|_| {
+            let i = rng.random_range(0..n);
+            let j = (i + 1 + rng.random_range(0..n - 1)) % n;
+            (i.min(j), i.max(j))
+        })
+        .collect()
+}
+
+/// Error explaining why no starting point was found.
+fn diagnose(pin: &Pinhole, sig: &[f64; 4], pre: &[Pre]) -> RangingError {
+    let all: Vec<usize> = (0..pre.len()).collect();
+    match linear_solve(pin, sig, pre, &all) {
+        None => RangingError::IllConditioned {
+            reciprocal_condition: 0.0,
+        },
+        Some(t) if !(t[3] > 0.0 && t[4] > 0.0) => RangingError::NonPhysicalEstimate {
+            width_m: t[3],
+            height_m: t[4],
+        },
+        Some(t) => match pre
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !is_positive(s.depth(&t)))
+        {
+            Some((index, s)) => RangingError::ObjectBehindCamera {
+                index,
+                depth_m: s.depth(&t),
+            },
+            None => RangingError::IllConditioned {
+                reciprocal_condition: 0.0,
+            },
+        },
+    }
+}
+
+/// True for a number strictly above zero (false for NaN).
+fn is_positive(x: f64) -> bool {
+    x > 0.0
+}
+
+fn count(v: &[bool]) -> usize {
+    v.iter().filter(|&&b| b).count()
+}
+
+/// Reciprocal condition number of the information matrix scaled to unit diagonal.
+pub(crate) fn reciprocal_condition(n: &Matrix5<f64>) -> f64 {
+    let d = n.diagonal();
+    if !d.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return 0.0;
+    }
+    let s = d.map(|v| 1.0 / v.sqrt());
+    let scaled = Matrix5::from_fn(|i, j| n[(i, j)] * s[i] * s[j]);
+    let eig = scaled.symmetric_eigenvalues();
+    let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &v| {
+        (lo.min(v), hi.max(v))
+    });
+    if hi > 0.0 && lo.is_finite() {
+        (lo / hi).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// The whole fit (the steps listed on [`SeagraspEstimator`]).
+fn fit(
+    pin: &Pinhole,
+    cfg: &SeagraspConfig,
+    samples: &[Sample],
+) -> Result<SeagraspEstimate, RangingError> {
+    let n = samples.len();
+    if n < 2 {
+        return Err(RangingError::TooFewSamples {
+            got: n,
+            required: 2,
+        });
+    }
+    let pre: Vec<Pre> = samples.iter().map(Pre::from_sample).collect();
+    check_baseline(&pre, cfg.min_baseline_m)?;
+    check_depth_cue(pin, cfg, &pre)?;
+    let sig = cfg.noise.as_array();
+    let thr = cfg.outlier_chi2;
+
+    // Robust start: MSAC over the all-sample and the two-sample linear solutions.
+    let msac = |t: &Vector5<f64>| -> f64 {
+        pre.iter()
+            .map(|s| chi2(pin, &sig, s, t).min(thr))
+            .sum::<f64>()
+    };
+    let plausible = |t: &Vector5<f64>, idx: &[usize]| -> bool {
+        t[3] > 0.0 && t[4] > 0.0 && idx.iter().all(|&k| pre[k].depth(t) > 0.0)
+    };
+    let mut best: Option<(f64, Vector5<f64>)> = None;
+    let mut consider = |t: Vector5<f64>, idx: &[usize]| {
+        if plausible(&t, idx) {
+            let score = msac(&t);
+            if best.as_ref().is_none_or(|(b, _)| score < *b) {
+                best = Some((score, t));
+            }
+        }
+    };
+    let all: Vec<usize> = (0..n).collect();
+    if let Some(t) = linear_solve(pin, &sig, &pre, &all) {
+        consider(t, &[]);
+    }
+    if n > 2 {
+        for (i, j) in hypothesis_pairs(n, cfg.max_hypotheses, cfg.seed) {
+            if let Some(t) = linear_solve(pin, &sig, &pre, &[i, j]) {
+                consider(t, &[i, j]);
+            }
+        }
+    }
+    let Some((_, theta0)) = best else {
+        return Err(diagnose(pin, &sig, &pre));
+    };
+
+    // Refine on the inliers, re-classify, repeat until the inlier set is stable. The first
+    // classification is generous (4·thr) because a two-sample start predicts the other boxes
+    // only roughly.
+    let classify = |t: &Vector5<f64>, limit: f64| -> Vec<bool> {
+        pre.iter().map(|s| chi2(pin, &sig, s, t) <= limit).collect()
+    };
+    let too_few = |inl: &[bool]| RangingError::TooFewInliers {
+        inliers: count(inl),
+        required: 2,
+    };
+    let mut inliers = classify(&theta0, 4.0 * thr);
+    if count(&inliers) < 2 {
+        return Err(too_few(&inliers));
+    }
+    let mut theta = theta0;
+    let mut result = None;
+    for _round in 0..10 {
+        let lm = levenberg_marquardt(pin, &sig, &pre, &inliers, theta, cfg.max_iterations)
+            .ok_or_else(|| diagnose(pin, &sig, &pre))?;
+        theta = lm.theta;
+        let next = classify(&theta, thr);
+        let stable = next == inliers;
+        result = Some(lm);
+        if stable {
+            break;
+        }
+        if count(&next) < 2 {
+            return Err(too_few(&next));
+        }
+        inliers = next;
+        result = None;
+    }
+    let lm = match result {
+        Some(lm) => lm,
+        None => levenberg_marquardt(pin, &sig, &pre, &inliers, theta, cfg.max_iterations)
+            .ok_or_else(|| diagnose(pin, &sig, &pre))?,
+    };
+    let theta = lm.theta;
+    let (width, height) = (theta[3], theta[4]);
+    if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
+        return Err(RangingError::NonPhysicalEstimate {
+            width_m: width,
+            height_m: height,
+        });
+    }
+    let last = n - 1;
+    let depth_last = pre[last].depth(&theta);
+    if !is_positive(depth_last) {
+        return Err(RangingError::ObjectBehindCamera {
+            index: last,
+            depth_m: depth_last,
+        });
+    }
+
+    // Covariance.
+    let rcond = reciprocal_condition(&lm.normal);
+    if rcond < 1.0 / cfg.max_condition_number {
+        return Err(RangingError::IllConditioned {
+            reciprocal_condition: rcond,
+        });
+    }
+    let n_inliers = count(&inliers);
+    let m = 4 * n_inliers;
+    let variance_factor = lm.cost / (m as f64 - 5.0);
+    let inverse = Cholesky::new(lm.normal)
+        .ok_or(RangingError::IllConditioned {
+            reciprocal_condition: rcond,
+        })?
+        .inverse();
+    let covariance = if cfg.scale_covariance {
+        inverse * variance_factor
+    } else {
+        inverse
+    };
+    let rms_residual_px = {
+        let mut ss = 0.0;
+        for (s, _) in pre.iter().zip(&inliers).filter(|(_, &b)| b) {
+            if let Some(e) = eval(pin, s, &theta) {
+                ss += (0..4).map(|c| (s.meas[c] - e.pred[c]).powi(2)).sum::<f64>();
+            }
+        }
+        (ss / m as f64).sqrt()
+    };
+    let std = |i: usize| covariance[(i, i)].max(0.0).sqrt();
+    let cov_p: Matrix3<f64> = covariance.fixed_view::<3, 3>(0, 0).into_owned();
+    let rt = pre[last].rt;
+    let centre = Vector3::new(theta[0], theta[1], theta[2]);
+    let position_camera_m = rt * (centre - pre[last].p);
+    let cov_cam = rt * cov_p * rt.transpose();
+    Ok(SeagraspEstimate {
+        width_m: Measured {
+            value: width,
+            std: std(3),
+        },
+        height_m: Measured {
+            value: height,
+            std: std(4),
+        },
+        distance_m: Measured {
+            value: position_camera_m.x,
+            std: cov_cam[(0, 0)].max(0.0).sqrt(),
+        },
+        position_base_m: Point3::from(centre),
+        position_base_std_m: Vector3::new(std(0), std(1), std(2)),
+        position_camera_m,
+        position_camera_std_m: cov_cam.diagonal().map(|v| v.max(0.0).sqrt()),
+        covariance,
+        inliers,
+        n_inliers,
+        rms_residual_px,
+        variance_factor,
+        iterations: lm.iterations,
+        converged: lm.converged,
+        sample_index: last,
+    })
+}
