@@ -58,6 +58,9 @@ pub struct GraspConfig {
     pub lock_frames: usize,
     /// Only lock on this label (`None`: any).
     pub target_label: Option<String>,
+    /// Search the whole preset interval and log every object (Table IV's second option), then
+    /// turn back to the first one logged; `false` locks on the first object seen.
+    pub sweep_all: bool,
     /// Centring tolerance, pixels.
     pub centre_tolerance_px: f64,
     /// Centring gain, 1/s.
@@ -91,6 +94,8 @@ pub struct GraspConfig {
     pub deposit_q_rad: Vec<f64>,
     /// Joint-space move gain, 1/s, and its tolerance, radians.
     pub move_gain_per_s: f64,
+    /// End the mission after Distance (case study 1: estimation only).
+    pub stop_after_distance: bool,
     /// Tolerance of joint-space moves, radians.
     pub move_tolerance_rad: f64,
 }
@@ -101,6 +106,7 @@ impl Default for GraspConfig {
             search: crate::SearchConfig::default(),
             lock_frames: 3,
             target_label: None,
+            sweep_all: false,
             centre_tolerance_px: 10.0,
             centre_gain_per_s: 1.2,
             settle_s: 0.4,
@@ -117,6 +123,7 @@ impl Default for GraspConfig {
             grip_duty: 0.4,
             deposit_q_rad: vec![1.4, 1.35, -1.85, 0.0],
             move_gain_per_s: 2.0,
+            stop_after_distance: false,
             move_tolerance_rad: 0.01,
         }
     }
@@ -135,6 +142,9 @@ pub struct GraspLog {
     pub frames_captured: u64,
     /// The locked track.
     pub target: Option<Sighting>,
+    /// Objects logged by a full sweep: the sighting and joint 1's angle when it was most
+    /// centred.
+    pub logged: Vec<(Sighting, f64)>,
     /// Samples fed to the estimator (time, camera pose, box).
     pub samples: Vec<Sample>,
     /// Estimated distance after each sample (seagrasp's estimator; `None` before two samples).
@@ -391,13 +401,58 @@ where
                 };
                 if let Some((id, n)) = streak {
                     if n >= cfg.lock_frames {
-                        r.log.target = r.last_sightings.iter().find(|s| s.track_id == id).cloned();
-                        break 'legs;
+                        let s = r.last_sightings.iter().find(|s| s.track_id == id).cloned();
+                        if !cfg.sweep_all {
+                            r.log.target = s;
+                            break 'legs;
+                        }
+                        // Log it, keeping the joint-1 angle where it was most centred.
+                        if let Some(s) = s {
+                            let off = (s.box_px.u_px - k.cx_px).abs();
+                            match r.log.logged.iter_mut().find(|(l, _)| l.track_id == id) {
+                                Some((l, q1)) if off < (l.box_px.u_px - k.cx_px).abs() => {
+                                    *l = s;
+                                    *q1 = q[0];
+                                }
+                                Some(_) => {}
+                                None => r.log.logged.push((s, q[0])),
+                            }
+                        }
                     }
                 }
             }
             if (q[0] - leg_target).abs() < 0.005 {
                 break;
+            }
+        }
+    }
+    r.span(Mode::Search, start);
+    if cfg.sweep_all {
+        if let Some((first, q1)) = r.log.logged.first().cloned() {
+            // Turn back to it and lock on whatever track now shows that object.
+            let mut back = cfg.search.base_q_rad.clone();
+            back[0] = q1;
+            r.move_to(Mode::Search, &back)?;
+            let t0 = r.platform.now_s();
+            let mut seen = 0;
+            while r.log.target.is_none() && r.platform.now_s() - t0 < 5.0 {
+                let (_, fresh) = r.tick(Mode::Search, &mut |q, _, _| Ok(vec![0.0; q.len()]))?;
+                if fresh {
+                    let best = r
+                        .last_sightings
+                        .iter()
+                        .filter(|s| s.label == first.label)
+                        .min_by(|a, b| {
+                            (a.box_px.u_px - k.cx_px)
+                                .abs()
+                                .total_cmp(&(b.box_px.u_px - k.cx_px).abs())
+                        })
+                        .cloned();
+                    seen = if best.is_some() { seen + 1 } else { 0 };
+                    if seen >= cfg.lock_frames {
+                        r.log.target = best;
+                    }
+                }
             }
         }
     }
@@ -589,6 +644,9 @@ where
         }
     }
     r.span(Mode::Distance, start);
+    if cfg.stop_after_distance {
+        return Ok(());
+    }
     let estimate = estimator
         .object_estimate()
         .map_err(|e| MissionError::Estimate {

@@ -11,6 +11,7 @@
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
 pub mod grasp;
+pub mod perception;
 pub mod servo;
 
 use seagrasp_arm::ArmModel;

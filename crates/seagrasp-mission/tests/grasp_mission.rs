@@ -59,8 +59,23 @@ impl Perception for BlueBlob {
 }
 
 fn run(x: f64, y: f64, yaw: f64, seed: u64) -> (bool, String) {
+    run_with(x, y, yaw, seed, &mut BlueBlob, false)
+}
+
+fn run_with<V: Perception>(
+    x: f64,
+    y: f64,
+    yaw: f64,
+    seed: u64,
+    perception: &mut V,
+    skeleton: bool,
+) -> (bool, String) {
     let mut scene = Scene::empty("one fish");
-    scene.add_fish("fish", 0.2, x, y, yaw, false).unwrap();
+    if skeleton {
+        scene.add_skeleton("fish", 0.2, x, y, yaw, false).unwrap();
+    } else {
+        scene.add_fish("fish", 0.2, x, y, yaw, false).unwrap();
+    }
     let model = Arc::new(ArmModel::seaarm2());
     let config = SimConfig {
         seed,
@@ -78,14 +93,9 @@ fn run(x: f64, y: f64, yaw: f64, seed: u64) -> (bool, String) {
     let mut est = SeagraspEstimator::new(&camera, est_cfg).unwrap();
     let mut held_during = false;
     let cfg = GraspConfig::default();
-    let result = run_grasp_mission(
-        &mut world,
-        &model,
-        &cfg,
-        &mut BlueBlob,
-        &mut est,
-        |_, _, _| FrameAction::Continue,
-    );
+    let result = run_grasp_mission(&mut world, &model, &cfg, perception, &mut est, |_, _, _| {
+        FrameAction::Continue
+    });
     let _ = &mut held_during;
     if let Err(f) = &result {
         let s = &f.log.samples;
@@ -164,6 +174,27 @@ fn grasps_fish_at_several_poses() {
     {
         let (ok, msg) = run(*x, *y, *yaw, i as u64);
         eprintln!("({x}, {y}, {yaw}): {ok} {msg}");
+        if !ok {
+            failures.push(msg);
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn grasps_with_the_real_detector_and_tracker() {
+    let mut failures = Vec::new();
+    for (i, (x, y, yaw, skel)) in [
+        (0.34, 0.02, 1.4, false),
+        (0.32, -0.05, 0.6, true),
+        (0.36, 0.06, 2.2, false),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut p = seagrasp_mission::perception::VisionPerception::classical().unwrap();
+        let (ok, msg) = run_with(*x, *y, *yaw, 10 + i as u64, &mut p, *skel);
+        eprintln!("vision ({x}, {y}, {yaw}, skeleton {skel}): {ok} {msg}");
         if !ok {
             failures.push(msg);
         }

@@ -875,8 +875,10 @@ impl Renderer {
             for (outs, rays) in outs.chunks_mut(CHUNK).zip(rays_block.chunks(CHUNK)) {
                 // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
                 geo.compute(rays, depth, normal, &ctx);
-                // Pass 2 (scalar): materials, look-ups, colour.
-                for (k, (out_px, ray)) in outs.iter_mut().zip(rays).enumerate() {
+                // Pass 2 (scalar): materials, look-ups, colour. (Bounding the slice by CHUNK
+                // lets the compiler drop the bounds checks on the chunk arrays.)
+                let len = outs.len().min(rays.len()).min(CHUNK);
+                for (k, (out_px, ray)) in outs[..len].iter_mut().zip(&rays[..len]).enumerate() {
                     if !geo.valid[k] {
                         *out_px = veil_exposed;
                         continue;

@@ -192,9 +192,9 @@ pub struct Scene {
 pub const BUILTIN_SCENES: &[(&str, &str)] = &[
     (
         "pool-fish",
-        "the default: a 0.25 m blue fish with a silver marker on its tail, 0.62 m in front of the arm",
+        "the default: a 0.18 m blue fish with a silver marker on its tail, 0.34 m from the arm, slightly left (in reach)",
     ),
-    ("pool-skeleton", "a 0.28 m fish skeleton with a marker behind it, 0.6 m in front"),
+    ("pool-skeleton", "a 0.2 m fish skeleton with a marker behind it, 0.34 m away, 26° to the right"),
     ("pool-both", "a fish to the left and a skeleton to the right, for the Search sweep"),
     ("pool-empty", "the pool with nothing in it"),
     ("turbid-fish", "pool-fish in turbid harbour water"),
@@ -228,16 +228,16 @@ impl Scene {
     pub fn builtin(name: &str) -> Result<Self, SimError> {
         let mut s = Self::empty(name);
         match name {
-            "pool-fish" => s.add_fish("fish-1", 0.25, 0.62, 0.02, 0.25, true)?,
-            "pool-skeleton" => s.add_skeleton("skeleton-1", 0.28, 0.60, -0.03, -0.3, true)?,
+            "pool-fish" => s.add_fish("fish-1", 0.18, 0.33, 0.08, 1.3, true)?,
+            "pool-skeleton" => s.add_skeleton("skeleton-1", 0.2, 0.31, -0.15, 1.0, true)?,
             "pool-both" => {
-                s.add_fish("fish-1", 0.25, 0.55, 0.30, 0.6, true)?;
-                s.add_skeleton("skeleton-1", 0.28, 0.60, -0.32, -0.4, true)?;
+                s.add_fish("fish-1", 0.18, 0.29, 0.16, 2.0, true)?;
+                s.add_skeleton("skeleton-1", 0.2, 0.29, -0.16, 1.0, true)?;
             }
             "pool-empty" => {}
             "turbid-fish" => {
                 s.water = WaterOptics::turbid();
-                s.add_fish("fish-1", 0.25, 0.62, 0.02, 0.25, true)?;
+                s.add_fish("fish-1", 0.18, 0.33, 0.08, 1.3, true)?;
             }
             "test-sphere" => {
                 s.water = WaterOptics {

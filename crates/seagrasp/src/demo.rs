@@ -1,12 +1,16 @@
-//! `seagrasp demo`: Base → Search on the simulated SeaArm-2, with frames, telemetry, a plot and
-//! a report written to an output folder.
+//! `seagrasp demo`: the whole mission of paper 1 (Base → Search → Distance → Grasp → Retrieve)
+//! on the simulated SeaArm-2, with frames (detections overlaid), telemetry, plots and a report
+//! written to an output folder.
 
 use crate::plot;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use seagrasp_arm::ArmModel;
-use seagrasp_mission::{run_base_and_search, FrameAction, MissionLog, SearchConfig};
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, Sighting};
+use seagrasp_mission::perception::VisionPerception;
+use seagrasp_mission::{FrameAction, Telemetry};
+use seagrasp_ranging::{NoiseModel, SeagraspConfig, SeagraspEstimator};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
 use serde_json::json;
 use std::io::Write;
@@ -35,7 +39,7 @@ pub struct DemoArgs {
 }
 
 /// The configuration the arm starts in (away from the base, so mode 1 has work to do).
-const START_Q: [f64; 4] = [0.3, 0.4, -0.6, 0.2];
+const START_Q: [f64; 4] = [0.3, 1.2, -1.4, 0.2];
 
 pub fn run(a: DemoArgs) -> Result<()> {
     if !(a.frame_interval_s.is_finite() && a.frame_interval_s >= 0.0) {
@@ -52,53 +56,127 @@ pub fn run(a: DemoArgs) -> Result<()> {
         ..SimConfig::default()
     };
     let mut world = SimWorld::new(scene, model.clone(), config)?;
-    let mission = SearchConfig::default();
-    // Expected simulated duration, for the progress bar: the base move plus four half-sweeps.
-    let expected_s = 4.0 + 4.0 * mission.search_half_angle_rad / mission.search_speed_rad_s;
+    let camera = world.scene().camera.model;
+    // Ground truth for scoring only: each object's centre at the start, world frame.
+    let initial: Vec<(String, nalgebra::Point3<f64>)> = world
+        .scene()
+        .objects
+        .iter()
+        .map(|o| {
+            let b = o.mesh.aabb();
+            (
+                o.name.clone(),
+                o.pose * nalgebra::Point3::from((b.min.coords + b.max.coords) / 2.0),
+            )
+        })
+        .collect();
+    // The demo sweeps the whole preset interval and logs every object (Table IV, mode 2).
+    let mission = GraspConfig {
+        sweep_all: true,
+        ..GraspConfig::default()
+    };
+    let est_cfg = SeagraspConfig {
+        noise: NoiseModel::isotropic(4.0),
+        ..SeagraspConfig::default()
+    };
+    let mut estimator = SeagraspEstimator::new(&camera, est_cfg)?;
+    let mut perception = VisionPerception::classical().map_err(|e| anyhow::anyhow!(e))?;
     let bar = if a.json {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new((expected_s * 10.0) as u64)
+        ProgressBar::new_spinner()
     };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg:>10} [{bar:40}] {pos}/{len} frames")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{spinner} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
     );
     let wall = Instant::now();
     let mut next_write_s = 0.0;
     let mut written = 0u64;
     let frames_dir2 = frames_dir.clone();
-    let result = run_base_and_search(&mut world, &model, &mission, |frame, mode| {
-        bar.set_position(frame.sequence + 1);
-        bar.set_message(mode.label());
-        if frame.t_s + 1e-9 >= next_write_s {
-            let path = frames_dir2.join(format!("frame_{:05}.png", frame.sequence));
-            if let Err(e) = save_png_fast(&path, &frame.image) {
-                return FrameAction::Stop(format!("writing {}: {e}", path.display()));
+    let result = run_grasp_mission(
+        &mut world,
+        &model,
+        &mission,
+        &mut perception,
+        &mut estimator,
+        |frame, mode, sightings| {
+            bar.set_message(format!(
+                "{} — t = {:.1} s, frame {}",
+                mode.label(),
+                frame.t_s,
+                frame.sequence
+            ));
+            bar.tick();
+            if frame.t_s + 1e-9 >= next_write_s {
+                let mut img = frame.image.clone();
+                overlay(&mut img, sightings, &camera);
+                let path = frames_dir2.join(format!("frame_{:05}.png", frame.sequence));
+                if let Err(e) = save_png_fast(&path, &img) {
+                    return FrameAction::Stop(format!("writing {}: {e}", path.display()));
+                }
+                written += 1;
+                next_write_s = frame.t_s + a.frame_interval_s;
             }
-            written += 1;
-            next_write_s = frame.t_s + a.frame_interval_s;
-        }
-        FrameAction::Continue
-    });
+            FrameAction::Continue
+        },
+    );
     let wall_s = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let (log, error) = match result {
         Ok(log) => (log, None),
-        Err((e, log)) => (log, Some(e)),
+        Err(f) => (f.log, Some(f.error)),
     };
     // Whatever happened, write what was gathered.
     let sim_s = log.telemetry.last().map_or(0.0, |t| t.t_s);
-    write_telemetry(&a.out.join("telemetry.csv"), &log)?;
+    write_telemetry(
+        &a.out.join("telemetry.csv"),
+        &log.telemetry,
+        &log.gripper_rad,
+    )?;
     let joint_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
-    plot::joint_velocities(&a.out.join("joint_velocities.png"), &log, &joint_names)?;
-    let max_err = tracking_error(&log);
+    plot::joint_velocities(
+        &a.out.join("joint_velocities.png"),
+        &log.telemetry,
+        &log.modes,
+        &joint_names,
+    )?;
+    let ee = end_effector_velocities(&model, &log.telemetry)?;
+    plot::end_effector(
+        &a.out.join("end_effector.png"),
+        &ee,
+        &log.telemetry,
+        &log.gripper_rad,
+        &log.modes,
+    )?;
+    // Distance estimates vs truth (Fig. 6a / 11): truth from the locked object's initial centre.
+    let base = world.ground_truth().world_from_base;
+    let target_truth = log
+        .target
+        .as_ref()
+        .and_then(|_| nearest_object(&initial, &log, &base));
+    let mut distance_rows = Vec::new();
+    if let Some(p_true) = target_truth {
+        distance_rows =
+            crate::experiment::distance_series(&camera, &est_cfg, &log.samples, &p_true);
+        plot::distances(&a.out.join("distance.png"), &distance_rows)?;
+    }
+    let held = world.held_object();
     let report = json!({
         "scene": world.scene().name,
         "seed": a.seed,
         "out": a.out.display().to_string(),
         "ok": error.is_none(),
         "error": error.as_ref().map(|e| e.to_string()),
+        "target": log.target.as_ref().map(|t| json!({"track_id": t.track_id, "label": t.label})),
+        "grasp_target_base_m": log.grasp_target_base_m,
+        "grasp_yaw_rad": log.grasp_yaw_rad,
+        "gripper_closed_at_rad": log.closed_at_rad,
+        "held_at_end": held.map(|i| world.scene().objects[i].name.clone()),
+        "grasped": log.closed_at_rad.is_some_and(|g| g > 0.05),
+        "logged_objects": log.logged.iter().map(|(s, q1)| json!({"track_id": s.track_id, "label": s.label, "q1_rad": q1})).collect::<Vec<_>>(),
+        "samples": log.samples.len(),
+        "distance_m": distance_rows.iter().map(|(t, truth, p, s)| json!({"t_s": t, "true": truth, "paper": p, "seagrasp": s})).collect::<Vec<_>>(),
         "sim_time_s": sim_s,
         "wall_time_s": wall_s,
         "realtime_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
@@ -106,11 +184,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
         "frames_written": written,
         "modes": log.modes,
         "final_q_rad": log.telemetry.last().map(|t| t.q_measured_rad.clone()),
-        "max_velocity_tracking_error_rad_s": max_err,
         "files": {
             "frames": frames_dir.display().to_string(),
             "telemetry": a.out.join("telemetry.csv").display().to_string(),
-            "plot": a.out.join("joint_velocities.png").display().to_string(),
+            "joint_velocities": a.out.join("joint_velocities.png").display().to_string(),
+            "end_effector": a.out.join("end_effector.png").display().to_string(),
+            "distance": a.out.join("distance.png").display().to_string(),
             "report": a.out.join("report.json").display().to_string(),
         }
     });
@@ -122,7 +201,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     if a.json {
         println!("{report}");
     } else {
-        println!("seagrasp demo: Base → Search on '{}'", world.scene().name);
+        println!(
+            "seagrasp demo: Base → Search → Distance → Grasp → Retrieve on '{}'",
+            world.scene().name
+        );
         for m in &log.modes {
             println!(
                 "  {:<10} {:6.2} s → {:6.2} s",
@@ -131,8 +213,19 @@ pub fn run(a: DemoArgs) -> Result<()> {
                 m.end_s
             );
         }
+        if let Some((_, truth, paper, ours)) = distance_rows.last() {
+            let mm = |v: &Option<f64>| {
+                v.map_or("—".into(), |d| format!("{:.1} mm", 1e3 * (d - truth)))
+            };
+            println!(
+                "  last distance: true {:.3} m; error paper {}, seagrasp {}",
+                truth,
+                mm(paper),
+                mm(ours)
+            );
+        }
         println!(
-            "  simulated {sim_s:.1} s in {wall_s:.2} s wall ({:.0}× real time), {} frames rendered, {written} written",
+            "  simulated {sim_s:.1} s in {wall_s:.2} s wall ({:.1}× real time), {} frames rendered, {written} written",
             if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
             log.frames_captured
         );
@@ -145,6 +238,100 @@ pub fn run(a: DemoArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The initial centre (base frame) of the object nearest the grasp target (or, before a grasp,
+/// the first object).
+fn nearest_object(
+    initial: &[(String, nalgebra::Point3<f64>)],
+    log: &GraspLog,
+    world_from_base: &seagrasp_geometry::Pose,
+) -> Option<nalgebra::Point3<f64>> {
+    let base_from_world = world_from_base.inverse();
+    let pts: Vec<nalgebra::Point3<f64>> =
+        initial.iter().map(|(_, p)| base_from_world * p).collect();
+    match log.grasp_target_base_m {
+        Some(t) => {
+            let t = nalgebra::Point3::from(t);
+            pts.into_iter()
+                .min_by(|a, b| (a - t).norm().total_cmp(&(b - t).norm()))
+        }
+        None => pts.into_iter().next(),
+    }
+}
+
+/// End-effector (frame 10) linear velocities, desired (J·q̇_desired) and measured (J·q̇_measured).
+pub fn end_effector_velocities(
+    model: &ArmModel,
+    telemetry: &[Telemetry],
+) -> Result<Vec<([f64; 3], [f64; 3])>> {
+    let frame = model.frame_index("gripper")?;
+    telemetry
+        .iter()
+        .map(|t| {
+            let j = model.jacobian(&t.q_measured_rad, 0.0, frame)?;
+            let v = |qd: &[f64]| -> [f64; 3] {
+                let mut out = [0.0; 3];
+                for (r, o) in out.iter_mut().enumerate() {
+                    *o = (0..qd.len()).map(|c| j[(r, c)] * qd[c]).sum();
+                }
+                out
+            };
+            Ok((v(&t.qdot_desired_rad_s), v(&t.qdot_measured_rad_s)))
+        })
+        .collect()
+}
+
+/// Draws each sighting's box (distorted back into the image) — green for fish, orange for
+/// skeletons — like paper 1, Fig. 7.
+fn overlay(
+    img: &mut image::RgbImage,
+    sightings: &[Sighting],
+    camera: &seagrasp_geometry::CameraModel,
+) {
+    for s in sightings {
+        let colour = if s.label == "fish" {
+            image::Rgb([40, 230, 80])
+        } else {
+            image::Rgb([255, 160, 20])
+        };
+        // The box is in undistorted pixels: map its corners back through the lens model.
+        let b = &s.box_px;
+        let k = &camera.intrinsics;
+        let corner = |u: f64, v: f64| {
+            let x = (u - k.cx_px) / k.fx_px;
+            let y = (v - k.cy_px) / k.fy_px;
+            let (xd, yd) = camera.distortion.distort(x, y);
+            camera.normalized_to_pixel(xd, yd)
+        };
+        let (l, t, r, bo) = (
+            b.u_px - b.w_px / 2.0,
+            b.v_px - b.h_px / 2.0,
+            b.u_px + b.w_px / 2.0,
+            b.v_px + b.h_px / 2.0,
+        );
+        let steps = 60;
+        for i in 0..=steps {
+            let f = f64::from(i) / f64::from(steps);
+            for (u, v) in [
+                (l + f * (r - l), t),
+                (l + f * (r - l), bo),
+                (l, t + f * (bo - t)),
+                (r, t + f * (bo - t)),
+            ] {
+                let p = corner(u, v);
+                for du in -1..=1 {
+                    for dv in -1..=1 {
+                        let (x, y) = (p.x.round() as i64 + du, p.y.round() as i64 + dv);
+                        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height()
+                        {
+                            img.put_pixel(x as u32, y as u32, colour);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Writes a PNG with fast compression (3–4× quicker than the default level, ~20 % larger).
@@ -165,11 +352,11 @@ pub fn save_png_fast(path: &Path, img: &image::RgbImage) -> Result<()> {
     Ok(())
 }
 
-fn write_telemetry(path: &Path, log: &MissionLog) -> Result<()> {
+fn write_telemetry(path: &Path, telemetry: &[Telemetry], gripper: &[f64]) -> Result<()> {
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?,
     );
-    let n = log.telemetry.first().map_or(0, |t| t.q_measured_rad.len());
+    let n = telemetry.first().map_or(0, |t| t.q_measured_rad.len());
     let mut header = vec!["t_s".to_string(), "mode".to_string()];
     for i in 1..=n {
         header.push(format!("q{i}_rad"));
@@ -180,8 +367,9 @@ fn write_telemetry(path: &Path, log: &MissionLog) -> Result<()> {
     for i in 1..=n {
         header.push(format!("q{i}dot_measured_rad_s"));
     }
+    header.push("gripper_rad".into());
     writeln!(f, "{}", header.join(","))?;
-    for t in &log.telemetry {
+    for (k, t) in telemetry.iter().enumerate() {
         let mut row = vec![
             format!("{:.4}", t.t_s),
             format!("{:?}", t.mode).to_lowercase(),
@@ -189,24 +377,9 @@ fn write_telemetry(path: &Path, log: &MissionLog) -> Result<()> {
         row.extend(t.q_measured_rad.iter().map(|v| format!("{v:.6}")));
         row.extend(t.qdot_desired_rad_s.iter().map(|v| format!("{v:.6}")));
         row.extend(t.qdot_measured_rad_s.iter().map(|v| format!("{v:.6}")));
+        row.push(gripper.get(k).map_or(String::new(), |g| format!("{g:.6}")));
         writeln!(f, "{}", row.join(","))?;
     }
     f.flush()?;
     Ok(())
-}
-
-/// Largest |desired − measured| joint velocity over the run, per joint.
-fn tracking_error(log: &MissionLog) -> Vec<f64> {
-    let n = log
-        .telemetry
-        .first()
-        .map_or(0, |t| t.qdot_desired_rad_s.len());
-    (0..n)
-        .map(|i| {
-            log.telemetry
-                .iter()
-                .map(|t| (t.qdot_desired_rad_s[i] - t.qdot_measured_rad_s[i]).abs())
-                .fold(0.0, f64::max)
-        })
-        .collect()
 }

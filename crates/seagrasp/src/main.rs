@@ -7,6 +7,7 @@ mod arm_cmd;
 mod camera_file;
 mod demo;
 mod estimate;
+mod experiment;
 mod plot;
 mod sim_cmd;
 
@@ -36,6 +37,10 @@ enum Command {
     /// Object size, distance and position from logged samples (camera poses + boxes), with the
     /// paper's estimator (Eqs. 1–13) and seagrasp's robust one side by side.
     Estimate(estimate::EstimateArgs),
+    /// Paper 1's case studies on the simulator: `distance` (case study 1) and `grasp` (case
+    /// study 2), reproducible by seed, trials in parallel.
+    #[command(subcommand)]
+    Experiment(experiment::ExperimentCommand),
 }
 
 fn main() {
@@ -45,6 +50,7 @@ fn main() {
         Command::Sim(c) => sim_cmd::run(c),
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
+        Command::Experiment(c) => experiment::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

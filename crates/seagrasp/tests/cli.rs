@@ -215,10 +215,25 @@ fn demo_writes_frames_telemetry_plot_and_report() {
         .iter()
         .map(|m| m["mode"].as_str().unwrap())
         .collect();
-    assert_eq!(modes, ["base", "search"]);
+    assert_eq!(modes, ["base", "search", "distance", "grasp", "retrieve"]);
     assert!(v["sim_time_s"].as_f64().unwrap() > 10.0);
     assert!(v["frames_written"].as_u64().unwrap() >= 10);
-    for f in ["telemetry.csv", "joint_velocities.png", "report.json"] {
+    // The fish was grasped (the fingers stopped on it) and deposited (not held at the end).
+    assert!(v["gripper_closed_at_rad"].as_f64().unwrap() > 0.05, "{v}");
+    assert!(v["held_at_end"].is_null());
+    // seagrasp's last distance estimate within 2 cm of the truth.
+    let d = v["distance_m"].as_array().unwrap().last().unwrap().clone();
+    assert!(
+        (d["seagrasp"].as_f64().unwrap() - d["true"].as_f64().unwrap()).abs() < 0.02,
+        "{d}"
+    );
+    for f in [
+        "telemetry.csv",
+        "joint_velocities.png",
+        "end_effector.png",
+        "distance.png",
+        "report.json",
+    ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
     let frames = std::fs::read_dir(dir.join("frames")).unwrap().count() as u64;
@@ -334,4 +349,35 @@ fn estimate_recovers_size_and_distance_from_exact_boxes() {
         "yaml camera loads, then the single sample fails"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn grasp_experiment_reports_successes_and_both_estimators() {
+    let v = json(&[
+        "experiment",
+        "grasp",
+        "--trials",
+        "2",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(v["trials"], 2);
+    assert_eq!(v["per_trial"].as_array().unwrap().len(), 2);
+    assert!(v["successes"].as_u64().is_some());
+    for est in ["paper", "seagrasp"] {
+        assert!(v["rmse_m"][est].get("total").is_some(), "{v}");
+    }
+    // Same seed, same result.
+    let w = json(&[
+        "experiment",
+        "grasp",
+        "--trials",
+        "2",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(v["per_trial"], w["per_trial"]);
+    fails_cleanly(&["experiment", "grasp", "--trials", "0"], &["trials"]);
 }

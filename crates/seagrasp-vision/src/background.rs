@@ -1,0 +1,570 @@
+//! The coarse background (water and pool floor) model of the classical detector.
+//!
+//! The image is cut into square cells. For each cell, robust statistics of the pixels not
+//! excluded as foreground are kept: the median of two chroma coordinates and of log-luminance,
+//! and a noise scale from the median absolute difference of pixels three columns apart (so tile
+//! edges and smooth gradients do not inflate it). Cells with too few background pixels are
+//! filled from their neighbours. Per pixel, the chroma background and noise are interpolated
+//! bilinearly between cell centres; the luminance reference is an *upper envelope*: the
+//! brightest cell median of each 3 × 3 cell neighbourhood, so the brighter tile of the
+//! checkerboard floor is the reference near tile edges and a darker tile never makes the
+//! lighter one look like foreground.
+
+/// Per-pixel features the background model is estimated from (row-major planes).
+pub(crate) struct Planes {
+    pub width: usize,
+    pub height: usize,
+    /// Blue-minus-red chroma `(B − R) / (R + G + B)`.
+    pub br: Vec<f32>,
+    /// Green-minus-magenta chroma `(2G − R − B) / (R + G + B)`.
+    pub gm: Vec<f32>,
+    /// Natural log of luminance `R + G + B` (linear).
+    pub ln_l: Vec<f32>,
+}
+
+/// The cell grid.
+#[derive(Debug, Clone)]
+pub(crate) struct CellModel {
+    pub cell: usize,
+    pub nx: usize,
+    pub ny: usize,
+    pub br: Vec<f32>,
+    pub gm: Vec<f32>,
+    /// Median log-luminance of the cell.
+    pub ln_l: Vec<f32>,
+    /// Log-luminance of the cell's brighter tile (see [`light_level`]).
+    pub ln_hi: Vec<f32>,
+    /// Upper envelope of log-luminance (see [`CellModel::compute_envelope`]).
+    pub env: Vec<f32>,
+    pub sigma_br: Vec<f32>,
+    pub sigma_l: Vec<f32>,
+    pub valid: Vec<bool>,
+}
+
+/// Robust noise floor for the chroma noise scale (after smoothing), and for log-luminance.
+const MIN_SIGMA_BR: f32 = 0.004;
+const MIN_SIGMA_L: f32 = 0.01;
+/// Chroma difference between neighbouring background cells that is never an object.
+const CELL_CHROMA_TOLERANCE: f32 = 0.035;
+
+fn median(v: &mut [f32]) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    *m
+}
+
+impl CellModel {
+    /// Estimates the model from `planes`, skipping pixels where `exclude` is non-zero (when
+    /// given). Returns `None` if no cell has enough background pixels.
+    pub fn estimate(planes: &Planes, cell: usize, exclude: Option<&[u8]>) -> Option<CellModel> {
+        let (w, h) = (planes.width, planes.height);
+        let cell = cell.max(4);
+        let nx = w.div_ceil(cell);
+        let ny = h.div_ceil(cell);
+        let n = nx * ny;
+        let mut m = CellModel {
+            cell,
+            nx,
+            ny,
+            br: vec![0.0; n],
+            gm: vec![0.0; n],
+            ln_l: vec![0.0; n],
+            ln_hi: vec![0.0; n],
+            env: vec![0.0; n],
+            sigma_br: vec![0.0; n],
+            sigma_l: vec![0.0; n],
+            valid: vec![false; n],
+        };
+        let mut s_br = Vec::with_capacity(cell * cell);
+        let mut s_gm = Vec::with_capacity(cell * cell);
+        let mut s_l = Vec::with_capacity(cell * cell);
+        let mut d_br = Vec::with_capacity(cell * cell);
+        let mut d_l = Vec::with_capacity(cell * cell);
+        let mut pairs = Vec::with_capacity(cell * cell);
+        const LAG: usize = 3;
+        for cy in 0..ny {
+            for cx in 0..nx {
+                s_br.clear();
+                s_gm.clear();
+                s_l.clear();
+                d_br.clear();
+                d_l.clear();
+                let (u0, v0) = (cx * cell, cy * cell);
+                let (u1, v1) = ((u0 + cell).min(w), (v0 + cell).min(h));
+                let mut total = 0usize;
+                // Every second row and column: plenty of samples, a quarter of the work.
+                for v in (v0..v1).step_by(2) {
+                    for u in (u0..u1).step_by(2) {
+                        total += 1;
+                        let i = v * w + u;
+                        if exclude.is_some_and(|e| e[i] != 0) {
+                            continue;
+                        }
+                        s_br.push(planes.br[i]);
+                        s_gm.push(planes.gm[i]);
+                        s_l.push(planes.ln_l[i]);
+                        if u + LAG < w && exclude.is_none_or(|e| e[i + LAG] == 0) {
+                            d_br.push((planes.br[i] - planes.br[i + LAG]).abs());
+                            d_l.push((planes.ln_l[i] - planes.ln_l[i + LAG]).abs());
+                        }
+                    }
+                }
+                let k = cy * nx + cx;
+                // A cell needs a third of its samples to be background.
+                if total == 0 || s_br.len() * 3 < total || d_br.len() < 4 {
+                    continue;
+                }
+                m.valid[k] = true;
+                let scale = 1.4826 / std::f32::consts::SQRT_2;
+                let sigma_br = median(&mut d_br) * scale;
+                let sigma_l = median(&mut d_l) * scale;
+                m.ln_hi[k] = light_level(&s_l, &s_br, sigma_l, sigma_br, &mut pairs);
+                m.br[k] = median(&mut s_br);
+                m.gm[k] = median(&mut s_gm);
+                m.ln_l[k] = median(&mut s_l);
+                m.sigma_br[k] = sigma_br;
+                m.sigma_l[k] = sigma_l;
+            }
+        }
+        if !m.valid.iter().any(|&v| v) {
+            return None;
+        }
+        m.smooth_sigmas();
+        m.reject_outlier_cells();
+        m.fill_invalid();
+        m.compute_envelope();
+        Some(m)
+    }
+
+    /// Marks cells whose chroma departs from their surroundings by more than about six noise
+    /// scales of a cell median (an object covering most of a cell), so the fill step replaces
+    /// them. The surroundings are the median over the 9 × 9 cell neighbourhood (every second
+    /// cell) of the chroma
+    /// after removing a robust cubic trend over the image: detrending keeps smooth gradients
+    /// (near lamp-lit floor to far veiling light) from looking like objects, the wide median
+    /// keeps objects up to a third of the neighbourhood (a skull seen from 0.3 m) from hiding
+    /// themselves.
+    fn reject_outlier_cells(&mut self) {
+        const R: usize = 4;
+        let (nx, ny) = (self.nx, self.ny);
+        let mut reject = vec![false; nx * ny];
+        let trend_br = robust_trend(&self.br, &self.valid, nx, ny);
+        let trend_gm = robust_trend(&self.gm, &self.valid, nx, ny);
+        let res_br: Vec<f32> = self.br.iter().zip(&trend_br).map(|(a, b)| a - b).collect();
+        let res_gm: Vec<f32> = self.gm.iter().zip(&trend_gm).map(|(a, b)| a - b).collect();
+        let mut nb_br = Vec::with_capacity((R + 1).pow(2));
+        let mut nb_gm = Vec::with_capacity((R + 1).pow(2));
+        for cy in 0..ny {
+            for cx in 0..nx {
+                let k = cy * nx + cx;
+                if !self.valid[k] {
+                    continue;
+                }
+                nb_br.clear();
+                nb_gm.clear();
+                // Every second cell of the 9 × 9 neighbourhood: the same reach, a quarter of
+                // the work.
+                for y in (cy.saturating_sub(R)..(cy + R + 1).min(ny)).step_by(2) {
+                    for x in (cx.saturating_sub(R)..(cx + R + 1).min(nx)).step_by(2) {
+                        let j = y * nx + x;
+                        if self.valid[j] {
+                            nb_br.push(res_br[j]);
+                            nb_gm.push(res_gm[j]);
+                        }
+                    }
+                }
+                if nb_br.len() < 6 {
+                    continue;
+                }
+                // A cell median of ~30 effective samples has about a quarter of the pixel noise:
+                // 1.5 pixel σ is ~6 σ of the median. Real background chroma varies by a few
+                // hundredths between neighbouring cells (tiles): hence the floor.
+                let s = self.sigma_br[k];
+                let dbr = (res_br[k] - median(&mut nb_br)).abs();
+                let dgm = (res_gm[k] - median(&mut nb_gm)).abs();
+                if dbr.max(dgm) > (1.5 * s).max(CELL_CHROMA_TOLERANCE) {
+                    reject[k] = true;
+                }
+            }
+        }
+        for (v, r) in self.valid.iter_mut().zip(reject) {
+            if r {
+                *v = false;
+            }
+        }
+    }
+
+    /// Fills invalid cells with the mean of their valid 8-neighbours, growing inwards; the
+    /// brighter-tile level takes the neighbours' maximum instead (where an object hides the
+    /// floor, assume the brighter tile, so floor between ribs never looks bright).
+    fn fill_invalid(&mut self) {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut known = self.valid.clone();
+        loop {
+            let mut updates = Vec::new();
+            for cy in 0..ny {
+                for cx in 0..nx {
+                    let k = cy * nx + cx;
+                    if known[k] {
+                        continue;
+                    }
+                    let mut acc = [0.0f32; 5];
+                    let mut hi = f32::NEG_INFINITY;
+                    let mut n = 0.0f32;
+                    for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+                        for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                            let j = y * nx + x;
+                            if known[j] {
+                                acc[0] += self.br[j];
+                                acc[1] += self.gm[j];
+                                acc[2] += self.ln_l[j];
+                                acc[3] += self.sigma_br[j];
+                                acc[4] += self.sigma_l[j];
+                                hi = hi.max(self.ln_hi[j]);
+                                n += 1.0;
+                            }
+                        }
+                    }
+                    if n > 0.0 {
+                        updates.push((k, acc.map(|a| a / n), hi));
+                    }
+                }
+            }
+            if updates.is_empty() {
+                break;
+            }
+            for (k, a, hi) in updates {
+                self.br[k] = a[0];
+                self.gm[k] = a[1];
+                self.ln_l[k] = a[2];
+                self.sigma_br[k] = a[3];
+                self.sigma_l[k] = a[4];
+                self.ln_hi[k] = hi;
+                known[k] = true;
+            }
+        }
+    }
+
+    /// Replaces each valid cell's noise scales by the median over the valid cells of its 5 × 5
+    /// neighbourhood (cells on edges or with residual structure would otherwise dull the
+    /// detector locally), with a floor.
+    fn smooth_sigmas(&mut self) {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut sb = self.sigma_br.clone();
+        let mut sl = self.sigma_l.clone();
+        let mut a = Vec::with_capacity(25);
+        let mut b = Vec::with_capacity(25);
+        for cy in 0..ny {
+            for cx in 0..nx {
+                if !self.valid[cy * nx + cx] {
+                    continue;
+                }
+                a.clear();
+                b.clear();
+                for y in cy.saturating_sub(2)..(cy + 3).min(ny) {
+                    for x in cx.saturating_sub(2)..(cx + 3).min(nx) {
+                        if self.valid[y * nx + x] {
+                            a.push(self.sigma_br[y * nx + x]);
+                            b.push(self.sigma_l[y * nx + x]);
+                        }
+                    }
+                }
+                sb[cy * nx + cx] = median(&mut a).max(MIN_SIGMA_BR);
+                sl[cy * nx + cx] = median(&mut b).max(MIN_SIGMA_L);
+            }
+        }
+        self.sigma_br = sb;
+        self.sigma_l = sl;
+    }
+
+    /// The luminance envelope: a robust cubic trend of the cell medians over the image (the
+    /// lamp's fall-off, the fade into veiling light) plus the largest residual of the cells'
+    /// brighter-tile levels in the 3 × 3 cell neighbourhood: the brighter tile level near a
+    /// tile edge, even where the brighter tile covers only a sliver of a cell.
+    fn compute_envelope(&mut self) {
+        let (nx, ny) = (self.nx, self.ny);
+        let trend = robust_trend(&self.ln_l, &self.valid, nx, ny);
+        for cy in 0..ny {
+            for cx in 0..nx {
+                let mut best = f32::NEG_INFINITY;
+                for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+                    for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                        let j = y * nx + x;
+                        best = best.max(self.ln_hi[j] - trend[j]);
+                    }
+                }
+                let k = cy * nx + cx;
+                self.env[k] = trend[k] + best;
+            }
+        }
+    }
+
+    /// Bilinear interpolation weights along one axis for pixel coordinate `p`: the lower cell
+    /// index, the upper one and the weight of the upper one.
+    #[inline]
+    fn axis(&self, p: usize, n: usize) -> (usize, usize, f32) {
+        let f = (p as f32 + 0.5) / self.cell as f32 - 0.5;
+        if f <= 0.0 || n < 2 {
+            return (0, 0, 0.0);
+        }
+        let i0 = f as usize;
+        if i0 + 1 >= n {
+            return (n - 1, n - 1, 0.0);
+        }
+        (i0, i0 + 1, f - i0 as f32)
+    }
+
+    /// Bilinear interpolation of the per-pixel maps `[br, env, σ_br, σ_l]` along one image row
+    /// into `out` (each `width` long).
+    pub fn row(&self, v: usize, width: usize, xs: &[(usize, usize, f32)], out: &mut [Vec<f32>; 4]) {
+        let (y0, y1, wy) = self.axis(v, self.ny);
+        let maps: [&Vec<f32>; 4] = [&self.br, &self.env, &self.sigma_br, &self.sigma_l];
+        for (map, o) in maps.iter().zip(out.iter_mut()) {
+            o.resize(width, 0.0);
+            let r0 = &map[y0 * self.nx..(y0 + 1) * self.nx];
+            let r1 = &map[y1 * self.nx..(y1 + 1) * self.nx];
+            for (dst, &(x0, x1, wx)) in o.iter_mut().zip(xs) {
+                let a = r0[x0] + wx * (r0[x1] - r0[x0]);
+                let b = r1[x0] + wx * (r1[x1] - r1[x0]);
+                *dst = a + wy * (b - a);
+            }
+        }
+    }
+
+    /// The horizontal interpolation weights of every column, for [`CellModel::row`].
+    pub fn columns(&self, width: usize) -> Vec<(usize, usize, f32)> {
+        (0..width).map(|u| self.axis(u, self.nx)).collect()
+    }
+
+    /// The background's `[br, gm, median ln L, env]` at pixel `(u, v)` (bilinear), for the few
+    /// pixels that need them.
+    pub fn at(&self, u: usize, v: usize) -> [f32; 4] {
+        let (x0, x1, wx) = self.axis(u, self.nx);
+        let (y0, y1, wy) = self.axis(v, self.ny);
+        let lerp = |m: &[f32]| {
+            let a = m[y0 * self.nx + x0] + wx * (m[y0 * self.nx + x1] - m[y0 * self.nx + x0]);
+            let b = m[y1 * self.nx + x0] + wx * (m[y1 * self.nx + x1] - m[y1 * self.nx + x0]);
+            a + wy * (b - a)
+        };
+        [
+            lerp(&self.br),
+            lerp(&self.gm),
+            lerp(&self.ln_l),
+            lerp(&self.env),
+        ]
+    }
+}
+
+/// The brighter background level among a cell's samples `(ln L, chroma)`: if the samples
+/// split (Otsu) into two luminance clusters far apart compared with the noise, with at least
+/// a tenth of the samples in the brighter one and the same chroma in both (two floor tiles,
+/// not an object on a tile), the median of the brighter cluster; otherwise the median of all.
+fn light_level(
+    ln_l: &[f32],
+    br: &[f32],
+    sigma_l: f32,
+    sigma_br: f32,
+    pairs: &mut Vec<(f32, f32)>,
+) -> f32 {
+    pairs.clear();
+    pairs.extend(ln_l.iter().copied().zip(br.iter().copied()));
+    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let n = pairs.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let all_median = pairs[n / 2].0;
+    if n < 10 {
+        return all_median;
+    }
+    // Otsu on the sorted values: maximise n_lo n_hi (mean_hi − mean_lo)².
+    let total: f64 = pairs.iter().map(|p| f64::from(p.0)).sum();
+    let (mut best, mut split, mut acc) = (0.0f64, 0usize, 0.0f64);
+    for i in 1..n {
+        acc += f64::from(pairs[i - 1].0);
+        let (a, b) = (i as f64, (n - i) as f64);
+        let d = (total - acc) / b - acc / a;
+        let score = a * b * d * d;
+        if score > best {
+            best = score;
+            split = i;
+        }
+    }
+    let n_hi = n - split;
+    if split == 0 || n_hi * 10 < n {
+        return all_median;
+    }
+    let (lo, hi) = pairs.split_at(split);
+    let mean = |s: &[(f32, f32)]| s.iter().map(|p| p.0).sum::<f32>() / s.len() as f32;
+    if mean(hi) - mean(lo) < 4.0 * sigma_l.max(MIN_SIGMA_L) {
+        return all_median;
+    }
+    let med_br = |s: &[(f32, f32)]| {
+        let mut v = [0.0f32; 64];
+        let k = s.len().min(64);
+        for (d, p) in v.iter_mut().zip(s) {
+            *d = p.1;
+        }
+        median(&mut v[..k])
+    };
+    if (med_br(hi) - med_br(lo)).abs() > (1.2 * sigma_br).max(CELL_CHROMA_TOLERANCE) {
+        return all_median;
+    }
+    hi[hi.len() / 2].0
+}
+
+/// A cubic polynomial in the normalised cell coordinates fitted to `values` by iteratively
+/// reweighted least squares (Tukey's biweight on residuals scaled by their MAD), evaluated at
+/// every cell. Falls back to the median of the valid values if the fit is singular.
+fn robust_trend(values: &[f32], valid: &[bool], nx: usize, ny: usize) -> Vec<f32> {
+    const TERMS: usize = 10;
+    let basis = |cx: usize, cy: usize| -> [f64; TERMS] {
+        let x = if nx > 1 {
+            2.0 * cx as f64 / (nx - 1) as f64 - 1.0
+        } else {
+            0.0
+        };
+        let y = if ny > 1 {
+            2.0 * cy as f64 / (ny - 1) as f64 - 1.0
+        } else {
+            0.0
+        };
+        [
+            1.0,
+            x,
+            y,
+            x * x,
+            x * y,
+            y * y,
+            x * x * x,
+            x * x * y,
+            x * y * y,
+            y * y * y,
+        ]
+    };
+    let mut vals: Vec<f32> = values
+        .iter()
+        .zip(valid)
+        .filter(|(_, v)| **v)
+        .map(|(x, _)| *x)
+        .collect();
+    let fallback = vec![median(&mut vals); nx * ny];
+    if vals.len() < 3 * TERMS {
+        return fallback;
+    }
+    let cells: Vec<(usize, [f64; TERMS], f64)> = (0..nx * ny)
+        .filter(|&k| valid[k])
+        .map(|k| (k, basis(k % nx, k / nx), f64::from(values[k])))
+        .collect();
+    let mut weights = vec![1.0f64; cells.len()];
+    let mut coef = nalgebra::SVector::<f64, TERMS>::zeros();
+    for _ in 0..6 {
+        let mut ata = nalgebra::SMatrix::<f64, TERMS, TERMS>::zeros();
+        let mut atb = nalgebra::SVector::<f64, TERMS>::zeros();
+        for ((_, phi, y), w) in cells.iter().zip(&weights) {
+            let p = nalgebra::SVector::<f64, TERMS>::from_row_slice(phi);
+            ata += p * p.transpose() * *w;
+            atb += p * (*y * *w);
+        }
+        // A whisper of ridge regularisation keeps sparse or collinear cell sets solvable.
+        ata += nalgebra::SMatrix::<f64, TERMS, TERMS>::identity() * 1e-6;
+        let Some(sol) = ata.cholesky().map(|c| c.solve(&atb)) else {
+            return fallback;
+        };
+        coef = sol;
+        let mut res: Vec<f32> = cells
+            .iter()
+            .map(|(_, phi, y)| {
+                let f: f64 = phi.iter().zip(coef.iter()).map(|(a, b)| a * b).sum();
+                (y - f).abs() as f32
+            })
+            .collect();
+        let scale = (f64::from(median(&mut res.clone())) * 1.4826).max(1e-3);
+        for (w, r) in weights.iter_mut().zip(res.drain(..)) {
+            let u = f64::from(r) / (4.685 * scale);
+            *w = if u < 1.0 { (1.0 - u * u).powi(2) } else { 0.0 };
+        }
+    }
+    (0..nx * ny)
+        .map(|k| {
+            let phi = basis(k % nx, k / nx);
+            phi.iter().zip(coef.iter()).map(|(a, b)| a * b).sum::<f64>() as f32
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planes(w: usize, h: usize, f: impl Fn(usize, usize) -> (f32, f32, f32)) -> Planes {
+        let mut p = Planes {
+            width: w,
+            height: h,
+            br: vec![0.0; w * h],
+            gm: vec![0.0; w * h],
+            ln_l: vec![0.0; w * h],
+        };
+        for v in 0..h {
+            for u in 0..w {
+                let (a, b, c) = f(u, v);
+                p.br[v * w + u] = a;
+                p.gm[v * w + u] = b;
+                p.ln_l[v * w + u] = c;
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn a_uniform_background_is_recovered_and_an_object_is_rejected() {
+        // A flat background with a deterministic ±0.01 ripple, and a 40 × 40 strongly blue
+        // square that covers whole cells.
+        let p = planes(160, 120, |u, v| {
+            let ripple = if (u * 7 + v * 13) % 5 < 2 {
+                0.01
+            } else {
+                -0.01
+            };
+            if (60..100).contains(&u) && (40..80).contains(&v) {
+                (0.5, 0.0, -1.0)
+            } else {
+                (0.05 + ripple, -0.02, -2.0 + ripple)
+            }
+        });
+        let m = CellModel::estimate(&p, 16, None).unwrap();
+        for k in 0..m.nx * m.ny {
+            assert!((m.br[k] - 0.05).abs() < 0.015, "cell {k}: {}", m.br[k]);
+            assert!((m.ln_l[k] + 2.0).abs() < 0.015, "cell {k}: {}", m.ln_l[k]);
+        }
+        let mut out: [Vec<f32>; 4] = Default::default();
+        m.row(80, 160, &m.columns(160), &mut out);
+        assert!((out[0][60] - 0.05).abs() < 0.015);
+        assert!((m.at(60, 80)[0] - 0.05).abs() < 0.015);
+    }
+
+    #[test]
+    fn the_envelope_takes_the_brighter_of_two_tiles() {
+        // Left half dark (ln L = −2.3), right half light (−2.0).
+        let p = planes(128, 64, |u, _| (0.0, 0.0, if u < 64 { -2.3 } else { -2.0 }));
+        let m = CellModel::estimate(&p, 16, None).unwrap();
+        // The cell just left of the edge has the light tile in its neighbourhood: its envelope
+        // is much nearer the light level than its own (dark) median. (Not exactly the light
+        // level: with a single edge in the image the cubic trend bends across it, and the
+        // neighbour's offset is transferred along that slope.)
+        assert!((m.ln_l[3] + 2.3).abs() < 1e-6);
+        assert!(m.env[3] > -2.15, "{}", m.env[3]);
+        // Far from the edge it is its own tile.
+        assert!((m.env[0] + 2.3).abs() < 0.1, "{}", m.env[0]);
+    }
+
+    #[test]
+    fn fully_excluded_image_has_no_model() {
+        let p = planes(32, 32, |_, _| (0.0, 0.0, 0.0));
+        let ex = vec![1u8; 32 * 32];
+        assert!(CellModel::estimate(&p, 16, Some(&ex)).is_none());
+    }
+}

@@ -1,0 +1,934 @@
+//! The [`Detector`] trait and the classical (no-learning) detector of the blue fish and the
+//! off-white fish skeleton. The pipeline and the classifier's features are described in the
+//! crate documentation.
+
+use crate::background::{CellModel, Planes};
+use crate::types::{BoxPx, Class, Detection, APPEARANCE_LEN, OUTLINE_MAX};
+use crate::VisionError;
+use image::{GrayImage, Luma, RgbImage};
+use imageproc::distance_transform::Norm;
+use imageproc::region_labelling::{connected_components, Connectivity};
+
+/// Anything that turns an image into detections.
+pub trait Detector {
+    /// Detects fish and fish skeletons in `image`.
+    ///
+    /// # Errors
+    /// Implementation-specific; [`ClassicalDetector`] rejects empty or oversized images.
+    fn detect(&mut self, image: &RgbImage) -> Result<Vec<Detection>, VisionError>;
+}
+
+impl<D: Detector + ?Sized> Detector for Box<D> {
+    fn detect(&mut self, image: &RgbImage) -> Result<Vec<Detection>, VisionError> {
+        (**self).detect(image)
+    }
+}
+
+/// Number of entries of [`ComponentFeatures::vector`] (and of each weight row).
+pub const FEATURE_LEN: usize = 8;
+
+/// Weights of the classical detector's three-way linear classifier (fish, fish skeleton,
+/// clutter): each class logit is `weights · ComponentFeatures::vector()`, clutter's logit is
+/// 0, and the probabilities are their softmax.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassifierWeights {
+    /// Fish, in the order of [`ComponentFeatures::vector`].
+    pub fish: [f64; FEATURE_LEN],
+    /// Fish skeleton, same order.
+    pub skeleton: [f64; FEATURE_LEN],
+}
+
+impl Default for ClassifierWeights {
+    fn default() -> Self {
+        // Fitted by `examples/fit_classifier.rs` (multinomial logistic regression on 320
+        // seeded rendered views disjoint from the tests' views).
+        Self {
+            fish: [1.294, 2.338, -1.117, -3.238, 0.930, 4.369, -3.104, -2.376],
+            skeleton: [6.803, -1.020, -5.772, -11.693, 1.291, -2.450, 0.144, -3.598],
+        }
+    }
+}
+
+/// Parameters of [`ClassicalDetector`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassicalConfig {
+    /// Side of a background cell, pixels.
+    pub cell_px: u32,
+    /// Hysteresis: a foreground region must contain a pixel at least this many noise scales
+    /// away from the background …
+    pub strong_sigma: f32,
+    /// … and consists of connected pixels at least this many noise scales away.
+    pub weak_sigma: f32,
+    /// Minimum blue chroma excess `(B − R)/(R + G + B)` over the background for a blue pixel.
+    pub min_blue_excess: f32,
+    /// Minimum log-luminance excess over the background's upper envelope for a bright pixel.
+    pub min_bright_excess: f32,
+    /// Minimum warm chroma excess (negative blue) for a warm pixel.
+    pub min_warm_excess: f32,
+    /// Radius of the morphological closing that joins fragments (L∞, pixels).
+    pub close_radius_px: u8,
+    /// Components with fewer foreground pixels are dropped.
+    pub min_area_px: u32,
+    /// Detections below this confidence are dropped.
+    pub min_confidence: f64,
+    /// The classifier.
+    pub weights: ClassifierWeights,
+}
+
+impl Default for ClassicalConfig {
+    fn default() -> Self {
+        Self {
+            cell_px: 16,
+            strong_sigma: 6.0,
+            weak_sigma: 3.0,
+            min_blue_excess: 0.03,
+            min_bright_excess: 0.06,
+            min_warm_excess: 0.04,
+            close_radius_px: 2,
+            min_area_px: 120,
+            min_confidence: 0.2,
+            weights: ClassifierWeights::default(),
+        }
+    }
+}
+
+impl ClassicalConfig {
+    fn validate(&self) -> Result<(), VisionError> {
+        let bad = |name: &'static str, value: f64, reason: &'static str| {
+            Err(VisionError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(4..=128).contains(&self.cell_px) {
+            return bad("cell_px", f64::from(self.cell_px), "must be in [4, 128]");
+        }
+        for (name, v) in [
+            ("strong_sigma", self.strong_sigma),
+            ("weak_sigma", self.weak_sigma),
+            ("min_blue_excess", self.min_blue_excess),
+            ("min_bright_excess", self.min_bright_excess),
+            ("min_warm_excess", self.min_warm_excess),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, f64::from(v), "must be finite and ≥ 0");
+            }
+        }
+        if self.weak_sigma > self.strong_sigma {
+            return bad(
+                "weak_sigma",
+                f64::from(self.weak_sigma),
+                "must not exceed strong_sigma",
+            );
+        }
+        if !(self.min_confidence.is_finite() && (0.0..=1.0).contains(&self.min_confidence)) {
+            return bad("min_confidence", self.min_confidence, "must be in [0, 1]");
+        }
+        if self
+            .weights
+            .fish
+            .iter()
+            .chain(&self.weights.skeleton)
+            .any(|w| !w.is_finite())
+        {
+            return bad("weights", f64::NAN, "classifier weights must be finite");
+        }
+        Ok(())
+    }
+}
+
+/// Shape and appearance features of one connected foreground component (the classifier's
+/// input; see the crate docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComponentFeatures {
+    /// Foreground pixels in the component.
+    pub area_px: u32,
+    /// Fraction of them that are blue (chroma towards blue beyond the background); the rest
+    /// are bright or warm (bone, the silver marker).
+    pub blue_fraction: f64,
+    /// Solidity: foreground pixels / area of their convex hull.
+    pub solidity: f64,
+    /// Thickness: (pixels / boundary pixels) / √(hull area): ≈ 0.15–0.3 for a solid blob,
+    /// ≈ 0.02–0.06 for ribs on a spine, whatever the distance.
+    pub thickness: f64,
+    /// Elongation √(λ₁/λ₂) of the pixel scatter (1 for a disc).
+    pub elongation: f64,
+    /// Mean blue chroma excess `(B − R)/(R + G + B)` over the background (negative: warm).
+    pub mean_blue: f64,
+    /// Mean log-luminance excess over the background's envelope.
+    pub mean_bright: f64,
+    /// Extent: foreground pixels / bounding-box area.
+    pub extent: f64,
+}
+
+impl ComponentFeatures {
+    /// The classifier's input: `[1, blue_fraction, solidity, thickness, ln elongation,
+    /// mean_blue, mean_bright, extent]`.
+    pub fn vector(&self) -> [f64; FEATURE_LEN] {
+        [
+            1.0,
+            self.blue_fraction,
+            self.solidity,
+            self.thickness,
+            self.elongation.clamp(1.0, 50.0).ln(),
+            self.mean_blue,
+            self.mean_bright,
+            self.extent,
+        ]
+    }
+
+    /// Class probabilities `[fish, fish skeleton, clutter]` under `weights` (softmax).
+    pub fn probabilities(&self, weights: &ClassifierWeights) -> [f64; 3] {
+        let x = self.vector();
+        let dot = |w: &[f64; FEATURE_LEN]| w.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>();
+        let logits = [dot(&weights.fish), dot(&weights.skeleton), 0.0];
+        let m = logits.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let e = logits.map(|l| (l - m).exp());
+        let s: f64 = e.iter().sum();
+        e.map(|x| x / s)
+    }
+}
+
+/// A component found in the last image, with its features and classification (for
+/// inspection and evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// Its bounding box.
+    pub bbox: BoxPx,
+    /// Its features.
+    pub features: ComponentFeatures,
+    /// `[fish, fish skeleton, clutter]` probabilities.
+    pub probabilities: [f64; 3],
+}
+
+/// The classical detector: background model, hysteresis thresholds on chroma and luminance
+/// excess, morphology, connected components and a shape + colour classifier (crate docs).
+///
+/// It keeps its buffers between frames, so one detector per camera stream.
+#[derive(Debug, Clone)]
+pub struct ClassicalDetector {
+    config: ClassicalConfig,
+    lut: [f32; 256],
+    candidates: Vec<Candidate>,
+    mask: GrayImage,
+    /// One row of the background's per-pixel maps `[br, env, σ_br, σ_l]`.
+    bg: [Vec<f32>; 4],
+    stack: Vec<u32>,
+}
+
+/// Per-pixel classes of the foreground masks.
+const PX_BLUE: u8 = 1;
+const PX_BONE: u8 = 2;
+/// Bit set on strong (seed) pixels during hysteresis.
+const PX_STRONG: u8 = 4;
+
+fn srgb_lut() -> [f32; 256] {
+    let mut lut = [0.0f32; 256];
+    for (i, l) in lut.iter_mut().enumerate() {
+        let s = i as f64 / 255.0;
+        *l = if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        } as f32;
+    }
+    lut
+}
+
+impl Default for ClassicalDetector {
+    fn default() -> Self {
+        Self::with_valid_config(ClassicalConfig::default())
+    }
+}
+
+impl ClassicalDetector {
+    /// A detector with `config`.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for an out-of-range parameter.
+    pub fn new(config: ClassicalConfig) -> Result<Self, VisionError> {
+        config.validate()?;
+        Ok(Self::with_valid_config(config))
+    }
+
+    fn with_valid_config(config: ClassicalConfig) -> Self {
+        Self {
+            config,
+            lut: srgb_lut(),
+            candidates: Vec::new(),
+            mask: GrayImage::new(0, 0),
+            bg: Default::default(),
+            stack: Vec::new(),
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ClassicalConfig {
+        &self.config
+    }
+
+    /// Every component of the last image that passed the minimum area, with its features and
+    /// class probabilities, whether it became a detection or not.
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates
+    }
+
+    /// The last image's foreground mask after morphology (255 foreground).
+    pub fn foreground_mask(&self) -> &GrayImage {
+        &self.mask
+    }
+
+    /// Linearises (sRGB decoding) and smooths the image (binomial 3 × 3), then returns the
+    /// chroma and log-luminance planes.
+    fn planes(&self, image: &RgbImage) -> Planes {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let mut rgb = [
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+        ];
+        let raw: &[u8] = image.as_raw();
+        for (i, px) in raw.chunks_exact(3).enumerate() {
+            rgb[0][i] = self.lut[usize::from(px[0])];
+            rgb[1][i] = self.lut[usize::from(px[1])];
+            rgb[2][i] = self.lut[usize::from(px[2])];
+        }
+        let mut tmp = vec![0.0f32; w * h];
+        for p in rgb.iter_mut() {
+            // Horizontal [1 2 1]/4, edges replicated …
+            for (row, out) in p.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+                for u in 0..w {
+                    let l = row[u.saturating_sub(1)];
+                    let r = row[(u + 1).min(w - 1)];
+                    out[u] = 0.25 * (l + r) + 0.5 * row[u];
+                }
+            }
+            // … then vertical.
+            for v in 0..h {
+                let up = v.saturating_sub(1) * w;
+                let dn = (v + 1).min(h - 1) * w;
+                let mid = v * w;
+                for u in 0..w {
+                    p[mid + u] = 0.25 * (tmp[up + u] + tmp[dn + u]) + 0.5 * tmp[mid + u];
+                }
+            }
+        }
+        let mut planes = Planes {
+            width: w,
+            height: h,
+            br: tmp,
+            gm: vec![0.0; w * h],
+            ln_l: vec![0.0; w * h],
+        };
+        let [rs, gs, bs] = &rgb;
+        let outs = planes
+            .br
+            .iter_mut()
+            .zip(planes.gm.iter_mut())
+            .zip(planes.ln_l.iter_mut());
+        for (((br, gm), ln_l), ((&r, &g), &b)) in outs.zip(rs.iter().zip(gs).zip(bs)) {
+            let l = r + g + b + 1e-4;
+            let inv = 1.0 / l;
+            *br = (b - r) * inv;
+            *gm = (2.0 * g - r - b) * inv;
+            *ln_l = l.ln();
+        }
+        planes
+    }
+
+    /// Per-pixel foreground class (0, [`PX_BLUE`] or [`PX_BONE`]) after hysteresis, given the
+    /// background model.
+    fn classify_pixels(&mut self, planes: &Planes, model: &CellModel) -> Vec<u8> {
+        let (w, h) = (planes.width, planes.height);
+        let c = self.config;
+        let xs = model.columns(w);
+        let mut px = vec![0u8; w * h];
+        self.stack.clear();
+        for v in 0..h {
+            model.row(v, w, &xs, &mut self.bg);
+            let [bg_br, env, s_br, s_l] = &self.bg;
+            for u in 0..w {
+                let i = v * w + u;
+                let e_b = planes.br[i] - bg_br[u];
+                let e_l = planes.ln_l[i] - env[u];
+                let z_b = e_b / s_br[u];
+                let z_l = e_l / s_l[u];
+                // Blue: chroma towards blue.
+                let blue_z = if e_b > c.min_blue_excess { z_b } else { 0.0 };
+                // Bone / marker: brighter than the envelope and/or warmer than the background
+                // (and never much darker than the envelope).
+                let bright = if e_l > c.min_bright_excess { z_l } else { 0.0 };
+                let warm = if -e_b > c.min_warm_excess && e_l > -0.1 {
+                    -z_b
+                } else {
+                    0.0
+                };
+                let bone_z = (bright.max(0.0).powi(2) + warm.max(0.0).powi(2)).sqrt();
+                let (cls, z) = if blue_z >= bone_z {
+                    (PX_BLUE, blue_z)
+                } else {
+                    (PX_BONE, bone_z)
+                };
+                if z >= c.weak_sigma {
+                    px[i] = cls;
+                    if z >= c.strong_sigma {
+                        px[i] |= PX_STRONG;
+                        self.stack.push(i as u32);
+                    }
+                }
+            }
+        }
+        // Hysteresis: keep weak pixels 8-connected to a strong one through weak pixels of the
+        // same class (flood fill from the strong seeds).
+        let mut keep = vec![0u8; w * h];
+        while let Some(i) = self.stack.pop() {
+            let i = i as usize;
+            if keep[i] != 0 {
+                continue;
+            }
+            let cls = px[i] & !PX_STRONG;
+            keep[i] = cls;
+            let (u, v) = (i % w, i / w);
+            for dv in -1i64..=1 {
+                for du in -1i64..=1 {
+                    let (nu, nv) = (u as i64 + du, v as i64 + dv);
+                    if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
+                        continue;
+                    }
+                    let j = nv as usize * w + nu as usize;
+                    if keep[j] == 0 && px[j] & !PX_STRONG == cls {
+                        self.stack.push(j as u32);
+                    }
+                }
+            }
+        }
+        keep
+    }
+}
+
+/// Running statistics of one component.
+#[derive(Debug, Clone)]
+struct CompStats {
+    n: u32,
+    n_blue: u32,
+    n_boundary: u32,
+    u0: u32,
+    u1: u32,
+    v0: u32,
+    v1: u32,
+    su: f64,
+    sv: f64,
+    suu: f64,
+    svv: f64,
+    suv: f64,
+    sum_blue: f64,
+    sum_bright: f64,
+    hist: [f32; APPEARANCE_LEN],
+    /// Per row: the row, its leftmost and its rightmost column.
+    rows: Vec<(u32, u32, u32)>,
+}
+
+impl CompStats {
+    fn new() -> Self {
+        Self {
+            n: 0,
+            n_blue: 0,
+            n_boundary: 0,
+            u0: u32::MAX,
+            u1: 0,
+            v0: u32::MAX,
+            v1: 0,
+            su: 0.0,
+            sv: 0.0,
+            suu: 0.0,
+            svv: 0.0,
+            suv: 0.0,
+            sum_blue: 0.0,
+            sum_bright: 0.0,
+            hist: [0.0; APPEARANCE_LEN],
+            rows: Vec::new(),
+        }
+    }
+
+    /// Convex hull of the component's pixel squares (from each row's extremes).
+    ///
+    /// Andrew's monotone chain on the corners in doubled integer coordinates, so every
+    /// orientation test is exact: imageproc's `convex_hull` sorts `f64` points by angle with a
+    /// comparator that is not a total order for collinear corners and can panic.
+    fn hull(&self) -> Vec<imageproc::point::Point<f64>> {
+        let mut pts: Vec<(i64, i64)> = self
+            .rows
+            .iter()
+            .flat_map(|&(v, a, b)| {
+                let (v, a, b) = (2 * i64::from(v), 2 * i64::from(a), 2 * i64::from(b));
+                [
+                    (a - 1, v - 1),
+                    (a - 1, v + 1),
+                    (b + 1, v - 1),
+                    (b + 1, v + 1),
+                ]
+            })
+            .collect();
+        monotone_chain(&mut pts)
+            .into_iter()
+            .map(|(x, y)| imageproc::point::Point::new(x as f64 / 2.0, y as f64 / 2.0))
+            .collect()
+    }
+
+    /// Area of the convex hull (at least the pixel count).
+    fn hull_area(hull: &[imageproc::point::Point<f64>], n_px: u32) -> f64 {
+        let n = hull.len();
+        if n < 3 {
+            return f64::from(n_px);
+        }
+        let mut a = 0.0;
+        for i in 0..n {
+            let p = hull[i];
+            let q = hull[(i + 1) % n];
+            a += p.x * q.y - q.x * p.y;
+        }
+        (0.5 * a.abs()).max(f64::from(n_px))
+    }
+
+    /// The hull reduced to at most [`OUTLINE_MAX`] vertices (Visvalingam–Whyatt: repeatedly drop
+    /// the vertex spanning the smallest triangle with its neighbours, never one touching the
+    /// box), normalised to the box.
+    fn outline(hull: &[imageproc::point::Point<f64>], bbox: &BoxPx) -> Vec<[f32; 2]> {
+        let mut pts: Vec<(f64, f64)> = hull.iter().map(|p| (p.x, p.y)).collect();
+        let [l, t, r, b] = bbox.corners();
+        let touches = |p: &(f64, f64)| {
+            (p.0 - l).abs() < 1e-9
+                || (p.0 - r).abs() < 1e-9
+                || (p.1 - t).abs() < 1e-9
+                || (p.1 - b).abs() < 1e-9
+        };
+        while pts.len() > OUTLINE_MAX {
+            let n = pts.len();
+            let mut best: Option<(f64, usize)> = None;
+            for i in 0..n {
+                let p = pts[i];
+                if touches(&p) {
+                    continue;
+                }
+                let a = pts[(i + n - 1) % n];
+                let c = pts[(i + 1) % n];
+                let area = ((a.0 - p.0) * (c.1 - p.1) - (c.0 - p.0) * (a.1 - p.1)).abs();
+                if best.is_none_or(|(ba, _)| area < ba) {
+                    best = Some((area, i));
+                }
+            }
+            match best {
+                Some((_, i)) => {
+                    pts.remove(i);
+                }
+                // Every vertex touches the box: drop the one whose removal keeps the most
+                // extent (the later of two on the same side).
+                None => {
+                    pts.remove(n / 2);
+                }
+            }
+        }
+        let (hw, hh) = (0.5 * bbox.w_px, 0.5 * bbox.h_px);
+        pts.iter()
+            .map(|&(x, y)| {
+                [
+                    if hw > 0.0 {
+                        ((x - bbox.u_px) / hw) as f32
+                    } else {
+                        0.0
+                    },
+                    if hh > 0.0 {
+                        ((y - bbox.v_px) / hh) as f32
+                    } else {
+                        0.0
+                    },
+                ]
+            })
+            .collect()
+    }
+
+    fn features(&self, hull: &[imageproc::point::Point<f64>]) -> ComponentFeatures {
+        let n = f64::from(self.n.max(1));
+        let hull = Self::hull_area(hull, self.n);
+        let mu = self.su / n;
+        let mv = self.sv / n;
+        // Second moments of the pixel squares (a pixel alone has variance 1/12 per axis).
+        let cuu = self.suu / n - mu * mu + 1.0 / 12.0;
+        let cvv = self.svv / n - mv * mv + 1.0 / 12.0;
+        let cuv = self.suv / n - mu * mv;
+        let tr = cuu + cvv;
+        let det = (cuu * cvv - cuv * cuv).max(0.0);
+        let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+        let l1 = 0.5 * tr + disc;
+        let l2 = (0.5 * tr - disc).max(1e-9);
+        ComponentFeatures {
+            area_px: self.n,
+            blue_fraction: f64::from(self.n_blue) / n,
+            solidity: (n / hull).clamp(0.0, 1.0),
+            thickness: (n / f64::from(self.n_boundary.max(1))) / hull.sqrt().max(1.0),
+            elongation: (l1 / l2).sqrt(),
+            mean_blue: self.sum_blue / n,
+            mean_bright: self.sum_bright / n,
+            extent: n / self.bbox().area().max(1.0),
+        }
+    }
+
+    fn bbox(&self) -> BoxPx {
+        BoxPx::from_corners(
+            f64::from(self.u0) - 0.5,
+            f64::from(self.v0) - 0.5,
+            f64::from(self.u1) + 0.5,
+            f64::from(self.v1) + 0.5,
+        )
+    }
+
+    fn appearance(&self) -> [f32; APPEARANCE_LEN] {
+        let norm = self.hist.iter().map(|x| x * x).sum::<f32>().sqrt();
+        if norm > 0.0 {
+            self.hist.map(|x| x / norm)
+        } else {
+            self.hist
+        }
+    }
+}
+
+/// Dilation of the non-zero pixels of `px` by a `(2r + 1)²` square (L∞ radius `r`), by
+/// running counts along rows then columns: O(pixels) whatever `r`.
+fn dilate_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    let mut rows = vec![0u8; w * h];
+    for v in 0..h {
+        let src = &px[v * w..(v + 1) * w];
+        let dst = &mut rows[v * w..(v + 1) * w];
+        let mut count = src[..r.min(w)].iter().filter(|&&p| p != 0).count();
+        for u in 0..w {
+            if u + r < w && src[u + r] != 0 {
+                count += 1;
+            }
+            if u > r && src[u - r - 1] != 0 {
+                count -= 1;
+            }
+            dst[u] = u8::from(count > 0);
+        }
+    }
+    let mut out = vec![0u8; w * h];
+    for u in 0..w {
+        let mut count = (0..r.min(h)).filter(|&v| rows[v * w + u] != 0).count();
+        for v in 0..h {
+            if v + r < h && rows[(v + r) * w + u] != 0 {
+                count += 1;
+            }
+            if v > r && rows[(v - r - 1) * w + u] != 0 {
+                count -= 1;
+            }
+            out[v * w + u] = u8::from(count > 0);
+        }
+    }
+    out
+}
+
+fn binary_image(w: u32, h: u32, px: &[u8]) -> GrayImage {
+    GrayImage::from_raw(
+        w,
+        h,
+        px.iter().map(|&p| if p != 0 { 255 } else { 0 }).collect(),
+    )
+    .unwrap_or_else(|| GrayImage::new(w, h))
+}
+
+impl Detector for ClassicalDetector {
+    fn detect(&mut self, image: &RgbImage) -> Result<Vec<Detection>, VisionError> {
+        let (wu, hu) = image.dimensions();
+        if wu < 8 || hu < 8 {
+            return Err(VisionError::ImageSize {
+                width_px: wu,
+                height_px: hu,
+                reason: "the detector needs at least 8 × 8 pixels",
+            });
+        }
+        if u64::from(wu) * u64::from(hu) > 1 << 26 {
+            return Err(VisionError::ImageSize {
+                width_px: wu,
+                height_px: hu,
+                reason: "more than 2^26 pixels",
+            });
+        }
+        let (w, h) = (wu as usize, hu as usize);
+        let cfg = self.config;
+        let planes = self.planes(image);
+        let cell = cfg.cell_px as usize;
+        self.candidates.clear();
+        // Pass 1 on all pixels; pass 2 with the pass-1 foreground (dilated by half a cell)
+        // excluded from the background statistics.
+        let Some(model1) = CellModel::estimate(&planes, cell, None) else {
+            self.mask = GrayImage::new(wu, hu);
+            return Ok(Vec::new());
+        };
+        let px1 = self.classify_pixels(&planes, &model1);
+        let exclude = dilate_square(&px1, w, h, cell / 2);
+        let model = CellModel::estimate(&planes, cell, Some(&exclude)).unwrap_or(model1);
+        let px = self.classify_pixels(&planes, &model);
+
+        // Morphology: close to join fragments (thin ribs onto the spine, noisy edges).
+        let mut mask = binary_image(wu, hu, &px);
+        if cfg.close_radius_px > 0 {
+            imageproc::morphology::close_mut(&mut mask, Norm::LInf, cfg.close_radius_px);
+        }
+        let labels = connected_components(&mask, Connectivity::Eight, Luma([0u8]));
+        let lab: &[u32] = labels.as_raw();
+        let n_labels = lab.iter().copied().max().unwrap_or(0) as usize;
+        let mut stats: Vec<CompStats> = (0..=n_labels).map(|_| CompStats::new()).collect();
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let (l, p) = (lab[i] as usize, px[i]);
+                if l == 0 || p == 0 {
+                    continue;
+                }
+                let Some(s) = stats.get_mut(l) else { continue };
+                let (uf, vf) = (u as f64, v as f64);
+                s.n += 1;
+                if p == PX_BLUE {
+                    s.n_blue += 1;
+                }
+                let boundary = u == 0
+                    || v == 0
+                    || u + 1 == w
+                    || v + 1 == h
+                    || px[i - 1] == 0
+                    || px[i + 1] == 0
+                    || px[i - w] == 0
+                    || px[i + w] == 0;
+                s.n_boundary += u32::from(boundary);
+                s.u0 = s.u0.min(u as u32);
+                s.u1 = s.u1.max(u as u32);
+                s.v0 = s.v0.min(v as u32);
+                s.v1 = s.v1.max(v as u32);
+                s.su += uf;
+                s.sv += vf;
+                s.suu += uf * uf;
+                s.svv += vf * vf;
+                s.suv += uf * vf;
+                let [bg_br, bg_gm, bg_ln_l, env] = model.at(u, v);
+                let e_b = planes.br[i] - bg_br;
+                let e_l = planes.ln_l[i] - env;
+                s.sum_blue += f64::from(e_b);
+                s.sum_bright += f64::from(e_l);
+                // Appearance: chroma direction relative to the background (4 sectors) ×
+                // darker / brighter than the background median, weighted by chroma magnitude.
+                let e_g = planes.gm[i] - bg_gm;
+                let mag = (e_b * e_b + e_g * e_g).sqrt();
+                let sector = if e_b.abs() >= e_g.abs() {
+                    if e_b >= 0.0 {
+                        0
+                    } else {
+                        2
+                    }
+                } else if e_g >= 0.0 {
+                    1
+                } else {
+                    3
+                };
+                let brighter = usize::from(planes.ln_l[i] > bg_ln_l);
+                s.hist[sector * 2 + brighter] += mag + 0.01;
+                match s.rows.last_mut() {
+                    Some((rv, _, b)) if *rv == v as u32 => *b = u as u32,
+                    _ => s.rows.push((v as u32, u as u32, u as u32)),
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for s in stats.iter().skip(1) {
+            if s.n < cfg.min_area_px {
+                continue;
+            }
+            let hull = s.hull();
+            let features = s.features(&hull);
+            let p = features.probabilities(&cfg.weights);
+            let bbox = s.bbox();
+            self.candidates.push(Candidate {
+                bbox,
+                features,
+                probabilities: p,
+            });
+            let (class, conf) = if p[0] >= p[1] {
+                (Class::Fish, p[0])
+            } else {
+                (Class::FishSkeleton, p[1])
+            };
+            if conf >= p[2] && conf >= cfg.min_confidence {
+                out.push(Detection {
+                    bbox,
+                    class,
+                    confidence: conf,
+                    appearance: s.appearance(),
+                    outline: CompStats::outline(&hull, &bbox),
+                });
+            }
+        }
+        out.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
+        self.mask = mask;
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn square_dilation_matches_imageproc() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (w, h) = (37usize, 23usize);
+        let px: Vec<u8> = (0..w * h)
+            .map(|_| u8::from(rng.random::<f64>() < 0.03))
+            .collect();
+        for r in [0usize, 1, 3, 8] {
+            let ours = dilate_square(&px, w, h, r);
+            let mut theirs = binary_image(w as u32, h as u32, &px);
+            imageproc::morphology::dilate_mut(&mut theirs, Norm::LInf, r as u8);
+            for (i, (a, b)) in ours.iter().zip(theirs.as_raw()).enumerate() {
+                assert_eq!(*a != 0, *b != 0, "r {r}, pixel {i}");
+            }
+        }
+    }
+
+    /// A noisy grey-blue floor with a saturated blue ellipse (semi-axes 60 × 18 px) centred at
+    /// (300, 200).
+    fn synthetic(with_ellipse: bool) -> RgbImage {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        RgbImage::from_fn(640, 480, |u, v| {
+            let (x, y) = ((f64::from(u) - 300.0) / 60.0, (f64::from(v) - 200.0) / 18.0);
+            let base = if with_ellipse && x * x + y * y <= 1.0 {
+                [40.0, 110.0, 200.0]
+            } else {
+                // Brighter towards the bottom like a lamp-lit floor.
+                let g = 90.0 + 40.0 * f64::from(v) / 480.0;
+                [g * 0.85, g, g * 1.05]
+            };
+            image::Rgb(base.map(|c: f64| (c + rng.random_range(-4.0..4.0)).clamp(0.0, 255.0) as u8))
+        })
+    }
+
+    #[test]
+    fn finds_a_blue_ellipse_and_nothing_on_a_plain_floor() {
+        let mut det = ClassicalDetector::default();
+        assert!(det.detect(&synthetic(false)).unwrap().is_empty());
+        let dets = det.detect(&synthetic(true)).unwrap();
+        assert_eq!(dets.len(), 1, "{dets:?}");
+        let d = &dets[0];
+        assert_eq!(d.class, Class::Fish);
+        // The ellipse covers columns 240..=360 and rows 182..=218.
+        let expect = BoxPx::from_corners(239.5, 181.5, 360.5, 218.5);
+        for (a, b) in d.bbox.corners().iter().zip(expect.corners()) {
+            assert!((a - b).abs() <= 2.0, "{:?} vs {:?}", d.bbox, expect);
+        }
+        assert!(d.confidence > 0.5);
+        // Its descriptor: in linear RGB the ellipse is (0.021, 0.155, 0.578), L = 0.754, the
+        // floor near it ≈ (0.09, 0.13, 0.14), L ≈ 0.36; chroma excess (B − R)/L ≈ +0.6 beats
+        // the green–magenta excess ≈ −0.44, and it is brighter: bin "blue, brighter" (1).
+        assert!(d.appearance[1] > 0.9, "{:?}", d.appearance);
+    }
+
+    #[test]
+    fn rejects_bad_images_and_configs() {
+        let mut det = ClassicalDetector::default();
+        assert!(matches!(
+            det.detect(&RgbImage::new(4, 100)),
+            Err(VisionError::ImageSize { .. })
+        ));
+        for c in [
+            ClassicalConfig {
+                cell_px: 2,
+                ..ClassicalConfig::default()
+            },
+            ClassicalConfig {
+                weak_sigma: 9.0,
+                ..ClassicalConfig::default()
+            },
+            ClassicalConfig {
+                min_confidence: 1.5,
+                ..ClassicalConfig::default()
+            },
+            ClassicalConfig {
+                min_blue_excess: f32::NAN,
+                ..ClassicalConfig::default()
+            },
+        ] {
+            assert!(ClassicalDetector::new(c).is_err());
+        }
+        // A uniform image has no foreground.
+        let flat = RgbImage::from_pixel(64, 48, image::Rgb([80, 100, 110]));
+        assert!(det.detect(&flat).unwrap().is_empty());
+        // Odd shapes and contents do not panic.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (w, h) in [(8, 8), (9, 500), (700, 9), (33, 17)] {
+            let noise = RgbImage::from_fn(w, h, |_, _| image::Rgb(rng.random()));
+            assert!(det.detect(&noise).is_ok());
+            assert!(det.detect(&RgbImage::new(w, h)).is_ok());
+        }
+    }
+}
+
+/// Convex hull (counter-clockwise in image coordinates, no collinear vertices) of integer
+/// points by Andrew's monotone chain; exact, O(n log n).
+fn monotone_chain(pts: &mut Vec<(i64, i64)>) -> Vec<(i64, i64)> {
+    pts.sort_unstable();
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts.clone();
+    }
+    let cross = |o: (i64, i64), a: (i64, i64), b: (i64, i64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(i64, i64)> = Vec::with_capacity(2 * pts.len());
+    for &p in pts.iter() {
+        while hull.len() >= 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    let lower = hull.len() + 1;
+    for &p in pts.iter().rev().skip(1) {
+        while hull.len() >= lower && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    hull.pop();
+    hull
+}
+
+#[cfg(test)]
+mod hull_tests {
+    use super::monotone_chain;
+
+    #[test]
+    fn monotone_chain_of_a_square_with_collinear_and_interior_points() {
+        let mut pts = vec![
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (2, 1),
+            (2, 2),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+            (1, 1),
+            (1, 1),
+        ];
+        let h = monotone_chain(&mut pts);
+        assert_eq!(h, vec![(0, 0), (2, 0), (2, 2), (0, 2)]);
+        // Shoelace area 4.
+        let a: i64 = (0..h.len())
+            .map(|i| {
+                let (p, q) = (h[i], h[(i + 1) % h.len()]);
+                p.0 * q.1 - q.0 * p.1
+            })
+            .sum();
+        assert_eq!(a.abs(), 8);
+        let mut line = vec![(0, 0), (1, 1), (2, 2), (3, 3)];
+        assert_eq!(monotone_chain(&mut line).len(), 2);
+    }
+}

@@ -1,0 +1,310 @@
+//! The detector's and tracker's data types: boxes, classes, detections.
+
+use serde::{Deserialize, Serialize};
+
+/// Length of a [`Detection`]'s appearance descriptor (see [`Detection::appearance`]).
+pub const APPEARANCE_LEN: usize = 8;
+
+/// Most vertices of a [`Detection::outline`].
+pub const OUTLINE_MAX: usize = 24;
+
+/// An axis-aligned box in pixels: centre `(u_px, v_px)` and size `(w_px, h_px)`.
+///
+/// Pixel centres are at integer coordinates (the convention of
+/// [`seagrasp_geometry::CameraModel`]): a box covering exactly the pixels with columns
+/// `u0..=u1` has left edge `u0 − 0.5` and right edge `u1 + 0.5`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BoxPx {
+    /// Centre column, pixels.
+    pub u_px: f64,
+    /// Centre row, pixels.
+    pub v_px: f64,
+    /// Width, pixels (≥ 0 for a valid box).
+    pub w_px: f64,
+    /// Height, pixels (≥ 0 for a valid box).
+    pub h_px: f64,
+}
+
+impl BoxPx {
+    /// A box from its centre and size.
+    pub fn new(u_px: f64, v_px: f64, w_px: f64, h_px: f64) -> Self {
+        Self {
+            u_px,
+            v_px,
+            w_px,
+            h_px,
+        }
+    }
+
+    /// A box from its corners `(left, top)` and `(right, bottom)` (swapped corners are
+    /// reordered).
+    pub fn from_corners(left: f64, top: f64, right: f64, bottom: f64) -> Self {
+        let (l, r) = if left <= right {
+            (left, right)
+        } else {
+            (right, left)
+        };
+        let (t, b) = if top <= bottom {
+            (top, bottom)
+        } else {
+            (bottom, top)
+        };
+        Self {
+            u_px: 0.5 * (l + r),
+            v_px: 0.5 * (t + b),
+            w_px: r - l,
+            h_px: b - t,
+        }
+    }
+
+    /// A box from MOT-style left, top, width, height.
+    pub fn from_ltwh(left: f64, top: f64, w_px: f64, h_px: f64) -> Self {
+        Self {
+            u_px: left + 0.5 * w_px,
+            v_px: top + 0.5 * h_px,
+            w_px,
+            h_px,
+        }
+    }
+
+    /// The smallest box containing every point (`None` for no points or a non-finite one).
+    pub fn enclosing(points: impl IntoIterator<Item = (f64, f64)>) -> Option<Self> {
+        let mut any = false;
+        let (mut l, mut t, mut r, mut b) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (u, v) in points {
+            if !(u.is_finite() && v.is_finite()) {
+                return None;
+            }
+            any = true;
+            l = l.min(u);
+            r = r.max(u);
+            t = t.min(v);
+            b = b.max(v);
+        }
+        any.then(|| Self::from_corners(l, t, r, b))
+    }
+
+    /// Corners `[left, top, right, bottom]`, pixels.
+    pub fn corners(&self) -> [f64; 4] {
+        [
+            self.u_px - 0.5 * self.w_px,
+            self.v_px - 0.5 * self.h_px,
+            self.u_px + 0.5 * self.w_px,
+            self.v_px + 0.5 * self.h_px,
+        ]
+    }
+
+    /// Left edge, pixels.
+    pub fn left(&self) -> f64 {
+        self.u_px - 0.5 * self.w_px
+    }
+
+    /// Top edge, pixels.
+    pub fn top(&self) -> f64 {
+        self.v_px - 0.5 * self.h_px
+    }
+
+    /// Area, pixels² (0 for a degenerate or inverted box).
+    pub fn area(&self) -> f64 {
+        self.w_px.max(0.0) * self.h_px.max(0.0)
+    }
+
+    /// Area of the intersection with `other`, pixels².
+    pub fn intersection_area(&self, other: &BoxPx) -> f64 {
+        let [l1, t1, r1, b1] = self.corners();
+        let [l2, t2, r2, b2] = other.corners();
+        let w = (r1.min(r2) - l1.max(l2)).max(0.0);
+        let h = (b1.min(b2) - t1.max(t2)).max(0.0);
+        w * h
+    }
+
+    /// Intersection over union with `other`, in `[0, 1]` (0 when both are empty).
+    pub fn iou(&self, other: &BoxPx) -> f64 {
+        let i = self.intersection_area(other);
+        let u = self.area() + other.area() - i;
+        if u > 0.0 && u.is_finite() {
+            (i / u).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// The smallest box containing both.
+    pub fn union_box(&self, other: &BoxPx) -> BoxPx {
+        let [l1, t1, r1, b1] = self.corners();
+        let [l2, t2, r2, b2] = other.corners();
+        BoxPx::from_corners(l1.min(l2), t1.min(t2), r1.max(r2), b1.max(b2))
+    }
+
+    /// The part of the box inside `[−0.5, width − 0.5] × [−0.5, height − 0.5]` (the image's
+    /// pixel area); `None` if nothing is left.
+    pub fn clipped_to_image(&self, width_px: u32, height_px: u32) -> Option<BoxPx> {
+        let [l, t, r, b] = self.corners();
+        let (wmax, hmax) = (f64::from(width_px) - 0.5, f64::from(height_px) - 0.5);
+        let (l, t, r, b) = (l.max(-0.5), t.max(-0.5), r.min(wmax), b.min(hmax));
+        (r > l && b > t).then(|| BoxPx::from_corners(l, t, r, b))
+    }
+
+    /// True if every field is finite and the size non-negative.
+    pub fn is_valid(&self) -> bool {
+        [self.u_px, self.v_px, self.w_px, self.h_px]
+            .iter()
+            .all(|x| x.is_finite())
+            && self.w_px >= 0.0
+            && self.h_px >= 0.0
+    }
+
+    /// Fraction of `other`'s area that lies inside this box (0 for an empty `other`).
+    pub fn coverage_of(&self, other: &BoxPx) -> f64 {
+        let a = other.area();
+        if a > 0.0 {
+            self.intersection_area(other) / a
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The object classes of paper 1's detector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Class {
+    /// The blue 3D-printed fish.
+    Fish,
+    /// The off-white 3D-printed fish skeleton.
+    FishSkeleton,
+}
+
+impl Class {
+    /// Lower-case name used in files and logs (the same as `seagrasp_sim::ObjectClass::name`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Class::Fish => "fish",
+            Class::FishSkeleton => "fish_skeleton",
+        }
+    }
+
+    /// A small integer id (0 fish, 1 fish skeleton), e.g. for MOT's class column.
+    pub fn id(self) -> u32 {
+        match self {
+            Class::Fish => 0,
+            Class::FishSkeleton => 1,
+        }
+    }
+}
+
+/// One detected object in one image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// The bounding box, pixels.
+    pub bbox: BoxPx,
+    /// The class.
+    pub class: Class,
+    /// Confidence in `[0, 1]`: the classifier's probability of `class` (see the crate docs).
+    pub confidence: f64,
+    /// An L2-normalised colour descriptor of the object's pixels for the tracker's appearance
+    /// cue (compare with [`cosine_distance`]): a histogram over four chroma directions relative
+    /// to the local background (blue, green, warm, magenta) × {darker, brighter} than it.
+    pub appearance: [f32; APPEARANCE_LEN],
+    /// The convex hull of the object's pixels (at most [`OUTLINE_MAX`] vertices, always
+    /// including the points touching the box's four sides) in box-normalised coordinates
+    /// `((u − u_px) / (w_px / 2), (v − v_px) / (h_px / 2))`, each in `[−1, 1]²`. What a box
+    /// alone cannot tell; the tracker uses it to move boxes exactly when the camera rolls
+    /// ([`crate::motion::warp_box`]). Empty when unknown.
+    pub outline: Vec<[f32; 2]>,
+}
+
+/// Cosine distance `1 − a·b / (|a| |b|)` in `[0, 2]`; 1 when either vector is zero.
+pub fn cosine_distance(a: &[f32; APPEARANCE_LEN], b: &[f32; APPEARANCE_LEN]) -> f64 {
+    let (mut ab, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);
+    for (x, y) in a.iter().zip(b) {
+        let (x, y) = (f64::from(*x), f64::from(*y));
+        ab += x * y;
+        aa += x * x;
+        bb += y * y;
+    }
+    if aa > 0.0 && bb > 0.0 && (aa * bb).is_finite() {
+        (1.0 - ab / (aa * bb).sqrt()).clamp(0.0, 2.0)
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn iou_of_hand_computed_boxes() {
+        // [0, 10] × [0, 10] and [5, 15] × [0, 10]: intersection 50, union 150.
+        let a = BoxPx::from_corners(0.0, 0.0, 10.0, 10.0);
+        let b = BoxPx::from_corners(5.0, 0.0, 15.0, 10.0);
+        assert!((a.iou(&b) - 1.0 / 3.0).abs() < 1e-12);
+        assert!((a.area() - 100.0).abs() < 1e-12);
+        assert_eq!(a.corners(), [0.0, 0.0, 10.0, 10.0]);
+        assert!((a.iou(&a) - 1.0).abs() < 1e-12);
+        let far = BoxPx::from_corners(20.0, 20.0, 30.0, 30.0);
+        assert_eq!(a.iou(&far), 0.0);
+        let empty = BoxPx::new(0.0, 0.0, 0.0, 0.0);
+        assert_eq!(empty.iou(&empty), 0.0);
+        assert!((a.coverage_of(&b) - 0.5).abs() < 1e-12);
+        let u = a.union_box(&far);
+        assert_eq!(u.corners(), [0.0, 0.0, 30.0, 30.0]);
+    }
+
+    #[test]
+    fn clipping_and_enclosing() {
+        let b = BoxPx::from_corners(-10.0, 5.0, 20.0, 500.0);
+        let c = b.clipped_to_image(640, 480).unwrap();
+        assert_eq!(c.corners(), [-0.5, 5.0, 20.0, 479.5]);
+        assert!(BoxPx::from_corners(700.0, 0.0, 800.0, 10.0)
+            .clipped_to_image(640, 480)
+            .is_none());
+        let e = BoxPx::enclosing([(1.0, 2.0), (5.0, -1.0), (3.0, 7.0)]).unwrap();
+        assert_eq!(e.corners(), [1.0, -1.0, 5.0, 7.0]);
+        assert!(BoxPx::enclosing([]).is_none());
+        assert!(BoxPx::enclosing([(f64::NAN, 0.0)]).is_none());
+    }
+
+    #[test]
+    fn cosine_distance_cases() {
+        let mut a = [0.0f32; APPEARANCE_LEN];
+        let mut b = [0.0f32; APPEARANCE_LEN];
+        assert_eq!(cosine_distance(&a, &b), 1.0);
+        a[0] = 1.0;
+        b[0] = 2.0;
+        assert!(cosine_distance(&a, &b).abs() < 1e-12);
+        b[0] = 0.0;
+        b[1] = 1.0;
+        assert!((cosine_distance(&a, &b) - 1.0).abs() < 1e-12);
+        b[1] = 0.0;
+        b[0] = -1.0;
+        assert!((cosine_distance(&a, &b) - 2.0).abs() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn iou_is_symmetric_and_bounded(
+            u1 in -100.0f64..100.0, v1 in -100.0f64..100.0, w1 in 0.1f64..50.0, h1 in 0.1f64..50.0,
+            u2 in -100.0f64..100.0, v2 in -100.0f64..100.0, w2 in 0.1f64..50.0, h2 in 0.1f64..50.0,
+        ) {
+            let a = BoxPx::new(u1, v1, w1, h1);
+            let b = BoxPx::new(u2, v2, w2, h2);
+            let x = a.iou(&b);
+            prop_assert!((x - b.iou(&a)).abs() < 1e-12);
+            prop_assert!((0.0..=1.0).contains(&x));
+            // The intersection never exceeds either area.
+            prop_assert!(a.intersection_area(&b) <= a.area().min(b.area()) + 1e-9);
+            // Corners round-trip.
+            let [l, t, r, bo] = a.corners();
+            let c = BoxPx::from_corners(l, t, r, bo);
+            prop_assert!((c.u_px - u1).abs() < 1e-9 && (c.w_px - w1).abs() < 1e-9);
+            prop_assert!((c.v_px - v1).abs() < 1e-9 && (c.h_px - h1).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,311 @@
+//! `seagrasp experiment …`: paper 1's case studies on the simulator, reproducible by seed,
+//! trials in parallel.
+
+use anyhow::{bail, Result};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use seagrasp_arm::ArmModel;
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog};
+use seagrasp_mission::perception::VisionPerception;
+use seagrasp_mission::FrameAction;
+use seagrasp_ranging::{
+    paper_estimate, seagrasp_estimate, NoiseModel, PaperConfig, SeagraspConfig, SeagraspEstimator,
+};
+use seagrasp_sim::{ObjectClass, Scene, SimConfig, SimWorld, WaterOptics};
+use seagrasp_vision::{
+    ClassicalConfig, ClassicalDetector, FaultConfig, FaultInjector, TrackerConfig,
+};
+use serde::Serialize;
+use serde_json::json;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Case study 1: distance estimation (half fish with a marker, half skeletons).
+    Distance(CaseArgs),
+    /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
+    Grasp(CaseArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CaseArgs {
+    /// Number of trials.
+    #[arg(long, default_value_t = 12)]
+    trials: usize,
+    /// Seed of the whole experiment (trial k uses seed·1000 + k).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Largest water turbidity drawn per trial (0 = the clean lab pool).
+    #[arg(long, default_value_t = 0.2)]
+    turbidity_max: f64,
+    /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
+    #[arg(long)]
+    faults: bool,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+}
+
+/// After one sample: (true distance, paper estimate, seagrasp estimate), metres.
+type DistanceRow = (f64, Option<f64>, Option<f64>);
+
+/// One trial's record.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialRecord {
+    trial: usize,
+    class: &'static str,
+    length_m: f64,
+    turbidity: f64,
+    ok: bool,
+    success: bool,
+    error: Option<String>,
+    samples: usize,
+    /// (true distance, paper estimate, seagrasp estimate) after each sample from the second on.
+    distances_m: Vec<DistanceRow>,
+    sim_time_s: f64,
+}
+
+pub fn run(cmd: ExperimentCommand) -> Result<()> {
+    let (args, grasp) = match cmd {
+        ExperimentCommand::Distance(a) => (a, false),
+        ExperimentCommand::Grasp(a) => (a, true),
+    };
+    if args.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    if !(args.turbidity_max.is_finite() && (0.0..=3.0).contains(&args.turbidity_max)) {
+        bail!(
+            "--turbidity-max must be in [0, 3], got {}",
+            args.turbidity_max
+        );
+    }
+    let bar = if args.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.trials as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} trials [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let wall = Instant::now();
+    let records: Vec<TrialRecord> = (0..args.trials)
+        .into_par_iter()
+        .map(|k| {
+            let r = trial(&args, grasp, k);
+            bar.inc(1);
+            r
+        })
+        .collect::<Result<Vec<_>>>()?;
+    bar.finish_and_clear();
+    let wall_s = wall.elapsed().as_secs_f64();
+    let rmse = |pick: fn(&DistanceRow) -> Option<f64>, class: Option<&str>| -> Option<f64> {
+        let errs: Vec<f64> = records
+            .iter()
+            .filter(|r| class.is_none_or(|c| c == r.class))
+            .flat_map(|r| {
+                r.distances_m
+                    .iter()
+                    .filter_map(|d| pick(d).map(|e| e - d.0))
+            })
+            .collect();
+        (!errs.is_empty())
+            .then(|| (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt())
+    };
+    let table = |pick: fn(&DistanceRow) -> Option<f64>| {
+        json!({
+            "fish": rmse(pick, Some("fish")),
+            "skeleton": rmse(pick, Some("fish_skeleton")),
+            "total": rmse(pick, None),
+        })
+    };
+    let successes = records.iter().filter(|r| r.success).count();
+    let sim_s: f64 = records.iter().map(|r| r.sim_time_s).sum();
+    let report = json!({
+        "experiment": if grasp { "grasp" } else { "distance" },
+        "trials": args.trials,
+        "seed": args.seed,
+        "faults": args.faults,
+        "successes": if grasp { Some(successes) } else { None },
+        "completed": records.iter().filter(|r| r.ok).count(),
+        "rmse_m": { "paper": table(|d| d.1), "seagrasp": table(|d| d.2) },
+        "wall_time_s": wall_s,
+        "sim_time_s": sim_s,
+        "realtime_factor": sim_s / wall_s.max(1e-9),
+        "per_trial": records,
+    });
+    if args.json {
+        println!("{report}");
+    } else {
+        let f = |v: &serde_json::Value| {
+            v.as_f64()
+                .map_or("—".to_string(), |x| format!("{:.1} mm", 1e3 * x))
+        };
+        println!(
+            "{} trials (seed {}){}",
+            args.trials,
+            args.seed,
+            if args.faults { ", faults on" } else { "" }
+        );
+        if grasp {
+            println!("  grasped and retrieved: {successes}/{}", args.trials);
+        }
+        println!("  distance RMSE       fish        skeleton    total");
+        for (name, key) in [("paper (Eqs. 1–9)", "paper"), ("seagrasp", "seagrasp")] {
+            let t = &report["rmse_m"][key];
+            println!(
+                "  {name:<18} {:<11} {:<11} {}",
+                f(&t["fish"]),
+                f(&t["skeleton"]),
+                f(&t["total"])
+            );
+        }
+        println!(
+            "  simulated {sim_s:.0} s in {wall_s:.1} s wall ({:.1}× real time over all cores)",
+            sim_s / wall_s.max(1e-9)
+        );
+        for r in records.iter().filter(|r| !r.ok) {
+            println!(
+                "  trial {} ({}): {}",
+                r.trial,
+                r.class,
+                r.error.as_deref().unwrap_or("")
+            );
+        }
+    }
+    Ok(())
+}
+
+fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
+    let seed = args.seed.wrapping_mul(1000).wrapping_add(k as u64);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let skeleton = k % 2 == 1;
+    let length = rng.random_range(0.15..0.22);
+    let radius = rng.random_range(0.29..0.37);
+    let bearing: f64 = rng.random_range(-0.35..0.35);
+    let yaw = rng.random_range(0.0..std::f64::consts::PI);
+    let turbidity = rng.random_range(0.0..=args.turbidity_max);
+    let mut scene = Scene::empty(&format!("trial {k}"));
+    scene.water = WaterOptics::with_turbidity(turbidity);
+    // Objects carry a marker, as in the paper (on the fish's tail, behind the skeleton).
+    let (x, y) = (radius * bearing.cos(), radius * bearing.sin());
+    if skeleton {
+        scene.add_skeleton("skeleton", length, x, y, yaw, true)?;
+    } else {
+        scene.add_fish("fish", length, x, y, yaw, true)?;
+    }
+    let model = Arc::new(ArmModel::seaarm2());
+    let mut cfg = GraspConfig {
+        stop_after_distance: !grasp,
+        ..GraspConfig::default()
+    };
+    // Each trial starts from its own configuration near the base position.
+    let start: Vec<f64> = cfg
+        .search
+        .base_q_rad
+        .iter()
+        .map(|q| q + rng.random_range(-0.2..0.2))
+        .collect();
+    cfg.search.camera_rate_hz = 10.0;
+    let sim = SimConfig {
+        seed,
+        initial_q_rad: start,
+        parallel_render: false,
+        ..SimConfig::default()
+    };
+    let mut world = SimWorld::new(scene, model.clone(), sim)?;
+    let camera = world.scene().camera.model;
+    let est_cfg = SeagraspConfig {
+        noise: NoiseModel::isotropic(4.0),
+        ..SeagraspConfig::default()
+    };
+    let mut est = SeagraspEstimator::new(&camera, est_cfg)?;
+    let detector =
+        ClassicalDetector::new(ClassicalConfig::default()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
+        let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, |_, _, _| {
+            FrameAction::Continue
+        })
+    } else {
+        let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, |_, _, _| {
+            FrameAction::Continue
+        })
+    };
+    let (ok, error, log) = match result {
+        Ok(log) => (true, None, log),
+        Err(f) => (false, Some(f.error.to_string()), f.log),
+    };
+    // Ground truth (the papers' motion capture): the object's centre at the start, in the base
+    // frame; the camera poses of the samples come from the encoders (errors ≈ 0.5 mrad).
+    let gt = world.ground_truth();
+    let obj = &world.scene().objects[0];
+    let centre_obj = {
+        let b = obj.mesh.aabb();
+        nalgebra::Point3::from((b.min.coords + b.max.coords) / 2.0)
+    };
+    let start_pose = nalgebra::Isometry3::new(
+        nalgebra::Vector3::new(x, y, 0.0),
+        nalgebra::Vector3::z() * yaw,
+    );
+    let p_true = gt.world_from_base.inverse() * (start_pose * centre_obj);
+    let distances = distance_series(&camera, &est_cfg, &log.samples, &p_true)
+        .into_iter()
+        .map(|(_, truth, paper, ours)| (truth, paper, ours))
+        .collect();
+    let moved = {
+        let p = obj.pose.translation.vector;
+        ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
+    };
+    let class = match obj.class {
+        ObjectClass::Fish => "fish",
+        ObjectClass::FishSkeleton => "fish_skeleton",
+        ObjectClass::Other => "other",
+    };
+    Ok(TrialRecord {
+        trial: k,
+        class,
+        length_m: length,
+        turbidity,
+        ok,
+        success: grasp && ok && log.closed_at_rad.is_some_and(|g| g > 0.05) && moved > 0.15,
+        error,
+        samples: log.samples.len(),
+        distances_m: distances,
+        sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
+    })
+}
+
+/// After each sample from the second on: (time, true distance along the latest sample's
+/// optical axis to `p_true` (base frame), the paper's estimate, seagrasp's estimate) — both
+/// estimators on the same sample prefixes.
+pub fn distance_series(
+    camera: &seagrasp_geometry::CameraModel,
+    est_cfg: &SeagraspConfig,
+    samples: &[seagrasp_ranging::Sample],
+    p_true: &nalgebra::Point3<f64>,
+) -> Vec<(f64, f64, Option<f64>, Option<f64>)> {
+    (2..=samples.len())
+        .map(|n| {
+            let s = &samples[..n];
+            let last = &s[n - 1];
+            let axis = last.base_from_camera.rotation * nalgebra::Vector3::x();
+            let truth = (p_true.coords - last.base_from_camera.translation.vector).dot(&axis);
+            let paper = paper_estimate(camera, &PaperConfig::default(), s)
+                .ok()
+                .map(|e| e.distance_m);
+            let ours = seagrasp_estimate(camera, est_cfg, s)
+                .ok()
+                .map(|e| e.distance_m.value);
+            (last.t_s, truth, paper, ours)
+        })
+        .collect()
+}
