@@ -279,12 +279,31 @@ where
         Ok(())
     }
 
-    fn target_sighting(&self) -> Option<Sighting> {
-        let id = self.log.target.as_ref()?.track_id;
-        self.last_sightings
+    /// The locked object in the latest sightings. If its track is gone (the tracker gave it a
+    /// new id after a miss), re-lock on the sighting of the same class whose box is closest to
+    /// the last known one (centre distance below half its size).
+    fn target_sighting(&mut self) -> Option<Sighting> {
+        let target = self.log.target.clone()?;
+        if let Some(s) = self
+            .last_sightings
             .iter()
-            .find(|s| s.track_id == id)
-            .cloned()
+            .find(|s| s.track_id == target.track_id)
+        {
+            let s = s.clone();
+            self.log.target = Some(s.clone());
+            return Some(s);
+        }
+        let b = target.box_px;
+        let best = self
+            .last_sightings
+            .iter()
+            .filter(|s| s.label == target.label)
+            .map(|s| ((s.box_px.u_px - b.u_px).hypot(s.box_px.v_px - b.v_px), s))
+            .filter(|(d, _)| *d < 0.5 * b.w_px.max(b.h_px))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, s)| s.clone())?;
+        self.log.target = Some(best.clone());
+        Some(best)
     }
 
     fn hold_still(&mut self, mode: Mode, seconds: f64) -> Result<(), MissionError> {
@@ -549,6 +568,16 @@ where
                 if r.log.samples.len() >= 3 || direction < 0.0 {
                     break;
                 }
+                direction = -1.0;
+                (r.platform.now_s(), p, false)
+            }
+            // Not detected at all from here (too close for the detector, say): with enough
+            // samples stop approaching; otherwise back away one step and look again.
+            (None, Some(p)) if r.log.samples.len() >= 2 => {
+                let _ = p;
+                break;
+            }
+            (None, Some(p)) if direction > 0.0 => {
                 direction = -1.0;
                 (r.platform.now_s(), p, false)
             }
