@@ -91,9 +91,8 @@ impl AttenuationLut {
     /// Direct transmittance and backscatter fraction at range `r` (metres, ≥ 0).
     #[inline]
     fn at(&self, r: f32) -> [f32; 6] {
-        // `r` is a range (≥ 0). `as i32` is one instruction; `as usize` from f32 is a saturating
-        // sequence.
-        let i = (r * (1.0 / LUT_STEP_M) + 0.5) as i32 as usize;
+        // `r` is a range (≥ 0).
+        let i = round_to_index((r * (1.0 / LUT_STEP_M)).min(LUT_MAX_M / LUT_STEP_M + 1.0)) as usize;
         match self.table.get(i) {
             Some(v) if r < LUT_MAX_M => *v,
             _ => {
@@ -995,12 +994,12 @@ impl Renderer {
             let mut q = [0i32; N];
             for (src, dst) in src.chunks(N).zip(dst.chunks_mut(N)) {
                 if noisy {
-                    // One 64-bit draw gives four 16-bit indices into a table of standard normal
-                    // quantiles.
-                    for quad in g.chunks_mut(4) {
+                    // One 64-bit draw gives five 12-bit indices into a table of standard normal
+                    // quantiles (4096 entries: 16 KiB, stays in L1).
+                    for five in g.chunks_mut(5) {
                         let bits = rng.next_u64();
-                        for (j, gj) in quad.iter_mut().enumerate() {
-                            *gj = normals[((bits >> (16 * j)) & 0xffff) as usize];
+                        for (j, gj) in five.iter_mut().enumerate() {
+                            *gj = normals[((bits >> (12 * j)) & 0xfff) as usize];
                         }
                     }
                 }
@@ -1015,7 +1014,7 @@ impl Renderer {
                     } else {
                         0.0
                     };
-                    q[k] = ((v + noise).clamp(0.0, 1.0) * 4095.0 + 0.5) as i32;
+                    q[k] = round_to_index((v + noise).max(0.0).min(1.0) * 4095.0);
                 }
                 for (d, &qk) in dst.iter_mut().zip(&q) {
                     *d = srgb[(qk as usize).min(4095)];
@@ -1038,13 +1037,13 @@ impl Renderer {
     }
 }
 
-/// 65 536 standard normal quantiles `Φ⁻¹((i + ½)/65 536)`, shuffled-free (indexing is random),
-/// computed once. The tails are truncated at ±4.3σ, which sensor noise never misses.
+/// 4096 standard normal quantiles `Φ⁻¹((i + ½)/4096)`, computed once (indexing is random, so
+/// no shuffle is needed). The tails are truncated at ±3.5σ; the table's variance is 0.996.
 fn gaussian_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..65_536)
-            .map(|i| inverse_normal_cdf((f64::from(i) + 0.5) / 65_536.0) as f32)
+        (0..4096)
+            .map(|i| inverse_normal_cdf((f64::from(i) + 0.5) / 4096.0) as f32)
             .collect()
     })
 }
@@ -1096,6 +1095,16 @@ fn inverse_normal_cdf(p: f64) -> f64 {
     }
 }
 
+/// Rounds `x` ∈ [0, 2²²) to the nearest integer without a float-to-int conversion: adding 2²³
+/// puts the integer part in the mantissa bits. Branch-free and vectorisable, unlike `as i32`
+/// (whose saturating semantics cost a compare-and-select chain per value). Values outside the
+/// range (and NaN) give garbage but in-range-checked indices at every call site.
+#[inline]
+fn round_to_index(x: f32) -> i32 {
+    const MAGIC: f32 = 8_388_608.0; // 2²³
+    ((x + MAGIC).to_bits() & 0x007f_ffff) as i32
+}
+
 /// `floor(x)` as an integer without a libm call (x86-64's baseline has no SSE4.1 `roundss`).
 #[inline]
 fn fast_floor(x: f32) -> i64 {
@@ -1128,11 +1137,25 @@ mod tests {
         let mean: f64 = t.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
         let var: f64 = t.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / n;
         assert!(mean.abs() < 1e-6);
-        assert!((var - 1.0).abs() < 1e-3, "variance {var}");
+        assert!((var - 1.0).abs() < 5e-3, "variance {var}");
         // Φ⁻¹(0.975) = 1.959964, Φ⁻¹(0.5) = 0.
         assert!((inverse_normal_cdf(0.975) - 1.959_964).abs() < 1e-6);
         assert!(inverse_normal_cdf(0.5).abs() < 1e-12);
         assert!((inverse_normal_cdf(0.001) + 3.090_232).abs() < 1e-5);
+    }
+
+    #[test]
+    fn round_to_index_rounds_to_nearest() {
+        for (x, i) in [
+            (0.0f32, 0),
+            (0.49, 0),
+            (0.51, 1),
+            (4094.6, 4095),
+            (4095.0, 4095),
+            (123.4, 123),
+        ] {
+            assert_eq!(round_to_index(x), i, "{x}");
+        }
     }
 
     #[test]
