@@ -1014,7 +1014,7 @@ impl Renderer {
                     } else {
                         0.0
                     };
-                    q[k] = round_to_index((v + noise).max(0.0).min(1.0) * 4095.0);
+                    q[k] = round_to_index((v + noise).clamp(0.0, 1.0) * 4095.0);
                 }
                 for (d, &qk) in dst.iter_mut().zip(&q) {
                     *d = srgb[(qk as usize).min(4095)];
