@@ -304,8 +304,10 @@ impl Scene {
         yaw_rad: f64,
         marker: bool,
     ) -> Result<(), SimError> {
-        // On the tail fin, raised on a short stem like a Qualisys marker.
-        let marker_at = Vector3::new(-0.42 * length_m, 0.0, 0.0095 + 0.02 * length_m);
+        // At the tail, on a short stem sticking out just past the fin's fork (paper 1, Fig. 7):
+        // close enough that a detector's morphology may join it to the fish in some views and
+        // not in others — the failure of case study 1.
+        let marker_at = Vector3::new(-0.5 * length_m - 0.014, 0.0, 0.0095 + 0.01 * length_m);
         let mesh = TriMesh::fish(length_m)?;
         self.add_procedural(
             name,
