@@ -488,6 +488,7 @@ where
     // +1 approaches; −1 backs away, for an object so close that the box fills the frame before
     // there are enough samples (the estimator needs displacement, not a direction).
     let mut direction = 1.0;
+    let mut stuck = 0;
     let mut last_pose: Option<Pose> = None;
     for step in 0..cfg.max_steps {
         // Centre (pan/tilt only), then stand still and sample.
@@ -601,7 +602,21 @@ where
                 h_px: median(|b| b.h_px),
             };
             let sample = Sample::new(t, base_from_camera, b);
-            if estimator.push(sample).is_ok() {
+            // A stop that did not move the camera adds no baseline, only a repeated
+            // measurement that would weigh the fit towards one view: skip it, and give up
+            // approaching after two such stops (the arm is at the end of its reach).
+            let moved = r.log.samples.last().is_none_or(|prev| {
+                (prev.base_from_camera.translation.vector - base_from_camera.translation.vector)
+                    .norm()
+                    >= 0.3 * cfg.step_m
+            });
+            if !moved {
+                stuck += 1;
+                if stuck >= 2 && r.log.samples.len() >= 2 {
+                    break;
+                }
+                direction = -direction;
+            } else if estimator.push(sample).is_ok() {
                 r.log.samples.push(sample);
             }
             last_estimate = estimator.object_estimate().ok().map(|e| e.distance_m);
