@@ -400,10 +400,10 @@ where
         centre,
     ] {
         loop {
-            let b = cfg.search.base_q_rad.clone();
+            let b = &cfg.search.base_q_rad;
             let (speed, kj) = (cfg.search.search_speed_rad_s, cfg.search.joint_gain_per_s);
             let (q, fresh) = r.tick(Mode::Search, &mut |q, _, _| {
-                let mut cmd: Vec<f64> = q.iter().zip(&b).map(|(a, bb)| kj * (bb - a)).collect();
+                let mut cmd: Vec<f64> = q.iter().zip(b).map(|(a, bb)| kj * (bb - a)).collect();
                 let err = leg_target - q[0];
                 cmd[0] = err.signum() * speed.min(err.abs() / 0.05 * speed);
                 Ok(cmd)
@@ -502,39 +502,9 @@ where
             if done || r.platform.now_s() - t0 > 8.0 {
                 break;
             }
-            let (model, c) = (r.model, cfg.clone());
+            let (model, id) = (r.model, s.as_ref().map(|s| s.track_id));
             r.tick(Mode::Distance, &mut |_, data, sightings| {
-                let id = sightings
-                    .iter()
-                    .find(|x| Some(x.track_id) == s.as_ref().map(|s| s.track_id));
-                let (tilt, pan) = match id {
-                    Some(x) => centring_rates(
-                        x.box_px.u_px,
-                        x.box_px.v_px,
-                        k.fx_px,
-                        k.fy_px,
-                        k.cx_px,
-                        k.cy_px,
-                        c.centre_gain_per_s,
-                    ),
-                    None => (0.0, 0.0),
-                };
-                camera_twist_to_joint_velocities(
-                    model,
-                    data,
-                    cam_frame,
-                    &mount,
-                    &CameraTwist {
-                        forward_m_s: 0.0,
-                        tilt_rad_s: tilt,
-                        pan_rad_s: pan,
-                    },
-                    c.lateral_weight,
-                    c.damping,
-                )
-                .map_err(|e| MissionError::Control {
-                    message: e.to_string(),
-                })
+                centred_twist(model, data, cam_frame, &mount, k, &cfg, sightings, id, 0.0)
             })?;
         }
         r.hold_still(Mode::Distance, cfg.settle_s)?;
@@ -637,37 +607,12 @@ where
         let axis = base_from_camera.rotation * Vector3::x();
         let t2 = r.platform.now_s();
         loop {
-            let (model, c) = (r.model, cfg.clone());
-            let id = r.log.target.as_ref().map(|s| s.track_id);
+            let (model, id) = (r.model, r.log.target.as_ref().map(|s| s.track_id));
+            let forward = direction * cfg.approach_speed_m_s;
             let (q, _) = r.tick(Mode::Distance, &mut |_, data, sightings| {
-                let (tilt, pan) = match sightings.iter().find(|x| Some(x.track_id) == id) {
-                    Some(x) => centring_rates(
-                        x.box_px.u_px,
-                        x.box_px.v_px,
-                        k.fx_px,
-                        k.fy_px,
-                        k.cx_px,
-                        k.cy_px,
-                        c.centre_gain_per_s,
-                    ),
-                    None => (0.0, 0.0),
-                };
-                camera_twist_to_joint_velocities(
-                    model,
-                    data,
-                    cam_frame,
-                    &mount,
-                    &CameraTwist {
-                        forward_m_s: direction * c.approach_speed_m_s,
-                        tilt_rad_s: tilt,
-                        pan_rad_s: pan,
-                    },
-                    c.lateral_weight,
-                    c.damping,
+                centred_twist(
+                    model, data, cam_frame, &mount, k, &cfg, sightings, id, forward,
                 )
-                .map_err(|e| MissionError::Control {
-                    message: e.to_string(),
-                })
             })?;
             let p = r
                 .model
@@ -793,6 +738,51 @@ where
     r.span(Mode::Retrieve, start);
     let _ = last_estimate;
     Ok(())
+}
+
+/// Joint velocities for moving the camera `forward_m_s` along its optical axis while panning and
+/// tilting to centre the sighting of track `id` (no turn when it is not in view).
+#[allow(clippy::too_many_arguments)]
+fn centred_twist(
+    model: &ArmModel,
+    data: &mut ArmData,
+    camera_frame: usize,
+    mount: &Pose,
+    k: &seagrasp_geometry::PinholeIntrinsics,
+    cfg: &GraspConfig,
+    sightings: &[Sighting],
+    id: Option<u64>,
+    forward_m_s: f64,
+) -> Result<Vec<f64>, MissionError> {
+    let (tilt, pan) = match sightings.iter().find(|x| Some(x.track_id) == id) {
+        Some(x) => centring_rates(
+            x.box_px.u_px,
+            x.box_px.v_px,
+            k.fx_px,
+            k.fy_px,
+            k.cx_px,
+            k.cy_px,
+            cfg.centre_gain_per_s,
+        ),
+        None => (0.0, 0.0),
+    };
+    let twist = CameraTwist {
+        forward_m_s,
+        tilt_rad_s: tilt,
+        pan_rad_s: pan,
+    };
+    camera_twist_to_joint_velocities(
+        model,
+        data,
+        camera_frame,
+        mount,
+        &twist,
+        cfg.lateral_weight,
+        cfg.damping,
+    )
+    .map_err(|e| MissionError::Control {
+        message: e.to_string(),
+    })
 }
 
 /// True if the box comes within `margin_px` of the image border.
