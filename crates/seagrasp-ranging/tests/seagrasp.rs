@@ -199,6 +199,9 @@ proptest! {
             s += len;
             poses.push(Pose::from_parts((p0 + axis * s).into(), rot));
         }
+        // Well-posed only if the boxes grow measurably: a 1 cm step at 1.7 m changes a 5 px box
+        // by 0.03 px, where the fit's stopping tolerance, not the model, limits the accuracy.
+        prop_assume!(s / start_depth >= 0.02);
         let samples = samples_for(&cam, &poses, &object, width, height);
         let e = seagrasp_estimate(&cam, &SeagraspConfig::default(), &samples).unwrap();
         let last = poses.last().unwrap();
