@@ -15,14 +15,14 @@
 //!   limits the force.
 //! * **Retrieve**: lift, move to the deposit configuration, open, return to base.
 
-use crate::servo::{camera_twist_to_joint_velocities, centring_rates, CameraTwist};
+use crate::servo::{camera_twist_to_joint_velocities, centring_rates, CameraTwist, TwistWeights};
 use crate::{FrameAction, MissionError, Mode, ModeSpan, Telemetry};
 use nalgebra::{Point3, Vector3};
 use seagrasp_arm::ik::{solve_ik, IkGoal, RollGoal};
 use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::{ArmDriver, CameraSource, Clock, Frame, GripperDriver};
-use seagrasp_ranging::{BoxPx, RangeEstimator, Sample};
+use seagrasp_ranging::{BoxPx, ObjectEstimate, RangeEstimator, Sample};
 use serde::Serialize;
 
 /// One object as the perception reports it in one frame.
@@ -83,6 +83,9 @@ pub struct GraspConfig {
     pub damping: f64,
     /// Weight of the zero-lateral-speed rows of the approach task.
     pub lateral_weight: f64,
+    /// Weight of the centring (pan/tilt) rows while stepping along the axis (1 while centring
+    /// at a stop); see [`TwistWeights::turn`].
+    pub step_turn_weight: f64,
     /// The point between the jaws that goes to the object, in frame 10, metres (3 cm beyond
     /// frame 10 along the bisector: 7 cm from the hinge, where the open jaws are 7 cm apart).
     pub grip_point_m: [f64; 3],
@@ -98,6 +101,9 @@ pub struct GraspConfig {
     pub stop_after_distance: bool,
     /// Tolerance of joint-space moves, radians.
     pub move_tolerance_rad: f64,
+    /// Capture and perceive frames in the modes that do not use the camera (Base, Grasp,
+    /// Retrieve), for a log or a live view; `false` saves the rendering and detection time.
+    pub capture_when_blind: bool,
 }
 
 impl Default for GraspConfig {
@@ -118,6 +124,7 @@ impl Default for GraspConfig {
             stop_distance_m: 0.15,
             damping: 1e-4,
             lateral_weight: 0.3,
+            step_turn_weight: 0.3,
             grip_point_m: [0.03, 0.0, 0.0],
             pregrasp_height_m: 0.07,
             grip_duty: 0.4,
@@ -125,6 +132,7 @@ impl Default for GraspConfig {
             move_gain_per_s: 2.0,
             stop_after_distance: false,
             move_tolerance_rad: 0.01,
+            capture_when_blind: false,
         }
     }
 }
@@ -147,6 +155,9 @@ pub struct GraspLog {
     pub logged: Vec<(Sighting, f64)>,
     /// Samples fed to the estimator (time, camera pose, box).
     pub samples: Vec<Sample>,
+    /// The object's image orientation at each sample (axial median of the sample's frames,
+    /// radians from +u towards +v; `None` where the mask gave none).
+    pub sample_orientations_rad: Vec<Option<f64>>,
     /// Estimated distance after each sample (seagrasp's estimator; `None` before two samples).
     pub estimated_distance_m: Vec<Option<f64>>,
     /// The object position used for the grasp, base frame.
@@ -156,6 +167,66 @@ pub struct GraspLog {
     /// Gripper angle when it stopped closing, radians.
     pub closed_at_rad: Option<f64>,
 }
+
+/// What a grasp mission reports while it runs — to a recorder (an MCAP log), a live view or a
+/// supervisor that may stop it. Every method has a default that does nothing, and any closure
+/// `FnMut(&Frame, Mode, &[Sighting]) -> FrameAction` is an observer of frames only.
+pub trait GraspObserver {
+    /// After each captured and perceived frame; [`FrameAction::Stop`] ends the mission.
+    fn on_frame(&mut self, frame: &Frame, mode: Mode, sightings: &[Sighting]) -> FrameAction {
+        let _ = (frame, mode, sightings);
+        FrameAction::Continue
+    }
+
+    /// After each control tick: what was commanded and measured, the gripper opening, and the
+    /// FK of the measured joints (`data` holds every frame's pose in the base frame).
+    fn on_tick(&mut self, telemetry: &Telemetry, gripper_rad: f64, data: &ArmData) {
+        let _ = (telemetry, gripper_rad, data);
+    }
+
+    /// After a sample entered the estimator, with the estimate from all samples so far (`None`
+    /// while it has too few).
+    fn on_sample(&mut self, sample: &Sample, estimate: Option<&ObjectEstimate>) {
+        let _ = (sample, estimate);
+    }
+}
+
+impl<O: GraspObserver + ?Sized> GraspObserver for &mut O {
+    fn on_frame(&mut self, frame: &Frame, mode: Mode, sightings: &[Sighting]) -> FrameAction {
+        (**self).on_frame(frame, mode, sightings)
+    }
+
+    fn on_tick(&mut self, telemetry: &Telemetry, gripper_rad: f64, data: &ArmData) {
+        (**self).on_tick(telemetry, gripper_rad, data);
+    }
+
+    fn on_sample(&mut self, sample: &Sample, estimate: Option<&ObjectEstimate>) {
+        (**self).on_sample(sample, estimate);
+    }
+}
+
+/// An observer of frames only, from a closure (make one with [`on_frame`]).
+pub struct OnFrame<F>(F);
+
+/// An observer that calls `f` after each frame (and ignores ticks and samples).
+pub fn on_frame<F>(f: F) -> OnFrame<F>
+where
+    F: FnMut(&Frame, Mode, &[Sighting]) -> FrameAction,
+{
+    OnFrame(f)
+}
+
+impl<F: FnMut(&Frame, Mode, &[Sighting]) -> FrameAction> GraspObserver for OnFrame<F> {
+    fn on_frame(&mut self, frame: &Frame, mode: Mode, sightings: &[Sighting]) -> FrameAction {
+        (self.0)(frame, mode, sightings)
+    }
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl GraspObserver for NoObserver {}
 
 /// A control law: joints, FK at them, the latest sightings → joint velocity command.
 type ControlLaw<'a> =
@@ -188,7 +259,7 @@ impl<P, V, F> Runner<'_, P, V, F>
 where
     P: ArmDriver + GripperDriver + CameraSource + Clock,
     V: Perception,
-    F: FnMut(&Frame, Mode, &[Sighting]) -> FrameAction,
+    F: GraspObserver,
 {
     /// One control tick: read the encoders, compute the command from the current joints (and
     /// FK in `self.data`), command, log, capture and perceive at the camera rate, sleep.
@@ -215,16 +286,24 @@ where
         }
         self.platform.command_velocities(&cmd)?;
         let g = self.platform.read_gripper()?;
-        self.log.telemetry.push(Telemetry {
+        let telemetry = Telemetry {
             t_s: js.t_s,
             mode,
             qdot_desired_rad_s: cmd,
             qdot_measured_rad_s: js.velocity_rad_s,
             q_measured_rad: js.position_rad.clone(),
-        });
+        };
+        self.on_frame.on_tick(&telemetry, g.angle_rad, &self.data);
+        self.log.telemetry.push(telemetry);
         self.log.gripper_rad.push(g.angle_rad);
         let mut fresh = false;
-        if self.platform.now_s() + 1e-9 >= self.next_frame_s {
+        let blind = matches!(mode, Mode::Base | Mode::Grasp | Mode::Retrieve);
+        if blind && !self.config.capture_when_blind {
+            // Base, Grasp and Retrieve move on joint targets and encoders alone: no frames.
+            while self.platform.now_s() + 1e-9 >= self.next_frame_s {
+                self.next_frame_s += 1.0 / self.config.search.camera_rate_hz;
+            }
+        } else if self.platform.now_s() + 1e-9 >= self.next_frame_s {
             let frame = self.platform.capture()?;
             self.log.frames_captured += 1;
             self.next_frame_s += 1.0 / self.config.search.camera_rate_hz;
@@ -234,7 +313,9 @@ where
                 .perceive(&frame, &camera)
                 .map_err(|message| MissionError::Perception { message })?;
             fresh = true;
-            if let FrameAction::Stop(reason) = (self.on_frame)(&frame, mode, &self.last_sightings) {
+            if let FrameAction::Stop(reason) =
+                self.on_frame.on_frame(&frame, mode, &self.last_sightings)
+            {
                 return Err(MissionError::Stopped { reason });
             }
         }
@@ -332,7 +413,7 @@ where
     P: ArmDriver + GripperDriver + CameraSource + Clock,
     V: Perception,
     R: RangeEstimator,
-    F: FnMut(&Frame, Mode, &[Sighting]) -> FrameAction,
+    F: GraspObserver,
 {
     let (camera_frame, gripper_frame) =
         match (model.frame_index("camera"), model.frame_index("gripper")) {
@@ -381,7 +462,7 @@ where
     P: ArmDriver + GripperDriver + CameraSource + Clock,
     V: Perception,
     R: RangeEstimator,
-    F: FnMut(&Frame, Mode, &[Sighting]) -> FrameAction,
+    F: GraspObserver,
 {
     let cfg = r.config.clone();
     let cam = *r.platform.camera_model();
@@ -489,6 +570,8 @@ where
     // there are enough samples (the estimator needs displacement, not a direction).
     let mut direction = 1.0;
     let mut stuck = 0;
+    let mut blocked_back = false;
+    let mut blocked_fwd = false;
     let mut last_pose: Option<Pose> = None;
     for step in 0..cfg.max_steps {
         // Centre (pan/tilt only), then stand still and sample.
@@ -510,6 +593,7 @@ where
         r.hold_still(Mode::Distance, cfg.settle_s)?;
         // Sample: median box of a few fresh frames, camera pose from the encoders' FK.
         let mut boxes = Vec::new();
+        let mut angles = Vec::new();
         let mut pose: Option<(f64, Pose)> = None;
         let t1 = r.platform.now_s();
         while boxes.len() < cfg.frames_per_sample && r.platform.now_s() - t1 < 3.0 {
@@ -522,6 +606,7 @@ where
                     .filter(|s| !touches_border(&s.box_px, k, 2.0))
                 {
                     boxes.push(s.box_px);
+                    angles.extend(s.orientation_rad);
                     let p = r
                         .model
                         .fk(&q, 0.0, cam_frame)
@@ -536,8 +621,12 @@ where
             (Some((t, p)), _) => (t, p, true),
             // Seen but cut by the border: the box fills the frame.
             (None, Some(p)) if r.target_sighting().is_some() => {
-                if r.log.samples.len() >= 3 || direction < 0.0 {
+                if r.log.samples.len() >= 3 || direction < 0.0 || blocked_fwd {
                     break;
+                }
+                // Approaching cuts the object: forward is blocked too.
+                if blocked_back {
+                    blocked_fwd = true;
                 }
                 direction = -1.0;
                 (r.platform.now_s(), p, false)
@@ -572,22 +661,38 @@ where
                 h_px: median(|b| b.h_px),
             };
             let sample = Sample::new(t, base_from_camera, b);
-            // A stop that did not move the camera adds no baseline, only a repeated
+            // A stop that did not move the camera along its axis adds no baseline, only a repeated
             // measurement that would weigh the fit towards one view: skip it, and give up
-            // approaching after two such stops (the arm is at the end of its reach).
+            // approaching after two such stops (the arm is at the end of its reach). Only travel
+            // along the optical axis counts: at the edge of its reach the arm may slide sideways
+            // instead, which changes the view but not the depth.
+            // With both ways along the axis blocked, any displacement adds parallax, which the
+            // seagrasp estimator (full 3-D poses) uses.
             let moved = r.log.samples.last().is_none_or(|prev| {
-                (prev.base_from_camera.translation.vector - base_from_camera.translation.vector)
-                    .norm()
-                    >= 0.3 * cfg.step_m
+                let axis = base_from_camera.rotation * Vector3::x();
+                let d =
+                    base_from_camera.translation.vector - prev.base_from_camera.translation.vector;
+                d.dot(&axis).abs() >= 0.3 * cfg.step_m
+                    || (blocked_back && blocked_fwd && d.norm() >= 0.3 * cfg.step_m)
             });
             if !moved {
                 stuck += 1;
                 if stuck >= 2 && r.log.samples.len() >= 2 {
                     break;
                 }
+                // Backing away is blocked (the arm is folded against its limits): approach
+                // instead, as long as the whole object stays in view.
+                if direction < 0.0 {
+                    blocked_back = true;
+                } else {
+                    blocked_fwd = true;
+                }
                 direction = -direction;
             } else if estimator.push(sample).is_ok() {
                 r.log.samples.push(sample);
+                r.log.sample_orientations_rad.push(axial_mean(&angles));
+                let estimate = estimator.object_estimate().ok();
+                r.on_frame.on_sample(&sample, estimate.as_ref());
             }
             last_estimate = estimator.object_estimate().ok().map(|e| e.distance_m);
             r.log.estimated_distance_m.push(last_estimate);
@@ -596,9 +701,13 @@ where
             let fills = b.w_px >= cfg.fill_fraction * f64::from(k.width_px)
                 || b.h_px >= cfg.fill_fraction * f64::from(k.height_px);
             let close = last_estimate.is_some_and(|d| d < cfg.stop_distance_m);
-            if fills && r.log.samples.len() < 3 && direction > 0.0 {
+            let n = r.log.samples.len();
+            if fills && n < 3 && direction > 0.0 && !blocked_back && !blocked_fwd {
                 direction = -1.0;
-            } else if fills || close || step + 1 == cfg.max_steps {
+            } else if (fills && (n >= 3 || (blocked_back && n >= 2)))
+                || close
+                || step + 1 == cfg.max_steps
+            {
                 break;
             }
         }
@@ -646,18 +755,26 @@ where
     let start = r.platform.now_s();
     let p_obj = estimate.position_base_m;
     let last = r.log.samples.last().copied();
-    let orientation = r.target_sighting().and_then(|s| s.orientation_rad).or(r
+    // Every whole view votes: its image orientation, back-projected through its own camera pose
+    // onto the plane through the estimated object, gives a heading; the axial mean of those
+    // headings is robust to one close-up view that sees only part of the object (a skeleton's
+    // tail fan, say). With no sample orientation, fall back to the latest sighting.
+    let headings: Vec<f64> = r
         .log
-        .target
-        .as_ref()
-        .and_then(|s| s.orientation_rad));
-    let yaw = match (last, orientation) {
-        (Some(s), Some(theta)) => {
+        .samples
+        .iter()
+        .zip(&r.log.sample_orientations_rad)
+        .filter_map(|(s, theta)| {
+            image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, (*theta)?, p_obj.z)
+        })
+        .collect();
+    let yaw = axial_mean(&headings)
+        .or_else(|| {
+            let theta = r.target_sighting().and_then(|s| s.orientation_rad)?;
+            let s = last?;
             image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, theta, p_obj.z)
-        }
-        _ => None,
-    }
-    .unwrap_or(0.0);
+        })
+        .unwrap_or(0.0);
     r.log.grasp_target_base_m = Some([p_obj.x, p_obj.y, p_obj.z]);
     r.log.grasp_yaw_rad = Some(yaw);
     let grip = Point3::from(cfg.grip_point_m);
@@ -754,6 +871,11 @@ fn centred_twist(
     id: Option<u64>,
     forward_m_s: f64,
 ) -> Result<Vec<f64>, MissionError> {
+    let turn = if forward_m_s == 0.0 {
+        1.0
+    } else {
+        cfg.step_turn_weight
+    };
     let (tilt, pan) = match sightings.iter().find(|x| Some(x.track_id) == id) {
         Some(x) => centring_rates(
             x.box_px.u_px,
@@ -777,7 +899,10 @@ fn centred_twist(
         camera_frame,
         mount,
         &twist,
-        cfg.lateral_weight,
+        TwistWeights {
+            lateral: cfg.lateral_weight,
+            turn,
+        },
         cfg.damping,
     )
     .map_err(|e| MissionError::Control {
@@ -791,6 +916,16 @@ pub fn touches_border(b: &BoxPx, k: &seagrasp_geometry::PinholeIntrinsics, margi
         || b.v_px - b.h_px / 2.0 < margin_px
         || b.u_px + b.w_px / 2.0 > f64::from(k.width_px) - 1.0 - margin_px
         || b.v_px + b.h_px / 2.0 > f64::from(k.height_px) - 1.0 - margin_px
+}
+
+/// The mean of axial angles (directions modulo π, radians): half the angle of the mean of
+/// `(cos 2θ, sin 2θ)`; `None` for no angles or when they cancel (no preferred axis).
+pub fn axial_mean(angles_rad: &[f64]) -> Option<f64> {
+    let (c, s) = angles_rad.iter().fold((0.0, 0.0), |(c, s), a| {
+        (c + (2.0 * a).cos(), s + (2.0 * a).sin())
+    });
+    let n = angles_rad.len() as f64;
+    (n > 0.0 && c.hypot(s) > 1e-6 * n).then(|| 0.5 * s.atan2(c))
 }
 
 /// The base-frame yaw of an image direction: two points along `theta_rad` through the box
@@ -819,4 +954,23 @@ pub fn image_direction_to_yaw(
     let c = ray(b.u_px + d * theta_rad.cos(), b.v_px + d * theta_rad.sin())?;
     let v = c - a;
     (v.xy().norm() > 1e-9).then(|| v.y.atan2(v.x))
+}
+
+#[cfg(test)]
+mod axial_tests {
+    use super::axial_mean;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn axial_mean_treats_opposite_directions_as_one_axis() {
+        // 0.1 and 0.1 + π are the same axis; -0.1 and 0.3 average to 0.1.
+        let m = axial_mean(&[0.1, 0.1 + PI, -0.1, 0.3]).unwrap();
+        assert!((m - 0.1).abs() < 1e-12, "{m}");
+        // Across the ±π/2 wrap: 1.5 and -1.5 (= 1.6416 mod π) average to π/2 (mod π).
+        let m = axial_mean(&[1.5, -1.5]).unwrap();
+        assert!(((m.rem_euclid(PI)) - PI / 2.0).abs() < 1e-12, "{m}");
+        // Perpendicular axes cancel; no angles give nothing.
+        assert!(axial_mean(&[0.0, PI / 2.0]).is_none());
+        assert!(axial_mean(&[]).is_none());
+    }
 }

@@ -23,6 +23,18 @@ pub struct CameraTwist {
     pub pan_rad_s: f64,
 }
 
+/// Weights of the camera task's rows in the damped least-squares solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwistWeights {
+    /// Weight of the zero-lateral-speed rows (`v_y = v_z = 0`).
+    pub lateral: f64,
+    /// Weight of the pan and tilt rows. A 4-DoF arm cannot move its camera along the optical
+    /// axis and hold its pitch at once in every configuration (folded against the shoulder,
+    /// the pitch-preserving motion is across the axis): a weight below 1 lets the view tilt
+    /// while it travels, to be re-centred at the next stop.
+    pub turn: f64,
+}
+
 /// Pan and tilt rates that centre a pixel: `ω_z = k·atan((u − cx)/fx)`, `ω_y = −k·atan((v − cy)/fy)`
 /// (rotating about z8 turns the optical axis towards +y8 = image right; about y8 towards −z8 =
 /// image up).
@@ -42,7 +54,7 @@ pub fn centring_rates(
 
 /// Joint velocities realising `twist` of the camera (frame `camera_frame` composed with the
 /// camera's `mount`, [`seagrasp_hal::CameraSource::mount`]), via Eq. (19) with
-/// damping `lambda`; `lateral_weight` weights the `v_y = v_z = 0` rows. `data` must hold forward
+/// damping `lambda`; `weights` weight the `v_y = v_z = 0` rows and the pan/tilt rows. `data` must hold forward
 /// kinematics at the current joints. The result is scaled uniformly to the joint speed limits.
 ///
 /// # Errors
@@ -54,7 +66,7 @@ pub fn camera_twist_to_joint_velocities(
     camera_frame: usize,
     mount: &Pose,
     twist: &CameraTwist,
-    lateral_weight: f64,
+    weights: TwistWeights,
     lambda: f64,
 ) -> Result<Vec<f64>, ArmError> {
     data.update_jacobian(model, camera_frame)?;
@@ -71,15 +83,15 @@ pub fn camera_twist_to_joint_velocities(
     let mut a = DMatrix::zeros(5, n);
     for c in 0..n {
         a[(0, c)] = jv[(0, c)];
-        a[(1, c)] = jw[(1, c)];
-        a[(2, c)] = jw[(2, c)];
-        a[(3, c)] = lateral_weight * jv[(1, c)];
-        a[(4, c)] = lateral_weight * jv[(2, c)];
+        a[(1, c)] = weights.turn * jw[(1, c)];
+        a[(2, c)] = weights.turn * jw[(2, c)];
+        a[(3, c)] = weights.lateral * jv[(1, c)];
+        a[(4, c)] = weights.lateral * jv[(2, c)];
     }
     let b = DVector::from_vec(vec![
         twist.forward_m_s,
-        twist.tilt_rad_s,
-        twist.pan_rad_s,
+        weights.turn * twist.tilt_rad_s,
+        weights.turn * twist.pan_rad_s,
         0.0,
         0.0,
     ]);
@@ -133,7 +145,10 @@ mod tests {
                 cam,
                 &Pose::identity(),
                 &twist,
-                0.3,
+                TwistWeights {
+                    lateral: 0.3,
+                    turn: 1.0,
+                },
                 1e-4,
             )
             .unwrap();

@@ -5,8 +5,7 @@
 use seagrasp_arm::ArmModel;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
-use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, Perception, Sighting};
-use seagrasp_mission::FrameAction;
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, NoObserver, Perception, Sighting};
 use seagrasp_ranging::{undistort_box, BoxPx, SeagraspConfig, SeagraspEstimator};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
 use std::sync::Arc;
@@ -93,9 +92,7 @@ fn run_with<V: Perception>(
     let mut est = SeagraspEstimator::new(&camera, est_cfg).unwrap();
     let mut held_during = false;
     let cfg = GraspConfig::default();
-    let result = run_grasp_mission(&mut world, &model, &cfg, perception, &mut est, |_, _, _| {
-        FrameAction::Continue
-    });
+    let result = run_grasp_mission(&mut world, &model, &cfg, perception, &mut est, NoObserver);
     let _ = &mut held_during;
     if let Err(f) = &result {
         let s = &f.log.samples;

@@ -32,7 +32,7 @@ pub use mesh::TriMesh;
 pub use render::Renderer;
 pub use scene::{ObjectClass, Scene, SceneObject};
 pub use water::WaterOptics;
-pub use world::{GroundTruth, SimConfig, SimWorld};
+pub use world::{GraspAttempt, GroundTruth, SimConfig, SimWorld};
 
 /// Errors of the simulator.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

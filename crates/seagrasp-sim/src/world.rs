@@ -86,6 +86,23 @@ pub struct GroundTruth {
     pub held_object: Option<String>,
 }
 
+/// The referee's record of one closing of the gripper (ground truth, for experiments and
+/// debugging — a mission never sees it): what lay in the jaws when the PWM started closing them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspAttempt {
+    /// Simulated time when closing started, seconds.
+    pub t_s: f64,
+    /// The object nearest the jaws' centre (frame 10), by name, if any object is in the scene.
+    pub object: Option<String>,
+    /// The verdict on that object at the opening the jaws had when closing started.
+    pub check: Option<GraspCheck>,
+    /// The object's bounding-box centre in frame 10 (x along the jaws' bisector, y along the
+    /// hinge), metres.
+    pub object_in_gripper_m: Option<[f64; 3]>,
+    /// Whether that closing picked an object up.
+    pub held: bool,
+}
+
 /// The simulated world: scene, arm, gripper, camera and clock.
 #[derive(Debug, Clone)]
 pub struct SimWorld {
@@ -106,6 +123,8 @@ pub struct SimWorld {
     held: Option<(usize, Pose)>,
     /// The object the fingers would close on (index and verdict), from the last step.
     contact: Option<(usize, GraspCheck)>,
+    /// Every closing of the gripper, for the referee.
+    attempts: Vec<GraspAttempt>,
 }
 
 impl SimWorld {
@@ -157,6 +176,7 @@ impl SimWorld {
             jaws: config.jaws,
             held: None,
             contact: None,
+            attempts: Vec::new(),
         })
     }
 
@@ -234,6 +254,46 @@ impl SimWorld {
     /// The held object's index in the scene, if any.
     pub fn held_object(&self) -> Option<usize> {
         self.held.map(|(i, _)| i)
+    }
+
+    /// Every closing of the gripper so far, judged when it started (ground truth).
+    pub fn grasp_attempts(&self) -> &[GraspAttempt] {
+        &self.attempts
+    }
+
+    /// Records what lies in the jaws as they start closing.
+    fn begin_attempt(&mut self) {
+        let angle = self.gripper.as_ref().map_or(0.0, SimGripper::angle_rad);
+        let (Some(wg), Some(wh)) = (self.world_from_gripper(), self.world_from_hinge()) else {
+            return;
+        };
+        let nearest = self
+            .scene
+            .objects
+            .iter()
+            .map(|o| {
+                let b = o.mesh.aabb();
+                let c = o.pose * Point3::from((b.min.coords + b.max.coords) / 2.0);
+                (o, wg.inverse() * c)
+            })
+            .min_by(|a, b| a.1.coords.norm().total_cmp(&b.1.coords.norm()));
+        let attempt = match nearest {
+            Some((o, c)) => GraspAttempt {
+                t_s: self.time_s,
+                object: Some(o.name.clone()),
+                check: Some(check_grasp(&self.jaws, &wh, &wg, angle, o)),
+                object_in_gripper_m: Some([c.x, c.y, c.z]),
+                held: false,
+            },
+            None => GraspAttempt {
+                t_s: self.time_s,
+                object: None,
+                check: None,
+                object_in_gripper_m: None,
+                held: false,
+            },
+        };
+        self.attempts.push(attempt);
     }
 
     /// The object the fingers would close on now and the grasp verdict (module [`crate::grasp`]).
@@ -324,6 +384,9 @@ impl SimWorld {
                 if let Some((i, c)) = &self.contact {
                     if c.aligned && g.in_contact() && g.force_n() >= self.jaws.min_hold_force_n {
                         self.held = Some((*i, wg.inverse() * self.scene.objects[*i].pose));
+                        if let Some(a) = self.attempts.last_mut() {
+                            a.held = true;
+                        }
                     }
                 }
             }
@@ -430,6 +493,10 @@ impl GripperDriver for SimWorld {
                 min: -1.0,
                 max: 1.0,
             });
+        }
+        let closing = self.gripper.as_ref().is_some_and(|g| g.duty() > 0.0);
+        if duty > 0.0 && !closing && self.gripper.is_some() {
+            self.begin_attempt();
         }
         match &mut self.gripper {
             Some(g) => {

@@ -6,11 +6,15 @@ use crate::plot;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use seagrasp_arm::ArmData;
 use seagrasp_arm::ArmModel;
-use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, Sighting};
+use seagrasp_hal::{CameraSource, Frame};
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, GraspObserver, Sighting};
 use seagrasp_mission::perception::VisionPerception;
-use seagrasp_mission::{FrameAction, Telemetry};
+use seagrasp_mission::{FrameAction, Mode, Telemetry};
 use seagrasp_ranging::{NoiseModel, SeagraspConfig, SeagraspEstimator};
+use seagrasp_ranging::{ObjectEstimate, Sample};
+use seagrasp_record::{BoxAnnotation, EstimateRecord, McapRecorder};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
 use serde_json::json;
 use std::io::Write;
@@ -73,6 +77,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     // The demo sweeps the whole preset interval and logs every object (Table IV, mode 2).
     let mission = GraspConfig {
         sweep_all: true,
+        // The log and the frames show the grasp too.
+        capture_when_blind: true,
         ..GraspConfig::default()
     };
     let est_cfg = SeagraspConfig {
@@ -90,36 +96,41 @@ pub fn run(a: DemoArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_spinner()),
     );
+    let mcap_path = a.out.join("run.mcap");
+    let recorder = McapRecorder::create(&mcap_path)?;
+    recorder.metadata(
+        "run",
+        &[
+            ("scene", world.scene().name.clone()),
+            ("seed", a.seed.to_string()),
+            ("arm", model.name.clone()),
+            ("seagrasp", env!("CARGO_PKG_VERSION").to_string()),
+        ],
+    )?;
+    let mut observer = DemoObserver {
+        bar: &bar,
+        camera,
+        frames_dir: frames_dir.clone(),
+        frame_interval_s: a.frame_interval_s,
+        next_write_s: 0.0,
+        written: 0,
+        recorder,
+        record_error: None,
+        camera_frame: model.frame_index("camera")?,
+        frame8_from_optical: world.mount()
+            * seagrasp_geometry::frames::xforward_from_optical_pose(),
+        last_mode: None,
+        font: label_font()?,
+        samples: 0,
+    };
     let wall = Instant::now();
-    let mut next_write_s = 0.0;
-    let mut written = 0u64;
-    let frames_dir2 = frames_dir.clone();
     let result = run_grasp_mission(
         &mut world,
         &model,
         &mission,
         &mut perception,
         &mut estimator,
-        |frame, mode, sightings| {
-            bar.set_message(format!(
-                "{} — t = {:.1} s, frame {}",
-                mode.label(),
-                frame.t_s,
-                frame.sequence
-            ));
-            bar.tick();
-            if frame.t_s + 1e-9 >= next_write_s {
-                let mut img = frame.image.clone();
-                overlay(&mut img, sightings, &camera);
-                let path = frames_dir2.join(format!("frame_{:05}.png", frame.sequence));
-                if let Err(e) = save_png_fast(&path, &img) {
-                    return FrameAction::Stop(format!("writing {}: {e}", path.display()));
-                }
-                written += 1;
-                next_write_s = frame.t_s + a.frame_interval_s;
-            }
-            FrameAction::Continue
-        },
+        &mut observer,
     );
     let wall_s = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
@@ -127,6 +138,23 @@ pub fn run(a: DemoArgs) -> Result<()> {
         Ok(log) => (log, None),
         Err(f) => (f.log, Some(f.error)),
     };
+    let written = observer.written;
+    if let Some(e) = &error {
+        let t = log.telemetry.last().map_or(0.0, |t| t.t_s);
+        observer
+            .recorder
+            .message(t, "mission", &format!("stopped early: {e}"), true)?;
+    }
+    // Finish the log first: whatever fails below, it is readable.
+    let DemoObserver {
+        recorder,
+        record_error,
+        ..
+    } = observer;
+    recorder.finish()?;
+    if let Some(e) = record_error {
+        anyhow::bail!("writing the MCAP log {}: {e}", mcap_path.display());
+    }
     // Whatever happened, write what was gathered.
     let sim_s = log.telemetry.last().map_or(0.0, |t| t.t_s);
     write_telemetry(
@@ -191,6 +219,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
             "end_effector": a.out.join("end_effector.png").display().to_string(),
             "distance": a.out.join("distance.png").display().to_string(),
             "report": a.out.join("report.json").display().to_string(),
+            "mcap": mcap_path.display().to_string(),
         }
     });
     std::fs::write(
@@ -240,6 +269,183 @@ pub fn run(a: DemoArgs) -> Result<()> {
     Ok(())
 }
 
+/// What the demo does as the mission runs: progress, overlaid frames on disk every
+/// `frame_interval_s`, and the MCAP log (every frame, tick and estimate).
+struct DemoObserver<'a> {
+    bar: &'a ProgressBar,
+    camera: seagrasp_geometry::CameraModel,
+    frames_dir: PathBuf,
+    frame_interval_s: f64,
+    next_write_s: f64,
+    written: u64,
+    recorder: McapRecorder,
+    /// The first recording failure (the mission is stopped at the next frame).
+    record_error: Option<String>,
+    camera_frame: usize,
+    frame8_from_optical: seagrasp_geometry::Pose,
+    last_mode: Option<Mode>,
+    font: ab_glyph::FontRef<'static>,
+    samples: usize,
+}
+
+impl DemoObserver<'_> {
+    fn keep(&mut self, r: Result<(), seagrasp_record::RecordError>) {
+        if let (Err(e), None) = (r, &self.record_error) {
+            self.record_error = Some(e.to_string());
+        }
+    }
+}
+
+impl GraspObserver for DemoObserver<'_> {
+    fn on_frame(&mut self, frame: &Frame, mode: Mode, sightings: &[Sighting]) -> FrameAction {
+        self.bar.set_message(format!(
+            "{} — t = {:.1} s, frame {}",
+            mode.label(),
+            frame.t_s,
+            frame.sequence
+        ));
+        self.bar.tick();
+        let boxes: Vec<BoxAnnotation> = sightings
+            .iter()
+            .map(|s| BoxAnnotation {
+                corners_px: distorted_corners(&s.box_px, &self.camera),
+                label: sighting_label(s),
+                rgb: if s.label == "fish" {
+                    [0.16, 0.9, 0.31]
+                } else {
+                    [1.0, 0.63, 0.08]
+                },
+            })
+            .collect();
+        let r = self.recorder.camera_frame(frame.t_s, &frame.image, &boxes);
+        self.keep(r);
+        if frame.t_s + 1e-9 >= self.next_write_s {
+            let mut img = frame.image.clone();
+            overlay(&mut img, sightings, &self.camera, &self.font);
+            let path = self
+                .frames_dir
+                .join(format!("frame_{:05}.png", frame.sequence));
+            if let Err(e) = save_png_fast(&path, &img) {
+                return FrameAction::Stop(format!("writing {}: {e}", path.display()));
+            }
+            self.written += 1;
+            self.next_write_s = frame.t_s + self.frame_interval_s;
+        }
+        match &self.record_error {
+            Some(e) => FrameAction::Stop(format!("recording the MCAP log: {e}")),
+            None => FrameAction::Continue,
+        }
+    }
+
+    fn on_tick(&mut self, t: &Telemetry, gripper_rad: f64, data: &ArmData) {
+        if self.last_mode != Some(t.mode) {
+            self.last_mode = Some(t.mode);
+            let r = self.recorder.message(
+                t.t_s,
+                "mission",
+                &format!("mode: {}", t.mode.label()),
+                false,
+            );
+            self.keep(r);
+        }
+        let frames = data.frames();
+        let optical = frames
+            .get(self.camera_frame)
+            .map(|p| p * self.frame8_from_optical);
+        let r = self.recorder.arm_state(
+            t.t_s,
+            &t.q_measured_rad,
+            &t.qdot_measured_rad_s,
+            gripper_rad,
+            frames,
+            optical.as_ref(),
+        );
+        self.keep(r);
+    }
+
+    fn on_sample(&mut self, sample: &Sample, estimate: Option<&ObjectEstimate>) {
+        let c = sample.base_from_camera.translation.vector;
+        let b = sample.box_px;
+        self.samples += 1;
+        let record = EstimateRecord {
+            t_s: sample.t_s,
+            samples: self.samples,
+            camera_position_m: [c.x, c.y, c.z],
+            box_px: [b.u_px, b.v_px, b.w_px, b.h_px],
+            width_m: estimate.map(|e| e.width_m),
+            height_m: estimate.map(|e| e.height_m),
+            distance_m: estimate.map(|e| e.distance_m),
+            position_base_m: estimate.map(|e| {
+                let p = e.position_base_m;
+                [p.x, p.y, p.z]
+            }),
+        };
+        let r = self.recorder.estimate(&record);
+        self.keep(r);
+    }
+}
+
+/// The label of a sighting as drawn on frames (paper 1, Fig. 7): class, track id, confidence.
+fn sighting_label(s: &Sighting) -> String {
+    format!("{} #{} {:.2}", s.label, s.track_id, s.confidence)
+}
+
+/// The embedded font for labels on frames.
+fn label_font() -> Result<ab_glyph::FontRef<'static>> {
+    ab_glyph::FontRef::try_from_slice(dejavu::sans::regular())
+        .map_err(|e| anyhow::anyhow!("the embedded DejaVu Sans font: {e}"))
+}
+
+/// A box in undistorted pixels, as the bounding box (left, top, right, bottom) of its outline
+/// mapped back through the lens model into the captured image.
+fn distorted_corners(
+    b: &seagrasp_ranging::BoxPx,
+    camera: &seagrasp_geometry::CameraModel,
+) -> [f64; 4] {
+    let outline = distorted_outline(b, camera, 16);
+    let (mut l, mut t, mut r, mut bo) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for (u, v) in outline {
+        l = l.min(u);
+        t = t.min(v);
+        r = r.max(u);
+        bo = bo.max(v);
+    }
+    [l, t, r, bo]
+}
+
+/// Points along the four sides of an undistorted box, mapped into the captured image.
+fn distorted_outline(
+    b: &seagrasp_ranging::BoxPx,
+    camera: &seagrasp_geometry::CameraModel,
+    steps: u32,
+) -> Vec<(f64, f64)> {
+    let k = &camera.intrinsics;
+    let corner = |u: f64, v: f64| {
+        let x = (u - k.cx_px) / k.fx_px;
+        let y = (v - k.cy_px) / k.fy_px;
+        let (xd, yd) = camera.distortion.distort(x, y);
+        let p = camera.normalized_to_pixel(xd, yd);
+        (p.x, p.y)
+    };
+    let (l, t, r, bo) = (
+        b.u_px - b.w_px / 2.0,
+        b.v_px - b.h_px / 2.0,
+        b.u_px + b.w_px / 2.0,
+        b.v_px + b.h_px / 2.0,
+    );
+    let mut out = Vec::with_capacity(4 * (steps as usize + 1));
+    for i in 0..=steps {
+        let f = f64::from(i) / f64::from(steps);
+        out.extend([
+            corner(l + f * (r - l), t),
+            corner(l + f * (r - l), bo),
+            corner(l, t + f * (bo - t)),
+            corner(r, t + f * (bo - t)),
+        ]);
+    }
+    out
+}
+
 /// The initial centre (base frame) of the object nearest the grasp target (or, before a grasp,
 /// the first object).
 fn nearest_object(
@@ -282,12 +488,13 @@ pub fn end_effector_velocities(
         .collect()
 }
 
-/// Draws each sighting's box (distorted back into the image) — green for fish, orange for
-/// skeletons — like paper 1, Fig. 7.
+/// Draws each sighting's box (distorted back into the image) and its label — green for fish,
+/// orange for skeletons — like paper 1, Fig. 7.
 fn overlay(
     img: &mut image::RgbImage,
     sightings: &[Sighting],
     camera: &seagrasp_geometry::CameraModel,
+    font: &ab_glyph::FontRef<'static>,
 ) {
     for s in sightings {
         let colour = if s.label == "fish" {
@@ -295,42 +502,22 @@ fn overlay(
         } else {
             image::Rgb([255, 160, 20])
         };
-        // The box is in undistorted pixels: map its corners back through the lens model.
-        let b = &s.box_px;
-        let k = &camera.intrinsics;
-        let corner = |u: f64, v: f64| {
-            let x = (u - k.cx_px) / k.fx_px;
-            let y = (v - k.cy_px) / k.fy_px;
-            let (xd, yd) = camera.distortion.distort(x, y);
-            camera.normalized_to_pixel(xd, yd)
-        };
-        let (l, t, r, bo) = (
-            b.u_px - b.w_px / 2.0,
-            b.v_px - b.h_px / 2.0,
-            b.u_px + b.w_px / 2.0,
-            b.v_px + b.h_px / 2.0,
-        );
-        let steps = 60;
-        for i in 0..=steps {
-            let f = f64::from(i) / f64::from(steps);
-            for (u, v) in [
-                (l + f * (r - l), t),
-                (l + f * (r - l), bo),
-                (l, t + f * (bo - t)),
-                (r, t + f * (bo - t)),
-            ] {
-                let p = corner(u, v);
-                for du in -1..=1 {
-                    for dv in -1..=1 {
-                        let (x, y) = (p.x.round() as i64 + du, p.y.round() as i64 + dv);
-                        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height()
-                        {
-                            img.put_pixel(x as u32, y as u32, colour);
-                        }
+        for (u, v) in distorted_outline(&s.box_px, camera, 60) {
+            for du in -1..=1 {
+                for dv in -1..=1 {
+                    let (x, y) = (u.round() as i64 + du, v.round() as i64 + dv);
+                    if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+                        img.put_pixel(x as u32, y as u32, colour);
                     }
                 }
             }
         }
+        let [l, t, _, _] = distorted_corners(&s.box_px, camera);
+        let (x, y) = (
+            (l.round() as i32).clamp(0, img.width() as i32 - 1),
+            (t.round() as i32 - 18).clamp(0, img.height() as i32 - 1),
+        );
+        imageproc::drawing::draw_text_mut(img, colour, x, y, 16.0, font, &sighting_label(s));
     }
 }
 

@@ -7,9 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use seagrasp_arm::ArmModel;
-use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog};
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, NoObserver};
 use seagrasp_mission::perception::VisionPerception;
-use seagrasp_mission::FrameAction;
 use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, NoiseModel, PaperConfig, SeagraspConfig, SeagraspEstimator,
 };
@@ -63,9 +62,29 @@ pub struct TrialRecord {
     success: bool,
     error: Option<String>,
     samples: usize,
+    /// The samples, as `seagrasp estimate` reads them: `t_s, x, y, z, qw, qx, qy, qz, u, v, w, h`
+    /// (camera pose in the base frame, frame-8 axes; box in the undistorted image, pixels).
+    sample_rows: Vec<[f64; 12]>,
     /// (true distance, paper estimate, seagrasp estimate) after each sample from the second on.
     distances_m: Vec<DistanceRow>,
     sim_time_s: f64,
+    /// Grasp diagnostics from the referee (ground truth): the target the mission aimed at minus
+    /// the object's true centre (base frame, metres), its heading error (radians, mod π), and
+    /// what lay in the jaws when they started closing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    referee: Option<Referee>,
+}
+
+/// The referee's view of one grasp (ground truth; the mission never sees it).
+#[derive(Debug, Clone, Serialize)]
+pub struct Referee {
+    target_error_m: Option<[f64; 3]>,
+    yaw_error_rad: Option<f64>,
+    in_reach: Option<bool>,
+    between_fingers: Option<bool>,
+    misalignment_rad: Option<f64>,
+    object_in_gripper_m: Option<[f64; 3]>,
+    held: bool,
 }
 
 pub fn run(cmd: ExperimentCommand) -> Result<()> {
@@ -230,15 +249,11 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, |_, _, _| {
-            FrameAction::Continue
-        })
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
     } else {
         let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, |_, _, _| {
-            FrameAction::Continue
-        })
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
     };
     let (ok, error, log) = match result {
         Ok(log) => (true, None, log),
@@ -261,6 +276,28 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
         .into_iter()
         .map(|(_, truth, paper, ours)| (truth, paper, ours))
         .collect();
+    let referee = grasp.then(|| {
+        let attempt = world.grasp_attempts().first();
+        let check = attempt.and_then(|a| a.check.as_ref());
+        Referee {
+            target_error_m: log
+                .grasp_target_base_m
+                .map(|t| [t[0] - p_true.x, t[1] - p_true.y, t[2] - p_true.z]),
+            yaw_error_rad: log.grasp_yaw_rad.map(|g| {
+                let base_yaw = {
+                    let r = gt.world_from_base.rotation * nalgebra::Vector3::x();
+                    r.y.atan2(r.x)
+                };
+                let e = (g + base_yaw - yaw).rem_euclid(std::f64::consts::PI);
+                e.min(std::f64::consts::PI - e)
+            }),
+            in_reach: check.map(|c| c.in_reach),
+            between_fingers: check.map(|c| c.between_fingers),
+            misalignment_rad: check.map(|c| c.misalignment_rad),
+            object_in_gripper_m: attempt.and_then(|a| a.object_in_gripper_m),
+            held: attempt.is_some_and(|a| a.held),
+        }
+    });
     let moved = {
         let p = obj.pose.translation.vector;
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
@@ -279,8 +316,21 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
         success: grasp && ok && log.closed_at_rad.is_some_and(|g| g > 0.05) && moved > 0.15,
         error,
         samples: log.samples.len(),
+        sample_rows: log
+            .samples
+            .iter()
+            .map(|s| {
+                let t = s.base_from_camera.translation.vector;
+                let q = s.base_from_camera.rotation;
+                let b = s.box_px;
+                [
+                    s.t_s, t.x, t.y, t.z, q.w, q.i, q.j, q.k, b.u_px, b.v_px, b.w_px, b.h_px,
+                ]
+            })
+            .collect(),
         distances_m: distances,
         sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
+        referee,
     })
 }
 

@@ -1,0 +1,440 @@
+//! # seagrasp-record
+//!
+//! Every run's log as an [MCAP](https://mcap.dev) file with
+//! [Foxglove schemas](https://docs.foxglove.dev/docs/visualization/message-schemas), written
+//! with the `foxglove` SDK (default features off: no WebSocket server), so Foxglove, `mcap`
+//! CLI tools and the ROS 2 ecosystem read it directly:
+//!
+//! | topic | schema | what |
+//! |---|---|---|
+//! | `/camera/image` | `foxglove.CompressedImage` (JPEG) | the camera frames, frame `camera_optical` |
+//! | `/camera/annotations` | `foxglove.ImageAnnotations` | detection boxes with track id, class and confidence |
+//! | `/arm/joint_states` | `foxglove.JointStates` | measured joints and the gripper opening |
+//! | `/tf` | `foxglove.FrameTransforms` | every DH frame in the base frame, plus the optical frame |
+//! | `/estimate` | JSON (`seagrasp.Estimate`) | the size/distance estimate after each sample |
+//! | `/mission/log` | `foxglove.Log` | mode changes and events |
+//!
+//! Times are the run's clock (simulated or hardware seconds since start) as nanoseconds since
+//! the Unix epoch, both as each message's `timestamp` and as its MCAP log time.
+//!
+//! A run that fails halfway still leaves a readable file: [`McapRecorder`] finishes the file
+//! (summary and index included) when it is dropped, also during unwinding, and
+//! [`McapRecorder::flush`] pushes the buffered chunk to disk so a killed process loses at most
+//! the last chunk.
+
+use foxglove::messages::{
+    Color, CompressedImage, FrameTransform, FrameTransforms, ImageAnnotations, JointState,
+    JointStates, Log, Point2, PointsAnnotation, Quaternion, TextAnnotation, Timestamp, Vector3,
+};
+use foxglove::{Channel, Context, McapWriterHandle, RawChannel, Schema};
+use nalgebra::Isometry3;
+use serde::Serialize;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Everything that can go wrong while recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The MCAP file could not be created, written or finished.
+    #[error("MCAP log {path}: {message}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What the writer said.
+        message: String,
+    },
+    /// An image could not be encoded.
+    #[error("encoding the camera image at t = {t_s} s: {message}")]
+    Image {
+        /// Time of the frame, seconds.
+        t_s: f64,
+        /// What the encoder said.
+        message: String,
+    },
+    /// A time that is negative, not finite or beyond 2106 (MCAP's u32 seconds).
+    #[error("time {t_s} s cannot be a log timestamp")]
+    BadTime {
+        /// The time, seconds.
+        t_s: f64,
+    },
+}
+
+/// One detection box drawn on the image, in image pixels (distorted, as captured).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxAnnotation {
+    /// Left, top, right, bottom, pixels.
+    pub corners_px: [f64; 4],
+    /// Text shown at the box (class, track id, confidence).
+    pub label: String,
+    /// Outline colour, RGB in [0, 1].
+    pub rgb: [f64; 3],
+}
+
+/// The estimate after one sample, as `/estimate` carries it (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EstimateRecord {
+    /// Time of the sample, seconds.
+    pub t_s: f64,
+    /// Samples so far.
+    pub samples: usize,
+    /// The camera's position in the base frame at the sample, metres.
+    pub camera_position_m: [f64; 3],
+    /// The box (undistorted image): centre u, v and size w, h, pixels.
+    pub box_px: [f64; 4],
+    /// Estimated object width and height, metres (`None` while too few samples).
+    pub width_m: Option<f64>,
+    /// Estimated object height, metres.
+    pub height_m: Option<f64>,
+    /// Estimated distance along the optical axis, metres.
+    pub distance_m: Option<f64>,
+    /// Estimated object centre in the base frame, metres.
+    pub position_base_m: Option<[f64; 3]>,
+}
+
+/// JSON Schema of [`EstimateRecord`] (what Foxglove shows as the message's fields).
+const ESTIMATE_SCHEMA: &str = r#"{"type":"object","title":"seagrasp.Estimate","properties":{
+"t_s":{"type":"number"},"samples":{"type":"integer"},
+"camera_position_m":{"type":"array","items":{"type":"number"}},
+"box_px":{"type":"array","items":{"type":"number"}},
+"width_m":{"type":["number","null"]},"height_m":{"type":["number","null"]},
+"distance_m":{"type":["number","null"]},
+"position_base_m":{"type":["array","null"],"items":{"type":"number"}}}}"#;
+
+/// Writes one run's MCAP log. Create it, feed it as the run goes, [`finish`](Self::finish) it
+/// (or let it drop: the file is finished either way).
+pub struct McapRecorder {
+    path: PathBuf,
+    // Declared before the context so that it is closed while the channels are still attached.
+    handle: Option<McapWriterHandle<BufWriter<File>>>,
+    image: Channel<CompressedImage>,
+    annotations: Channel<ImageAnnotations>,
+    joints: Channel<JointStates>,
+    tf: Channel<FrameTransforms>,
+    log: Channel<Log>,
+    estimate: Arc<RawChannel>,
+    jpeg_quality: u8,
+    _ctx: Arc<Context>,
+}
+
+impl std::fmt::Debug for McapRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapRecorder")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A run time as a Foxglove timestamp.
+fn stamp(t_s: f64) -> Result<Timestamp, RecordError> {
+    if !(t_s.is_finite() && (0.0..4.0e9).contains(&t_s)) {
+        return Err(RecordError::BadTime { t_s });
+    }
+    let sec = t_s.floor();
+    let nsec = ((t_s - sec) * 1e9).round().min(999_999_999.0);
+    Ok(Timestamp::new(sec as u32, nsec as u32))
+}
+
+/// Nanoseconds of a run time (already checked by [`stamp`]).
+fn nanos(t_s: f64) -> u64 {
+    (t_s * 1e9).round() as u64
+}
+
+/// A Foxglove transform from a pose.
+fn transform(ts: Timestamp, parent: &str, child: &str, pose: &Isometry3<f64>) -> FrameTransform {
+    let t = pose.translation.vector;
+    let q = pose.rotation;
+    FrameTransform {
+        timestamp: Some(ts),
+        parent_frame_id: parent.into(),
+        child_frame_id: child.into(),
+        translation: Some(Vector3 {
+            x: t.x,
+            y: t.y,
+            z: t.z,
+        }),
+        rotation: Some(Quaternion {
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
+        }),
+    }
+}
+
+impl McapRecorder {
+    /// Creates (or truncates) the MCAP file at `path`.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`] when the file cannot be created.
+    pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let ctx = Context::new();
+        let err = |e: foxglove::FoxgloveError| RecordError::Mcap {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let handle = ctx
+            .mcap_writer()
+            .create_new_buffered_file(path)
+            .map_err(err)?;
+        let estimate = ctx
+            .channel_builder("/estimate")
+            .message_encoding("json")
+            .schema(Schema::new(
+                "seagrasp.Estimate",
+                "jsonschema",
+                ESTIMATE_SCHEMA.as_bytes().to_vec(),
+            ))
+            .build_raw()
+            .map_err(err)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            image: ctx.channel_builder("/camera/image").build(),
+            annotations: ctx.channel_builder("/camera/annotations").build(),
+            joints: ctx.channel_builder("/arm/joint_states").build(),
+            tf: ctx.channel_builder("/tf").build(),
+            log: ctx.channel_builder("/mission/log").build(),
+            estimate,
+            handle: Some(handle),
+            jpeg_quality: 85,
+            _ctx: ctx,
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// JPEG quality of the camera images, 1–100 (default 85).
+    pub fn set_jpeg_quality(&mut self, quality: u8) {
+        self.jpeg_quality = quality.clamp(1, 100);
+    }
+
+    /// A camera frame (8-bit sRGB) and its detection boxes, at run time `t_s`.
+    ///
+    /// # Errors
+    /// [`RecordError::BadTime`], [`RecordError::Image`].
+    pub fn camera_frame(
+        &self,
+        t_s: f64,
+        image: &image::RgbImage,
+        boxes: &[BoxAnnotation],
+    ) -> Result<(), RecordError> {
+        let ts = stamp(t_s)?;
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, self.jpeg_quality)
+            .encode_image(image)
+            .map_err(|e| RecordError::Image {
+                t_s,
+                message: e.to_string(),
+            })?;
+        self.image.log_with_time(
+            &CompressedImage {
+                timestamp: Some(ts),
+                frame_id: "camera_optical".into(),
+                data: jpeg.into(),
+                format: "jpeg".into(),
+            },
+            nanos(t_s),
+        );
+        let color = |c: [f64; 3]| Color {
+            r: c[0],
+            g: c[1],
+            b: c[2],
+            a: 1.0,
+        };
+        let mut ann = ImageAnnotations {
+            timestamp: Some(ts),
+            ..Default::default()
+        };
+        for b in boxes {
+            let [l, t, r, btm] = b.corners_px;
+            ann.points.push(PointsAnnotation {
+                timestamp: Some(ts),
+                // LINE_LOOP.
+                r#type: 2,
+                points: [(l, t), (r, t), (r, btm), (l, btm)]
+                    .iter()
+                    .map(|&(x, y)| Point2 { x, y })
+                    .collect(),
+                outline_color: Some(color(b.rgb)),
+                outline_colors: vec![],
+                fill_color: None,
+                thickness: 2.0,
+                metadata: vec![],
+            });
+            ann.texts.push(TextAnnotation {
+                timestamp: Some(ts),
+                position: Some(Point2 { x: l, y: t - 4.0 }),
+                text: b.label.clone(),
+                font_size: 14.0,
+                text_color: Some(color(b.rgb)),
+                background_color: Some(Color {
+                    r: 0.0,
+                    g: 0.0,
+                    b: 0.0,
+                    a: 0.6,
+                }),
+                metadata: vec![],
+            });
+        }
+        self.annotations.log_with_time(&ann, nanos(t_s));
+        Ok(())
+    }
+
+    /// Measured joint positions and velocities (named `q1`…) and the gripper opening, and the
+    /// frame tree: `frames[k]` is `base_from_frame(k+1)` (the DH frames), `base_from_optical` the
+    /// camera's optical frame (z forward), logged as children of `base`.
+    ///
+    /// # Errors
+    /// [`RecordError::BadTime`].
+    pub fn arm_state(
+        &self,
+        t_s: f64,
+        q_rad: &[f64],
+        qdot_rad_s: &[f64],
+        gripper_rad: f64,
+        frames: &[Isometry3<f64>],
+        base_from_optical: Option<&Isometry3<f64>>,
+    ) -> Result<(), RecordError> {
+        let ts = stamp(t_s)?;
+        let mut joints: Vec<JointState> = q_rad
+            .iter()
+            .enumerate()
+            .map(|(i, q)| JointState {
+                name: format!("q{}", i + 1),
+                position: Some(*q),
+                velocity: qdot_rad_s.get(i).copied(),
+                effort: None,
+                acceleration: None,
+            })
+            .collect();
+        joints.push(JointState {
+            name: "gripper".into(),
+            position: Some(gripper_rad),
+            velocity: None,
+            effort: None,
+            acceleration: None,
+        });
+        self.joints.log_with_time(
+            &JointStates {
+                timestamp: Some(ts),
+                joints,
+            },
+            nanos(t_s),
+        );
+        let mut transforms: Vec<FrameTransform> = frames
+            .iter()
+            .enumerate()
+            .map(|(k, p)| transform(ts, "base", &format!("frame{}", k + 1), p))
+            .collect();
+        if let Some(p) = base_from_optical {
+            transforms.push(transform(ts, "base", "camera_optical", p));
+        }
+        self.tf
+            .log_with_time(&FrameTransforms { transforms }, nanos(t_s));
+        Ok(())
+    }
+
+    /// An estimate after a sample.
+    ///
+    /// # Errors
+    /// [`RecordError::BadTime`], [`RecordError::Mcap`] if it cannot be serialised.
+    pub fn estimate(&self, record: &EstimateRecord) -> Result<(), RecordError> {
+        stamp(record.t_s)?;
+        let json = serde_json::to_vec(record).map_err(|e| RecordError::Mcap {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })?;
+        self.estimate.log_with_meta(
+            &json,
+            foxglove::PartialMetadata::with_log_time(nanos(record.t_s)),
+        );
+        Ok(())
+    }
+
+    /// A line on `/mission/log` (`name` says who: a mode, the recorder), level INFO or, with
+    /// `error`, ERROR.
+    ///
+    /// # Errors
+    /// [`RecordError::BadTime`].
+    pub fn message(
+        &self,
+        t_s: f64,
+        name: &str,
+        text: &str,
+        error: bool,
+    ) -> Result<(), RecordError> {
+        let ts = stamp(t_s)?;
+        self.log.log_with_time(
+            &Log {
+                timestamp: Some(ts),
+                // foxglove.Log.Level: INFO = 2, ERROR = 4.
+                level: if error { 4 } else { 2 },
+                message: text.into(),
+                name: name.into(),
+                file: String::new(),
+                line: 0,
+            },
+            nanos(t_s),
+        );
+        Ok(())
+    }
+
+    /// Key–value metadata of the whole run (scene, seed, versions…), as an MCAP metadata record.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`].
+    pub fn metadata(&self, name: &str, pairs: &[(&str, String)]) -> Result<(), RecordError> {
+        let Some(h) = &self.handle else {
+            return Ok(());
+        };
+        let map = pairs
+            .iter()
+            .map(|(k, v)| ((*k).to_string(), v.clone()))
+            .collect();
+        h.write_metadata(name, map).map_err(|e| RecordError::Mcap {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Pushes what is buffered to the file.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`].
+    pub fn flush(&self) -> Result<(), RecordError> {
+        match &self.handle {
+            Some(h) => h.flush().map_err(|e| RecordError::Mcap {
+                path: self.path.clone(),
+                message: e.to_string(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Finishes the file (summary, index, footer) and returns its path.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`].
+    pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        if let Some(h) = self.handle.take() {
+            h.close().map_err(|e| RecordError::Mcap {
+                path: self.path.clone(),
+                message: e.to_string(),
+            })?;
+        }
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        if let Some(h) = self.handle.take() {
+            // Nobody to tell: finishing on drop is the best effort for a run that failed.
+            let _ = h.close();
+        }
+    }
+}
