@@ -48,8 +48,8 @@ pub(crate) fn unpack(p: u64) -> OcTreeKey {
 ///
 /// The arithmetic is OctoMap's line for line (`f32` direction and length, `f64` step lengths,
 /// the same tie-breaking between axes); only the bookkeeping differs: the key lives in one
-/// `u64` and the axis choice is branch-free, because the DDA's axis choice is what a CPU
-/// mispredicts. A ray whose keys could leave `[0, 65535]` by a rounding step (only within two
+/// `u64` (or any [`VoxelIndexing`]) and one comparison chain serves the axis choice and the
+/// end test. A ray whose keys could leave `[0, 65535]` by a rounding step (only within two
 /// voxels of the tree's edge) stops there, where OctoMap's 16-bit key would wrap around.
 #[inline]
 pub(crate) fn walk_ray(
@@ -153,16 +153,25 @@ pub(crate) fn walk_ray_indexed(
     let length = f64::from(length);
     let mut current = start;
     let mut key = key_origin.0; // tracked only near the tree's edge
-                                // OctoMap: t0 < t1 ? (t0 < t2 ? 0 : 2) : (t1 < t2 ? 1 : 2), without branches. The chosen
-                                // axis also holds the minimum of the three, which is the distance OctoMap compares with the
-                                // length after each step, so one set of comparisons serves both.
-    let argmin = |t: &[f64; 3]| {
-        let c01 = t[0] < t[1];
-        let c02 = t[0] < t[2];
-        let c12 = t[1] < t[2];
-        2 - 2 * usize::from(c01 & c02) - usize::from(!c01 & c12)
+                                // OctoMap's axis choice, t0 < t1 ? (t0 < t2 ? 0 : 2) : (t1 < t2 ? 1 : 2). The chosen axis
+                                // also holds the minimum of the three, which is the distance OctoMap compares with the
+                                // length after each step, so one set of comparisons serves both. The three times are kept
+                                // in scalars so that they stay in registers.
+    let choose = |t0: f64, t1: f64, t2: f64| {
+        if t0 < t1 {
+            if t0 < t2 {
+                0
+            } else {
+                2
+            }
+        } else if t1 < t2 {
+            1
+        } else {
+            2
+        }
     };
-    let mut dim = argmin(&t_max);
+    let [mut t0, mut t1, mut t2] = t_max;
+    let mut dim = choose(t0, t1, t2);
     for _ in 0..guard {
         if near_edge {
             if key[dim] == at_edge[dim] {
@@ -174,13 +183,22 @@ pub(crate) fn walk_ray_indexed(
                 key[dim] + 1
             };
         }
+        match dim {
+            0 => t0 += t_delta[0],
+            1 => t1 += t_delta[1],
+            _ => t2 += t_delta[2],
+        }
         current = current.wrapping_add(delta[dim]);
-        t_max[dim] += t_delta[dim];
         if current == stop {
             break;
         }
-        dim = argmin(&t_max);
-        if t_max[dim] > length {
+        dim = choose(t0, t1, t2);
+        let dist = match dim {
+            0 => t0,
+            1 => t1,
+            _ => t2,
+        };
+        if dist > length {
             break;
         }
         f(current);

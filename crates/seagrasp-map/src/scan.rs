@@ -178,15 +178,20 @@ fn trace_sparse(
     let one = |set: &mut BrickSet, &(end, _): &([f32; 3], bool)| {
         walk_ray(keys, origin, end, |k| set.mark_free(k));
     };
-    rays.par_chunks(RAY_CHUNK)
-        .fold(BrickSet::default, |mut set, chunk| {
+    rays.par_chunks(per_thread_chunk(rays.len()))
+        .map(|chunk| {
+            let mut set = BrickSet::default();
             chunk.iter().for_each(|r| one(&mut set, r));
             set
         })
         .reduce(BrickSet::default, BrickSet::merge)
 }
 
-const RAY_CHUNK: usize = 2048;
+/// Rays per parallel task: one task per thread (each task owns a whole bit map or brick set,
+/// so more tasks would only add maps to clear and merge), at least 1024 rays.
+fn per_thread_chunk(n: usize) -> usize {
+    n.div_ceil(rayon::current_num_threads().max(1)).max(1024)
+}
 
 /// Largest dense bit map per thread, bits (16 MiB).
 const DENSE_LIMIT_BITS: u64 = 1 << 27;
@@ -238,11 +243,9 @@ impl DenseBox {
             });
         };
         let bits = rays
-            .par_chunks(RAY_CHUNK)
-            .fold(Vec::new, |mut bits: Vec<u64>, chunk| {
-                if bits.is_empty() {
-                    bits = vec![0u64; words];
-                }
+            .par_chunks(per_thread_chunk(rays.len()))
+            .map(|chunk| {
+                let mut bits = vec![0u64; words];
                 chunk.iter().for_each(|r| mark(&mut bits, r));
                 bits
             })

@@ -4,6 +4,7 @@
 //! and progress bars go to stdout/stderr otherwise.
 
 mod arm_cmd;
+mod bench_cmd;
 mod camera_file;
 mod demo;
 mod estimate;
@@ -41,6 +42,9 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
+    #[command(subcommand)]
+    Bench(bench_cmd::BenchCommand),
 }
 
 fn main() {
@@ -51,6 +55,7 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Bench(c) => bench_cmd::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
