@@ -491,9 +491,9 @@ pub fn write_scan_graph(path: &Path, scans: &[GraphScan]) -> Result<(), MapError
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MapError> {
-    let io = |source| MapError::Io {
+    let io = |error| MapError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     };
     let mut f = std::fs::File::create(path).map_err(io)?;
     f.write_all(bytes).map_err(io)?;
@@ -501,9 +501,9 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MapError> {
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, MapError> {
-    std::fs::read(path).map_err(|source| MapError::Io {
+    std::fs::read(path).map_err(|error| MapError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     })
 }
 

@@ -109,12 +109,12 @@ pub enum MapError {
         detail: String,
     },
     /// An I/O error on a file.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: String,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (shown in the message, so not chained as a source).
+        error: std::io::Error,
     },
     /// Nothing to draw or a picture too large.
     #[error("render: {detail}")]

@@ -293,6 +293,32 @@ fn seabed_scan_matches_naive_reference_and_round_trips() {
 }
 
 #[test]
+fn far_scan_takes_the_brick_path_and_matches_reference() {
+    // Points up to 40 m away at 1 cm: the scan's key box is ~8000 × 8000 × 60 voxels, far above
+    // the dense bit map's 2^27 bits, so the rays go into the hash map of bricks instead.
+    let mut fast = OccupancyOcTree::with_resolution(0.01).unwrap();
+    let mut naive = OccupancyOcTree::with_resolution(0.01).unwrap();
+    let origin = [0.0f32, 0.0, 0.3];
+    let pts: Vec<[f32; 3]> = (0..40)
+        .map(|i| {
+            let a = i as f32 * 0.157;
+            let r = 5.0 + i as f32;
+            [r * a.cos(), r * a.sin(), -0.2 + 0.01 * i as f32]
+        })
+        .collect();
+    fast.insert_point_cloud_f32(&pts, origin, None).unwrap();
+    naive_insert(&mut naive, &pts, origin, None);
+    fast.insert_point_cloud_f32(&pts, [0.5, 0.5, 0.3], Some(20.0))
+        .unwrap();
+    naive_insert(&mut naive, &pts, [0.5, 0.5, 0.3], Some(20.0));
+    let a = compare_maps(&fast, &naive).unwrap();
+    assert!(a.known_voxels > 50_000, "{a:?}");
+    assert_eq!(a.agreeing_voxels, a.known_voxels, "{a:?}");
+    assert_eq!(a.log_odds_mismatch_voxels, 0);
+    assert_eq!(fast.num_nodes(), naive.num_nodes());
+}
+
+#[test]
 fn scan_in_sensor_frame_equals_scan_in_map_frame() {
     use seagrasp_geometry::Pose;
     let pose = Pose::new(Vector3::new(0.2, -0.1, 1.0), Vector3::new(0.1, -0.2, 0.3));

@@ -9,6 +9,7 @@ mod camera_file;
 mod demo;
 mod estimate;
 mod experiment;
+mod map_cmd;
 mod plot;
 mod sim_cmd;
 
@@ -42,6 +43,9 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
+    #[command(subcommand)]
+    Map(map_cmd::MapCommand),
     /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
@@ -55,6 +59,7 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Map(c) => map_cmd::run(c),
         Command::Bench(c) => bench_cmd::run(c),
     };
     if let Err(e) = result {
