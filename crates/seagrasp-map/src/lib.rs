@@ -23,6 +23,8 @@
 //! inner node and nothing per leaf ([`tree`]). [`render`] draws a top view for the CLI; [`synthetic`]
 //! makes the seabed-and-pipe benchmark scan.
 
+#![warn(missing_docs)]
+
 pub mod compare;
 pub mod io;
 pub mod key;
