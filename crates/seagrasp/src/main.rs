@@ -4,10 +4,12 @@
 //! and progress bars go to stdout/stderr otherwise.
 
 mod arm_cmd;
+mod bench_cmd;
 mod camera_file;
 mod demo;
 mod estimate;
 mod experiment;
+mod map_cmd;
 mod plot;
 mod sim_cmd;
 
@@ -41,6 +43,12 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
+    #[command(subcommand)]
+    Map(map_cmd::MapCommand),
+    /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
+    #[command(subcommand)]
+    Bench(bench_cmd::BenchCommand),
 }
 
 fn main() {
@@ -51,6 +59,8 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Map(c) => map_cmd::run(c),
+        Command::Bench(c) => bench_cmd::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
