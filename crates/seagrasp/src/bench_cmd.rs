@@ -20,6 +20,22 @@ pub enum BenchCommand {
     /// Occupancy-map insertion of the synthetic seabed scan; with `--peer`, side by side with
     /// OctoMap (bench/octomap/run.sh builds the peer and runs this).
     Map(MapBenchArgs),
+    /// Whole case-study-2 grasp trials (Base → … → Retrieve with the real detector and tracker on
+    /// every rendered frame), one after another on one thread: simulated time over CPU time.
+    Grasp(GraspBenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct GraspBenchArgs {
+    /// Trials (those of `seagrasp experiment grasp --seed S`, in order).
+    #[arg(long, default_value_t = 3)]
+    trials: usize,
+    /// Experiment seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -44,7 +60,57 @@ pub struct MapBenchArgs {
 pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Map(a) => bench_map(a),
+        BenchCommand::Grasp(a) => bench_grasp(a),
     }
+}
+
+/// Runs grasp trials sequentially on this thread (the renderer's own parallelism off, as the
+/// experiment runs it) and reports simulated time over CPU time, i.e. over one core.
+fn bench_grasp(a: GraspBenchArgs) -> Result<()> {
+    if a.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let bar = if a.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(a.trials as u64)
+    };
+    let mut rows = Vec::new();
+    for k in 0..a.trials {
+        let (cpu0, wall0) = (process_cpu_s(), Instant::now());
+        let (sim_s, frames, success) = crate::experiment::bench_grasp_trial(a.seed, k)?;
+        let cpu_s = process_cpu_s() - cpu0;
+        let wall_s = wall0.elapsed().as_secs_f64();
+        rows.push(json!({
+            "trial": k, "sim_time_s": sim_s, "cpu_time_s": cpu_s, "wall_time_s": wall_s,
+            "frames": frames, "success": success,
+            "realtime_factor_one_core": sim_s / cpu_s.max(1e-9),
+            "cpu_ms_per_frame": 1e3 * cpu_s / (frames.max(1) as f64),
+        }));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let sum = |k: &str| rows.iter().filter_map(|r| r[k].as_f64()).sum::<f64>();
+    let (sim, cpu) = (sum("sim_time_s"), sum("cpu_time_s"));
+    let frames = sum("frames");
+    let report = json!({
+        "trials": a.trials, "seed": a.seed,
+        "sim_time_s": sim, "cpu_time_s": cpu,
+        "realtime_factor_one_core": sim / cpu.max(1e-9),
+        "cpu_ms_per_frame": 1e3 * cpu / frames.max(1.0),
+        "per_trial": rows,
+    });
+    if a.json {
+        println!("{report}");
+    } else {
+        println!(
+            "{} grasp trials: {sim:.1} s simulated in {cpu:.1} s CPU ({:.1}× real time on one core), {:.1} ms CPU per camera frame ({frames} frames)",
+            a.trials,
+            sim / cpu.max(1e-9),
+            1e3 * cpu / frames.max(1.0)
+        );
+    }
+    Ok(())
 }
 
 /// CPU time of the whole process (all threads), seconds: `clock_gettime(CLOCK_PROCESS_CPUTIME_ID)`.

@@ -68,6 +68,8 @@ pub struct TrialRecord {
     /// (true distance, paper estimate, seagrasp estimate) after each sample from the second on.
     distances_m: Vec<DistanceRow>,
     sim_time_s: f64,
+    /// Camera frames rendered and perceived.
+    pub(crate) frames: u64,
     /// Grasp diagnostics from the referee (ground truth): the target the mission aimed at minus
     /// the object's true centre (base frame, metres), its heading error (radians, mod π), and
     /// what lay in the jaws when they started closing.
@@ -196,6 +198,20 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// One case-study-2 trial (grasp, no faults, default turbidity range) of experiment seed `seed`,
+/// for `seagrasp bench grasp`: its simulated time and frames.
+pub(crate) fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool)> {
+    let args = CaseArgs {
+        trials: k + 1,
+        seed,
+        turbidity_max: 0.2,
+        faults: false,
+        json: true,
+    };
+    let r = trial(&args, true, k)?;
+    Ok((r.sim_time_s, r.frames, r.success))
 }
 
 fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
@@ -330,6 +346,7 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
             .collect(),
         distances_m: distances,
         sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
+        frames: log.frames_captured,
         referee,
     })
 }
