@@ -158,6 +158,16 @@ fn run_case(graph2tree: &Path, convert: &Path, c: &Case) {
         (full.log_odds_mismatch_voxels as f64) <= 0.001 * full.known_voxels as f64,
         "{full:?}"
     );
+    // memory: OctoMap's memoryUsage() is 16 bytes a node plus a 64-byte child array per inner node
+    let inner = theirs.num_nodes() - theirs.num_leaf_nodes();
+    let octomap_bpn = (16 * theirs.num_nodes() + 64 * inner) as f64 / theirs.num_nodes() as f64;
+    eprintln!(
+        "[{}] bytes per node: ours {:.1}, OctoMap {:.1}",
+        c.name,
+        ours.bytes_per_node(),
+        octomap_bpn
+    );
+    assert!(ours.bytes_per_node() < octomap_bpn);
 
     // OctoMap reads our .bt: convert_octree checks the node count and writes the tree as .ot
     let our_bt = dir.join("ours.bt");
