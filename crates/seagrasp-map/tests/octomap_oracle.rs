@@ -31,9 +31,11 @@ fn tools_or_skip(test: &str) -> Option<(PathBuf, PathBuf)> {
             if std::env::var_os("CI").is_some() {
                 panic!("{msg} (CI is set, so this is a failure)");
             }
-            eprintln!("\n!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
-            eprintln!("!!! SKIPPED: {msg}");
-            eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!\n");
+            // straight to the process's stderr: the test harness captures `eprintln!`, and a
+            // skip must be seen
+            use std::io::Write;
+            let bar = "!".repeat(80);
+            let _ = writeln!(std::io::stderr(), "\n{bar}\n!!! SKIPPED: {msg}\n{bar}\n");
             None
         }
     }
