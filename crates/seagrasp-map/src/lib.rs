@@ -103,7 +103,7 @@ pub enum MapError {
     /// A malformed octree or graph file.
     #[error("{source_name}: {field}: {detail}")]
     Format {
-        /// File name (or "<memory>").
+        /// File name (or whatever name the caller gave in-memory bytes).
         source_name: String,
         /// Header field or part of the data.
         field: &'static str,

@@ -6,10 +6,13 @@
 //! the voxels up to the maximum range along its ray, and no hit.
 //!
 //! How it is fast (OctoMap keeps every key in an `unordered_set` and walks the tree from the root
-//! for each): the rays are traversed in parallel (rayon) into *bricks*, 16³-voxel bit sets kept
-//! in a hash map by brick coordinate, one bit per voxel in Morton order inside the brick. The
-//! bricks are then sorted by Morton code and applied to the tree in one depth-first pass, which
-//! visits each touched node once and tests whole sub-cubes for updates with word operations.
+//! for each): the rays are traversed in parallel (rayon, one task per thread) into a dense bit
+//! map over the scan's bounding box, one bit per voxel, the DDA stepping the bit index by a
+//! stride per axis (`DenseBox`); a scan whose box would need more than 2²⁷ bits goes into a
+//! hash map of *bricks* instead (16³-voxel bit sets by brick coordinate). Either way the bits end
+//! up in bricks, Morton order inside each, sorted by Morton code and applied to the tree in one
+//! depth-first pass, which visits each touched node once and tests whole sub-cubes for updates
+//! with word operations.
 
 use crate::key::{morton, OcTreeKey};
 use crate::ray::{for_each_ray_key, norm_f32, sub, walk_ray, walk_ray_indexed, VoxelIndexing};

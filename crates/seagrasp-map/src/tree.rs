@@ -2,7 +2,7 @@
 //!
 //! Storage is hand-written (no crate offers an occupancy octree with OctoMap's semantics): an
 //! arena of *child blocks*, one per inner node, each holding its eight children as an `f32`
-//! log-odds value and a `u32` link (a child block index, [`LEAF`] or [`UNKNOWN`]). That is 64
+//! log-odds value and a `u32` link (a child block index, `LEAF` or `UNKNOWN`). That is 64
 //! bytes per inner node and nothing per leaf, against OctoMap's 16-byte node plus 64-byte child
 //! pointer array. Slot 0 of block 0 holds the root.
 //!
