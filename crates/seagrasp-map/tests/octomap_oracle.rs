@@ -31,9 +31,11 @@ fn tools_or_skip(test: &str) -> Option<(PathBuf, PathBuf)> {
             if std::env::var_os("CI").is_some() {
                 panic!("{msg} (CI is set, so this is a failure)");
             }
-            eprintln!("\n!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
-            eprintln!("!!! SKIPPED: {msg}");
-            eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!\n");
+            // straight to the process's stderr: the test harness captures `eprintln!`, and a
+            // skip must be seen
+            use std::io::Write;
+            let bar = "!".repeat(80);
+            let _ = writeln!(std::io::stderr(), "\n{bar}\n!!! SKIPPED: {msg}\n{bar}\n");
             None
         }
     }
@@ -158,6 +160,16 @@ fn run_case(graph2tree: &Path, convert: &Path, c: &Case) {
         (full.log_odds_mismatch_voxels as f64) <= 0.001 * full.known_voxels as f64,
         "{full:?}"
     );
+    // memory: OctoMap's memoryUsage() is 16 bytes a node plus a 64-byte child array per inner node
+    let inner = theirs.num_nodes() - theirs.num_leaf_nodes();
+    let octomap_bpn = (16 * theirs.num_nodes() + 64 * inner) as f64 / theirs.num_nodes() as f64;
+    eprintln!(
+        "[{}] bytes per node: ours {:.1}, OctoMap {:.1}",
+        c.name,
+        ours.bytes_per_node(),
+        octomap_bpn
+    );
+    assert!(ours.bytes_per_node() < octomap_bpn);
 
     // OctoMap reads our .bt: convert_octree checks the node count and writes the tree as .ot
     let our_bt = dir.join("ours.bt");
