@@ -14,10 +14,12 @@
 
 pub mod camera;
 pub mod frames;
+pub mod image_box;
 pub mod optics;
 pub mod ray;
 
 pub use camera::{BrownConrady, CameraModel, PinholeIntrinsics};
+pub use image_box::BoxPx;
 pub use optics::{reflect, refract, FlatInterface};
 pub use ray::{Plane, Ray};
 

@@ -119,7 +119,7 @@ impl<D: Detector + HasMask> Perception for VisionPerception<D> {
         let mut out = Vec::with_capacity(tracks.len());
         for t in tracks {
             let [l, tp, r, b] = t.bbox.corners();
-            let raw = RangeBox::from_corners_px(l, tp, r, b);
+            let raw = RangeBox::from_corners(l, tp, r, b);
             let Ok(box_px) = undistort_box(camera, &raw) else {
                 continue;
             };

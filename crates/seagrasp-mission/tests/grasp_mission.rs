@@ -40,7 +40,7 @@ impl Perception for BlueBlob {
         let (mu, mv) = (su / n, sv / n);
         let (cuu, cvv, cuv) = (suu / n - mu * mu, svv / n - mv * mv, suv / n - mu * mv);
         let orientation = 0.5 * (2.0 * cuv).atan2(cuu - cvv);
-        let raw = BoxPx::from_corners_px(
+        let raw = BoxPx::from_corners(
             f64::from(umin) - 0.5,
             f64::from(vmin) - 0.5,
             f64::from(umax) + 0.5,

@@ -153,7 +153,7 @@ pub use paper::{
 pub use seagrasp::{
     seagrasp_estimate, Measured, SeagraspConfig, SeagraspEstimate, SeagraspEstimator, CHI2_4DOF_999,
 };
-pub use types::{undistort_box, BoxPx, Sample};
+pub use types::{undistort_box, BoxCheck, BoxPx, Sample};
 
 use seagrasp_geometry::Point3;
 use serde::{Deserialize, Serialize};

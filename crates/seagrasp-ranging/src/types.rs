@@ -4,51 +4,23 @@ use crate::RangingError;
 use seagrasp_geometry::{CameraModel, Point2, Pose};
 use serde::{Deserialize, Serialize};
 
-/// A detected bounding box in an **undistorted** pinhole image: centre `(u_px, v_px)` (column,
-/// row) and size `w_px × h_px`, pixels.
-///
-/// `w_px` is measured along image columns u (the camera's frame-8 y axis), `h_px` along image
-/// rows v (frame-8 z). Boxes from a detector running on the raw, distorted image should go
-/// through [`undistort_box`] first.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BoxPx {
-    /// Centre column, pixels.
-    pub u_px: f64,
-    /// Centre row, pixels.
-    pub v_px: f64,
-    /// Width along u, pixels.
-    pub w_px: f64,
-    /// Height along v, pixels.
-    pub h_px: f64,
-}
+/// The box type of every seagrasp crate (centre and size, pixels). Here it is a detected box
+/// in an **undistorted** pinhole image: `w_px` along image columns u (the camera's frame-8 y
+/// axis), `h_px` along rows v (frame-8 z). Boxes from a detector running on the raw, distorted
+/// image go through [`undistort_box`] first.
+pub use seagrasp_geometry::BoxPx;
 
-impl BoxPx {
-    /// A box from its centre and size, pixels.
-    pub fn new(u_px: f64, v_px: f64, w_px: f64, h_px: f64) -> Self {
-        Self {
-            u_px,
-            v_px,
-            w_px,
-            h_px,
-        }
-    }
-
-    /// A box from its corners `(u_min, v_min)`–`(u_max, v_max)`, pixels (detector format).
-    pub fn from_corners_px(u_min_px: f64, v_min_px: f64, u_max_px: f64, v_max_px: f64) -> Self {
-        Self {
-            u_px: 0.5 * (u_min_px + u_max_px),
-            v_px: 0.5 * (v_min_px + v_max_px),
-            w_px: u_max_px - u_min_px,
-            h_px: v_max_px - v_min_px,
-        }
-    }
-
+/// The estimators' check of a box.
+pub trait BoxCheck {
     /// Checks that the centre is finite and the size finite and strictly positive.
     ///
     /// # Errors
     /// [`RangingError::InvalidBox`] naming the first bad field.
-    pub fn validate(&self) -> Result<(), RangingError> {
+    fn validate(&self) -> Result<(), RangingError>;
+}
+
+impl BoxCheck for BoxPx {
+    fn validate(&self) -> Result<(), RangingError> {
         check_box(self).map_err(|(field, value, reason)| RangingError::InvalidBox {
             field,
             value,

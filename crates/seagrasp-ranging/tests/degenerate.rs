@@ -10,8 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use seagrasp_geometry::{BrownConrady, CameraModel, Point3, Pose};
 use seagrasp_ranging::{
     cramer_rao_bound, paper_estimate, paper_estimate_for_sample, predict_box, seagrasp_estimate,
-    undistort_box, BoxPx, NoiseModel, ObjectParams, PaperConfig, PaperEstimator, RangingError,
-    Sample, SeagraspConfig, SeagraspEstimator,
+    undistort_box, BoxCheck, BoxPx, NoiseModel, ObjectParams, PaperConfig, PaperEstimator,
+    RangingError, Sample, SeagraspConfig, SeagraspEstimator,
 };
 
 fn cam() -> CameraModel {

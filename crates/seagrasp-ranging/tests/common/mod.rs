@@ -44,7 +44,7 @@ pub fn billboard_box(
         v_min = v_min.min(px.y);
         v_max = v_max.max(px.y);
     }
-    BoxPx::from_corners_px(u_min, v_min, u_max, v_max)
+    BoxPx::from_corners(u_min, v_min, u_max, v_max)
 }
 
 /// Samples of a face-on object seen from `poses`, times 0, 1, 2, … s.
