@@ -11,6 +11,10 @@
 //! * [`render`]: the end-effector camera, a depth-buffered rasteriser with underwater image
 //!   formation ([`water`], the revised Akkaynak–Treibitz model), lamp fall-off, lens distortion,
 //!   sensor noise and blur;
+//! * [`laser_scan`]: the laser scanner of paper 2 in a scene — laser/mesh intersection
+//!   ([`raycast`]), occlusion along the refracted line of sight, forward projection through the
+//!   flat port, stripe frames with attenuation, backscatter, speckle and noise, whole scans;
+//!   [`prism`]: the accuracy test of paper 2, §5.1;
 //! * [`world`]: all of it on a simulated clock, implementing the `seagrasp-hal` traits, with
 //!   ground truth of every pose (the papers' motion capture).
 //!
@@ -21,7 +25,10 @@ pub mod camera;
 pub mod config;
 pub mod grasp;
 pub mod gripper;
+pub mod laser_scan;
 pub mod mesh;
+pub mod prism;
+pub mod raycast;
 pub mod render;
 pub mod scene;
 pub mod water;
