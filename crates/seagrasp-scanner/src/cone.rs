@@ -55,14 +55,15 @@ pub struct ConeFitConfig {
 }
 
 impl Default for ConeFitConfig {
-    /// 25 rays × 12 samples from 0.3 to 1.5 m along the ray: the manipulation workspace
-    /// (paper 2's scanner works from 0.5 to 5 m; an arm reaches about 1 m). Over 0.2–2.5 m the
-    /// residual of the reference scanner doubles (≈ 25 µm RMS, 0.16 mm worst at the edge steps).
+    /// 25 rays × 12 samples from 0.4 to 1.2 m along the ray: the manipulation workspace
+    /// (paper 2's scanner works from 0.5 to 5 m; an arm reaches about 1 m). The reference
+    /// scanner's residual there is 7–18 µm RMS (38–100 µm worst, at the fan's ends and the
+    /// range's ends); over 0.3–1.5 m it is 13–34 µm RMS (77–194 µm worst).
     fn default() -> Self {
         Self {
             rays: 25,
             samples_per_ray: 12,
-            range_m: [0.3, 1.5],
+            range_m: [0.4, 1.2],
         }
     }
 }
@@ -467,9 +468,14 @@ mod tests {
     #[test]
     fn refracted_sheet_fits_to_micrometres() {
         let s = Scanner::new(ScannerModel::default()).unwrap();
-        for step in [-1000, -300, 0, 700] {
+        // The sheet is exactly planar where the beam meets the port at normal incidence and
+        // bends more the steeper it meets it: the residual grows towards the sweep's edges.
+        let mut last = 0.0;
+        for step in [1125, 500, 0, -500, -1125] {
             let (_, st) = EllipticCone::fit_step(&s, step, &ConeFitConfig::default()).unwrap();
-            assert!(st.rms_m < 20e-6 && st.max_m < 100e-6, "step {step}: {st:?}");
+            assert!(st.rms_m < 40e-6 && st.max_m < 250e-6, "step {step}: {st:?}");
+            assert!(st.rms_m >= last * 0.9, "step {step}: {st:?}");
+            last = st.rms_m;
         }
     }
 

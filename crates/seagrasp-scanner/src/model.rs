@@ -119,6 +119,10 @@ pub struct Media {
     pub n_water: f64,
 }
 
+/// Optical angle inwards of straight ahead at which the default scanner's step 0 sends the
+/// laser (18°).
+pub const DEFAULT_TOE_IN_RAD: f64 = 18.0 * std::f64::consts::PI / 180.0;
+
 /// The full parameter set of the scanner (paper 2, §3.1), serialisable to TOML.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -145,7 +149,6 @@ impl Default for ScannerModel {
     /// across the image, a laser projector 5 cm further right shooting at the mirror, and
     /// acrylic ports (n = 1.49) 10 and 12 mm thick, the camera port tilted by ≈ 0.6°.
     fn default() -> Self {
-        let s = std::f64::consts::FRAC_1_SQRT_2;
         Self {
             camera: CameraModel {
                 intrinsics: PinholeIntrinsics {
@@ -179,14 +182,15 @@ impl Default for ScannerModel {
             mirror: MirrorGalvo {
                 step_rad: 0.008f64.to_radians(),
                 surface_offset_m: 0.002,
-                // Rotation axis along y_C; at step 0 the mirror faces (1, 0, 1)/√2 and sends
-                // the laser straight ahead (+z_C).
-                camera_from_mirror: PoseRpy::from_axes(
-                    [0.15, 0.0, 0.0],
-                    Vector3::y(),
-                    Vector3::new(-s, 0.0, s),
-                    Vector3::new(s, 0.0, s),
-                ),
+                // Rotation axis along y_C; at step 0 the mirror normal bisects the incoming
+                // beam (−x_C) and the direction 18° inwards of straight ahead, so the line
+                // crosses the optical axis at ≈ 0.6 m in water and ±1125 steps (±9°
+                // mechanical) sweep the camera's field from 0.5 m on.
+                camera_from_mirror: {
+                    let toe_in = DEFAULT_TOE_IN_RAD;
+                    let n = Vector3::new(1.0 - toe_in.sin(), 0.0, toe_in.cos()).normalize();
+                    PoseRpy::from_axes([0.15, 0.0, 0.0], Vector3::y(), n.cross(&Vector3::y()), n)
+                },
                 half_size_m: [0.03, 0.02],
             },
             laser_port: Viewport {
@@ -683,7 +687,9 @@ impl Scanner {
             Ok(v - r.direction.into_inner() * v.dot(&r.direction))
         };
         let mut e = offset(x, y)?;
-        for _ in 0..30 {
+        // Gauss–Newton converges quadratically from the pinhole guess in 3–5 iterations; a
+        // point it cannot reach in 15 is not going to be reached.
+        for _ in 0..15 {
             if e.norm() < 1e-12 {
                 return Ok((x, y));
             }
@@ -767,16 +773,21 @@ mod tests {
     }
 
     #[test]
-    fn default_central_ray_goes_straight_ahead_at_step_zero() {
+    fn default_central_ray_at_step_zero_hand_computed() {
         let s = scanner();
         let path = s.trace_laser(0, 0.0).unwrap();
-        // Emitted towards −x, reflected to +z, and the ports are perpendicular to z: stays +z.
+        // Emitted towards −x, reflected 18° inwards of +z.
         let d = path.rays[1].direction;
-        assert!((d.into_inner() - Vector3::z()).norm() < 1e-12);
-        assert!((path.in_water().direction.into_inner() - Vector3::z()).norm() < 1e-12);
-        // Hand-computed hit: the mirror plane passes through (0.15, 0, 0) + δ n with
-        // n = (1, 0, 1)/√2; the ray y = z = 0 meets it at x = 0.15 + δ √2.
-        assert!((path.rays[1].origin.x - (0.15 + 0.002 * 2f64.sqrt())).abs() < 1e-12);
+        let toe = DEFAULT_TOE_IN_RAD;
+        assert!((d.into_inner() - Vector3::new(-toe.sin(), 0.0, toe.cos())).norm() < 1e-12);
+        // Snell at a port perpendicular to z: sin θ_w = sin 18° / 1.333, still in the x–z plane.
+        let w = path.in_water().direction;
+        assert!((w.x + toe.sin() / 1.333).abs() < 1e-12 && w.y.abs() < 1e-15);
+        // Hit: n = (1 − sin 18°, 0, cos 18°)/|·| = (0.5878, 0, 0.8090); the mirror plane
+        // n·(p − (0.15, 0, 0)) = δ meets the ray y = z = 0 at x = 0.15 + δ / n_x.
+        let nx = (1.0 - toe.sin()) / ((1.0 - toe.sin()).powi(2) + toe.cos().powi(2)).sqrt();
+        assert!((nx - 0.5878).abs() < 1e-4);
+        assert!((path.rays[1].origin.x - (0.15 + 0.002 / nx)).abs() < 1e-12);
         // Port exit at z = 0.05 + 0.006.
         assert!((path.in_water().origin.z - 0.056).abs() < 1e-12);
     }
@@ -784,10 +795,11 @@ mod tests {
     #[test]
     fn mirror_step_rotates_the_beam_by_twice_the_angle() {
         let s = scanner();
+        let d0 = s.trace_laser(0, 0.0).unwrap().rays[1].direction;
         let k = 500; // 4° mechanical
         let d = s.trace_laser(k, 0.0).unwrap().rays[1].direction;
-        let angle = d.x.atan2(d.z).abs();
-        assert!((angle - 2.0 * s.mirror_angle_rad(k).abs()).abs() < 1e-12);
+        let angle = d.dot(&d0).clamp(-1.0, 1.0).acos();
+        assert!((angle - 2.0 * s.mirror_angle_rad(k).abs()).abs() < 1e-9);
     }
 
     #[test]

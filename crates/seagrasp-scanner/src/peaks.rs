@@ -34,6 +34,12 @@ pub enum PeakEstimator {
     BlaisRioux,
 }
 
+impl std::fmt::Display for PeakEstimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl PeakEstimator {
     /// All estimators.
     pub const ALL: [PeakEstimator; 3] = [Self::CentreOfMass, Self::Gaussian, Self::BlaisRioux];

@@ -42,6 +42,9 @@ pub struct MsacConfig {
     pub score_sample: usize,
     /// Least inliers for a plane to count.
     pub min_inliers: usize,
+    /// In sequential extraction, a plane claims every point within this many thresholds
+    /// (so that the noisy fringe of a large plane does not come back as another plane).
+    pub claim_factor: f64,
     /// Seed.
     pub seed: u64,
 }
@@ -53,6 +56,7 @@ impl Default for MsacConfig {
             iterations: 400,
             score_sample: 4000,
             min_inliers: 200,
+            claim_factor: 3.0,
             seed: 1,
         }
     }
@@ -195,11 +199,8 @@ pub fn extract_planes(
         let Ok(plane) = msac_plane(points, &remaining, &cfg) else {
             break;
         };
-        let mut taken = vec![false; points.len()];
-        for &i in &plane.inliers {
-            taken[i] = true;
-        }
-        remaining.retain(|&i| !taken[i]);
+        let claim = config.threshold_m * config.claim_factor.max(1.0);
+        remaining.retain(|&i| plane.distance(&points[i]).abs() > claim);
         planes.push(plane);
     }
     planes

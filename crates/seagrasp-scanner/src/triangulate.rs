@@ -286,8 +286,8 @@ mod tests {
         let s = scanner();
         for (step, alpha, t) in [
             (0, 0.0, 0.7),
-            (-900, 0.2, 0.5),
-            (800, -0.25, 1.4),
+            (-1100, 0.2, 0.5),
+            (1100, -0.25, 1.4),
             (300, 0.33, 2.5),
         ] {
             let (p, ray) = seen(&s, step, alpha, t);
@@ -305,35 +305,43 @@ mod tests {
     fn cone_point_triangulates_back_and_laser_points_within_fit_residual() {
         let s = scanner();
         let range = StepRange {
-            first: -1000,
-            stride: 400,
+            first: -1100,
+            stride: 550,
             count: 5,
         };
         let table = ConeTable::fit(&s, &range, &ConeFitConfig::default()).unwrap();
         let (rms, max) = table.worst_residual();
+        let mut checked = 0;
         for step in range.steps() {
             let cone = table.cone(step).unwrap();
-            // A point of the step's cone, seen by the camera, comes back exactly.
-            for (alpha, t) in [(-0.2, 1.2), (0.0, 1.6), (0.25, 2.0)] {
-                let p = cone.snap(&s.trace_laser(step, alpha).unwrap().in_water().at(t));
+            for (alpha, t) in [(-0.2, 0.5), (0.0, 0.8), (0.25, 1.0), (0.1, 1.4)] {
+                let on_ray = s.trace_laser(step, alpha).unwrap().in_water().at(t);
+                // A point of the step's cone (the foot of the laser point on it), seen by the
+                // camera, comes back exactly.
+                let p = cone.snap(&on_ray);
                 assert!(cone.offset(&p).abs() < 1e-12);
                 let px = s.project_water_point(&p).unwrap();
+                if !s.camera().contains(&px) {
+                    continue;
+                }
+                checked += 1;
                 let ray = *s.trace_pixel(&px).unwrap().in_water();
                 let tr = table.triangulate(step, &ray).unwrap();
                 assert!((tr.point - p).norm() < 1e-9, "{:e}", (tr.point - p).norm());
+                // The laser point itself comes back by (a) exactly and by (b) to within
+                // what the cone misses of the true sheet.
+                let (q, ray) = seen(&s, step, alpha, t);
+                let a = triangulate_ray_ray(&s, step, &ray).unwrap().point;
+                let b = table.triangulate(step, &ray).unwrap().point;
+                assert!((a - q).norm() < 1e-9);
+                assert!(
+                    (b - q).norm() < 10.0 * max,
+                    "{:e} vs max residual {max:e} (rms {rms:e})",
+                    (b - q).norm()
+                );
             }
-            // A point traced along a laser ray comes back to within what the cone misses of
-            // the true sheet, and agrees with method (a).
-            let (p, ray) = seen(&s, step, 0.1, 1.5);
-            let b = table.triangulate(step, &ray).unwrap().point;
-            let a = triangulate_ray_ray(&s, step, &ray).unwrap().point;
-            assert!((a - p).norm() < 1e-9);
-            assert!(
-                (b - p).norm() < 20.0 * max.max(1e-9),
-                "{:e} vs max residual {max:e} (rms {rms:e})",
-                (b - p).norm()
-            );
         }
+        assert!(checked >= 12, "only {checked} points in view");
     }
 
     #[test]

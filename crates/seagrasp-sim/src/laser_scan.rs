@@ -27,8 +27,8 @@ use crate::SimError;
 use image::GrayImage;
 use nalgebra::{Point3, Unit, Vector3};
 use rand::rngs::SmallRng;
-use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Gamma, StandardNormal};
+use rand::{RngCore, SeedableRng};
+use rand_distr::{Distribution, Gamma};
 use rayon::prelude::*;
 use seagrasp_geometry::{Point2, Pose, Ray};
 use seagrasp_scanner::cloud::CloudPoint;
@@ -219,6 +219,7 @@ impl ScanSimulator {
         let n_w = s.model().media.n_water;
         let sheet_sigma = s.model().laser.sheet_half_width_m / 2.0;
         let fx = cam.intrinsics.fx_px;
+        let mut prev_dir: Option<Vector3<f64>> = None;
         for k in 0..n {
             let alpha = a0 + (a1 - a0) * (k as f64 + 0.5) / n as f64;
             let Ok(path) = s.trace_laser(step, alpha) else {
@@ -260,14 +261,15 @@ impl ScanSimulator {
                     / d_l.max(0.05);
             // Stripe width: the sheet's σ seen on the surface, perpendicular to the lit line,
             // projected to pixels (first order, apparent range d_C / n_w + air path).
-            let sheet_n = {
-                let d_next = s
-                    .trace_laser(step, alpha + 1e-4)
-                    .map(|p| p.in_water().direction.into_inner())
-                    .unwrap_or(r3.direction.into_inner());
-                let nrm = r3.direction.cross(&(d_next - r3.direction.into_inner()));
-                self.world_from_camera.rotation * nrm.try_normalize(1e-15).unwrap_or(Vector3::x())
+            let sheet_n = match prev_dir {
+                Some(d) => {
+                    let nrm = r3.direction.cross(&(r3.direction.into_inner() - d));
+                    self.world_from_camera.rotation
+                        * nrm.try_normalize(1e-15).unwrap_or(Vector3::x())
+                }
+                None => self.world_from_camera.rotation * Vector3::x(),
             };
+            prev_dir = Some(r3.direction.into_inner());
             let line = hit.normal.cross(&sheet_n);
             let across = hit
                 .normal
@@ -304,8 +306,8 @@ impl ScanSimulator {
         let beta = self.beta_d();
         let (a0, a1) = s.alpha_range();
         let mut out = Vec::new();
-        let rays = 48;
-        let along = 40;
+        let rays = 32;
+        let along = 24;
         for k in 0..rays {
             let alpha = a0 + (a1 - a0) * (k as f64 + 0.5) / rays as f64;
             let Ok(path) = s.trace_laser(step, alpha) else {
@@ -321,6 +323,10 @@ impl ScanSimulator {
             for j in 0..along {
                 let t = (j as f64 + 0.5) * ds;
                 let q = r3.at(t);
+                // Cheap reject: far outside the in-water pinhole field of view.
+                if q.z <= 0.0 || (q.x / q.z).abs() > 0.6 || (q.y / q.z).abs() > 0.5 {
+                    continue;
+                }
                 let Some((_, _, pixel)) = visible_pixel(s, &q, &mut guess) else {
                     continue;
                 };
@@ -332,7 +338,7 @@ impl ScanSimulator {
                     * ds
                     / t.max(0.05)
                     * 40.0;
-                out.push((pixel, level, 6.0));
+                out.push((pixel, level, 4.0));
             }
         }
         out
@@ -380,6 +386,7 @@ impl ScanSimulator {
             .flatten();
         let seed = self.seed ^ (u64::from(step as u32) << 20);
         let mut out = vec![0u8; w * h];
+        let table = normal_table();
         out.par_chunks_mut(w)
             .zip(stripe.par_chunks(w).zip(glow.par_chunks(w)))
             .enumerate()
@@ -397,7 +404,7 @@ impl ScanSimulator {
                     let mut sd2 = c.read_noise_dn * c.read_noise_dn;
                     sd2 += c.shot_noise * signal;
                     let noise = if sd2 > 0.0 {
-                        let z: f64 = rng.sample(StandardNormal);
+                        let z = f64::from(table[(rng.next_u32() >> 20) as usize]);
                         z * sd2.sqrt()
                     } else {
                         0.0
@@ -467,6 +474,23 @@ impl ScanSimulator {
     }
 }
 
+/// The scanner's optical frame `{C}` at `eye` looking at `target`, rolled so that its `x`
+/// axis (the baseline: the laser is on the `+x` side) is as close to `x_hint` as possible.
+/// Falls back to another hint when `x_hint` is along the line of sight.
+pub fn look_at(eye: Point3<f64>, target: Point3<f64>, x_hint: Vector3<f64>) -> Pose {
+    let z = (target - eye).try_normalize(1e-12).unwrap_or(Vector3::z());
+    let x = [x_hint, Vector3::x(), Vector3::y()]
+        .iter()
+        .find_map(|h| (h - z * h.dot(&z)).try_normalize(1e-6))
+        .unwrap_or(Vector3::x());
+    let y = z.cross(&x);
+    let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
+    Pose::from_parts(
+        nalgebra::Translation3::from(eye.coords),
+        nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
 /// Forward projection of `p` (in `{C}`) warm-started from (and updating) `guess`: the
 /// undistorted normalised direction and the pixel, if it falls inside the image.
 fn visible_pixel(
@@ -486,19 +510,67 @@ fn visible_pixel(
 }
 
 /// Adds an isotropic Gaussian of peak `amp` and width `sigma` at `c` (pixel centres at
-/// integers), out to 3σ.
+/// integers), out to 3σ, as the outer product of its row and column factors.
 fn splat(buf: &mut [f32], w: usize, h: usize, c: Point2, amp: f64, sigma: f64) {
     let r = (3.0 * sigma).ceil() as i64;
     let (cu, cv) = (c.x.round() as i64, c.y.round() as i64);
     let inv = -0.5 / (sigma * sigma);
+    let (u0, u1) = ((cu - r).max(0), (cu + r).min(w as i64 - 1));
+    if u0 > u1 {
+        return;
+    }
+    let wu: Vec<f32> = (u0..=u1)
+        .map(|u| {
+            let du = u as f64 - c.x;
+            (du * du * inv).exp() as f32
+        })
+        .collect();
     for v in (cv - r).max(0)..=(cv + r).min(h as i64 - 1) {
         let dv = v as f64 - c.y;
-        let row = &mut buf[v as usize * w..(v as usize + 1) * w];
-        for u in (cu - r).max(0)..=(cu + r).min(w as i64 - 1) {
-            let du = u as f64 - c.x;
-            row[u as usize] += (amp * ((du * du + dv * dv) * inv).exp()) as f32;
+        let a = (amp * (dv * dv * inv).exp()) as f32;
+        let row = &mut buf[v as usize * w + u0 as usize..=v as usize * w + u1 as usize];
+        for (o, k) in row.iter_mut().zip(&wu) {
+            *o += a * k;
         }
     }
+}
+
+/// 4096 standard-normal quantiles, `Φ⁻¹((k + ½)/4096)`: drawing an index uniformly gives a
+/// (finely discretised) normal deviate for a few nanoseconds, what a per-pixel sensor noise
+/// over 1.3 Mpixel frames needs. The quantiles come from bisection on `erfc`-free
+/// `Φ` computed by the series of Abramowitz & Stegun 26.2.17 (|error| < 7.5e-8).
+fn normal_table() -> &'static [f32; 4096] {
+    static TABLE: std::sync::OnceLock<[f32; 4096]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let phi = |x: f64| {
+            let t = 1.0 / (1.0 + 0.231_641_9 * x.abs());
+            let poly = t
+                * (0.319_381_530
+                    + t * (-0.356_563_782
+                        + t * (1.781_477_937 + t * (-1.821_255_978 + t * 1.330_274_429))));
+            let tail = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt() * poly;
+            if x >= 0.0 {
+                1.0 - tail
+            } else {
+                tail
+            }
+        };
+        let mut t = [0f32; 4096];
+        for (k, v) in t.iter_mut().enumerate() {
+            let p = (k as f64 + 0.5) / 4096.0;
+            let (mut lo, mut hi) = (-6.0f64, 6.0f64);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if phi(mid) < p {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            *v = (0.5 * (lo + hi)) as f32;
+        }
+        t
+    })
 }
 
 #[cfg(test)]
@@ -585,23 +657,23 @@ mod tests {
         )
         .unwrap();
         let rc = SceneRaycaster::new(&scene);
-        // Step −300 lands just beyond the box: the laser reaches the floor, the camera's line
+        // Step 700 lands just beyond the box: the laser reaches the floor, the camera's line
         // of sight to it runs through the box.
         let ray = sim
             .scanner()
-            .trace_laser(-300, 0.0)
+            .trace_laser(700, 0.0)
             .unwrap()
             .in_water()
             .transformed(sim.world_from_camera());
         let landing = rc.cast(&ray, 1e-9).unwrap();
         assert!(landing.point.z.abs() < 1e-9);
-        assert!(sim.lit_points(-300).iter().all(|p| p.alpha_rad.abs() > 0.1));
+        assert!(sim.lit_points(700).iter().all(|p| p.alpha_rad.abs() > 0.1));
         assert!(sim0
-            .lit_points(-300)
+            .lit_points(700)
             .iter()
             .any(|p| p.alpha_rad.abs() < 0.01));
-        // Step −1000: partly on the box top, partly on the floor beside it, all seen.
-        let lit = sim.lit_points(-1000);
+        // Step −160: partly on the box top, partly on the floor beside it, all seen.
+        let lit = sim.lit_points(-160);
         assert!(lit.len() > 1000);
         for p in &lit {
             let r = *sim.scanner().trace_pixel(&p.pixel).unwrap().in_water();

@@ -7,15 +7,16 @@
 //! of them are labelled as the two apex faces `A`, `B`, the visible end face `E` and the floor
 //! `F` (on which the prism's 200 mm face rests) by matching the angles between their normals
 //! with the prism's nominal ones (116° between `A` and `B`, 58° between each of them and `F`,
-//! 90° between `E` and the others) — labelling only, every measured number comes from the fits.
+//! 90° between `E` and the others, each within 3°; among such labellings the one with the
+//! most inliers) — labelling only, every measured number comes from the fits.
 //! The angle is `180° − ∠(n_A, n_B)`; the edge is the distance between the corners
 //! `A ∩ E ∩ F` and `B ∩ E ∩ F`.
 
-use crate::laser_scan::{ScanSimulator, StripeConfig, Triangulation};
+use crate::laser_scan::{look_at, ScanSimulator, StripeConfig, Triangulation};
 use crate::mesh::TriMesh;
 use crate::scene::{Material, ObjectClass, Scene, SceneObject};
 use crate::SimError;
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use seagrasp_geometry::Pose;
@@ -75,20 +76,8 @@ pub struct PrismSetup {
     pub distance_m: f64,
 }
 
-/// The optical frame looking from `eye` at `target` with image rows pointing down (world z up).
-fn look_at(eye: Point3<f64>, target: Point3<f64>) -> Pose {
-    let z = (target - eye).normalize();
-    let x = z.cross(&Vector3::z()).normalize();
-    let y = z.cross(&x);
-    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Pose::from_parts(
-        Translation3::from(eye.coords),
-        UnitQuaternion::from_rotation_matrix(&r),
-    )
-}
-
 /// Pose `index` of the experiment (deterministic in `seed`): the prism on the floor at a
-/// random place and heading, seen from 0.55–0.87 m, 38–50° above the floor, from its end.
+/// random place and heading, seen from 0.55–0.87 m, 50–56° above the floor, from its end.
 pub fn prism_setup(index: usize, seed: u64) -> PrismSetup {
     let mut rng =
         ChaCha8Rng::seed_from_u64(seed.wrapping_mul(1_000_003).wrapping_add(index as u64));
@@ -110,8 +99,10 @@ pub fn prism_setup(index: usize, seed: u64) -> PrismSetup {
         length_m: None,
     });
     let distance = 0.55 + 0.035 * k;
-    let elevation = (38.0 + 4.0 * (index % 4) as f64).to_radians();
-    let azimuth = (-12.0 + 6.0 * (index % 5) as f64).to_radians() + yaw;
+    // High enough that both apex faces (58° from horizontal) face the camera as much as the
+    // vertical end face does: about 60° incidence on each.
+    let elevation = (50.0 + 2.0 * (index % 4) as f64).to_radians();
+    let azimuth = (-6.0 + 3.0 * (index % 5) as f64).to_radians() + yaw;
     let target = centre + Vector3::new(0.0, 0.0, 0.05);
     let eye = target
         + Vector3::new(
@@ -121,7 +112,10 @@ pub fn prism_setup(index: usize, seed: u64) -> PrismSetup {
         ) * distance;
     PrismSetup {
         scene,
-        world_from_camera: look_at(eye, target),
+        // Rolled so that the image's x axis — the scanner's baseline, laser on the +x side —
+        // points up: the laser lights the prism from above, both apex faces alike (with the
+        // laser beside the camera one of them lies in its shadow), stripes across the ridge.
+        world_from_camera: look_at(eye, target, Vector3::z()),
         distance_m: distance,
     }
 }
@@ -185,19 +179,24 @@ pub fn measure_prism(
                         ang(e, b) - 90.0,
                         ang(e, f) - 90.0,
                     ];
-                    if devs.iter().any(|d| d.abs() > 5.0) {
+                    if devs.iter().any(|d| d.abs() > 3.0) {
                         continue;
                     }
-                    let score: f64 = devs.iter().map(|d| d * d).sum();
-                    if best.is_none_or(|(s, _)| score < s) {
-                        best = Some((score, [a, b, e, f]));
+                    // Among consistent labellings, the best supported: small spurious planes
+                    // (a shadow's fringe, a strip of mixed pixels) can match the angles too.
+                    let support = [a, b, e, f]
+                        .iter()
+                        .map(|&i| planes[i].inliers.len())
+                        .sum::<usize>() as f64;
+                    if best.is_none_or(|(s, _)| support > s) {
+                        best = Some((support, [a, b, e, f]));
                     }
                 }
             }
         }
     }
     let (_, [a, b, e, f]) =
-        best.ok_or_else(|| fail("no four planes match the prism's angles within 5°".into()))?;
+        best.ok_or_else(|| fail("no four planes match the prism's angles within 3°".into()))?;
     let ge = |e: seagrasp_scanner::ScannerError| fail(e.to_string());
     let mut planes: Vec<FittedPlane> = [a, b, e, f].iter().map(|&i| planes[i].clone()).collect();
     refine_exclusive(points, &mut planes, msac.threshold_m).map_err(ge)?;

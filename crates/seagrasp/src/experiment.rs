@@ -28,6 +28,12 @@ pub enum ExperimentCommand {
     Distance(CaseArgs),
     /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
     Grasp(CaseArgs),
+    /// Paper 2, §5.1: the prism's 200 mm edge and 64° angle measured from simulated scans.
+    Prism(crate::prism_cmd::PrismArgs),
+    /// Bias and spread of the laser-line peak estimators on synthetic stripes.
+    Peaks(crate::prism_cmd::PeaksArgs),
+    /// Paper 2, Fig. 2: scans per second against angular resolution (the frame-rate model).
+    Framerate(crate::prism_cmd::FramerateArgs),
 }
 
 #[derive(Debug, Args)]
@@ -72,6 +78,9 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
     let (args, grasp) = match cmd {
         ExperimentCommand::Distance(a) => (a, false),
         ExperimentCommand::Grasp(a) => (a, true),
+        ExperimentCommand::Prism(a) => return crate::prism_cmd::run_prism(a),
+        ExperimentCommand::Peaks(a) => return crate::prism_cmd::run_peaks(a),
+        ExperimentCommand::Framerate(a) => return crate::prism_cmd::run_framerate(a),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");

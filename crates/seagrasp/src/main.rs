@@ -9,6 +9,8 @@ mod demo;
 mod estimate;
 mod experiment;
 mod plot;
+mod prism_cmd;
+mod scan_cmd;
 mod sim_cmd;
 
 use anyhow::Result;
@@ -41,6 +43,8 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// A simulated scan with paper 2's underwater laser scanner, written as a PLY/PCD cloud.
+    Scan(scan_cmd::ScanArgs),
 }
 
 fn main() {
@@ -51,6 +55,7 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Scan(a) => scan_cmd::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
