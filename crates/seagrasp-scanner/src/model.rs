@@ -923,6 +923,15 @@ mod tests {
             let t = s.model().laser_port.thickness_m;
             prop_assert!((n.dot(&path.rays[2].origin.coords) - (off - t / 2.0)).abs() < 1e-12);
             prop_assert!((n.dot(&path.rays[3].origin.coords) - (off + t / 2.0)).abs() < 1e-12);
+            // Reversibility: light sent back along −r_{α,3} retraces the path to the laser.
+            let back = Ray { origin: path.rays[3].at(0.5), direction: Unit::new_unchecked(-d3.into_inner()) };
+            let b2 = s.laser_port.outer.refract_ray(&back).unwrap();
+            let b1 = s.laser_port.inner.refract_ray(&b2).unwrap();
+            let plane = s.mirror_plane(step);
+            let tm = plane.intersect_ray(&b1).unwrap();
+            let b0 = Ray { origin: b1.at(tm), direction: reflect(&b1.direction, &plane.normal) };
+            prop_assert!((b0.direction.into_inner() + d0.into_inner()).norm() < 1e-12);
+            prop_assert!(b0.distance_to_point(&path.rays[0].origin) < 1e-12);
         }
 
         #[test]
