@@ -106,18 +106,37 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         .collect();
     let (em, es) = mean_sd(&edge);
     let (am, asd) = mean_sd(&angle);
-    let report = json!({
-        "poses": args.poses,
-        "edge_error_mm": {"mean": em, "sd": es},
-        "angle_error_deg": {"mean": am, "sd": asd},
-        "paper": {"edge_error_mm": {"mean": 0.53, "sd": 0.27}, "angle_error_deg": {"mean": 0.072, "sd": 0.015}},
-        "method": format!("{:?}", args.method),
-        "estimator": args.estimator.peak().name(),
-        "steps": args.steps,
-        "noise": !args.noiseless,
-        "wall_time_s": wall.elapsed().as_secs_f64(),
-        "per_pose": results,
-    });
+    // A struct, so that the keys come out in this order.
+    #[derive(serde::Serialize)]
+    struct MeanSd {
+        mean: f64,
+        sd: f64,
+    }
+    #[derive(serde::Serialize)]
+    struct Report<'a> {
+        poses: usize,
+        edge_error_mm: MeanSd,
+        angle_error_deg: MeanSd,
+        paper: serde_json::Value,
+        method: String,
+        estimator: &'static str,
+        steps: u32,
+        noise: bool,
+        wall_time_s: f64,
+        per_pose: &'a [PrismPoseResult],
+    }
+    let report = Report {
+        poses: args.poses,
+        edge_error_mm: MeanSd { mean: em, sd: es },
+        angle_error_deg: MeanSd { mean: am, sd: asd },
+        paper: json!({"edge_error_mm": {"mean": 0.53, "sd": 0.27}, "angle_error_deg": {"mean": 0.072, "sd": 0.015}}),
+        method: format!("{:?}", args.method),
+        estimator: args.estimator.peak().name(),
+        steps: args.steps,
+        noise: !args.noiseless,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        per_pose: &results,
+    };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

@@ -90,7 +90,7 @@ fn scan_writes_a_readable_cloud_frames_png_and_model() {
 
 #[test]
 fn prism_experiment_json_has_the_paper_fields() {
-    let v = json_of(&[
+    let out = run(&[
         "experiment",
         "prism",
         "--poses",
@@ -99,6 +99,16 @@ fn prism_experiment_json_has_the_paper_fields() {
         "40",
         "--json",
     ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The keys in the order.
+    assert!(out
+        .stdout
+        .starts_with(b"{\"poses\":1,\"edge_error_mm\":{\"mean\":"));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["poses"], 1);
     assert!(v["edge_error_mm"]["mean"].as_f64().unwrap() < 1.0, "{v}");
     assert!(v["angle_error_deg"]["mean"].as_f64().unwrap() < 0.2, "{v}");
