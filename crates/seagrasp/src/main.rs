@@ -11,6 +11,8 @@ mod estimate;
 mod experiment;
 mod map_cmd;
 mod plot;
+mod prism_cmd;
+mod scan_cmd;
 mod sim_cmd;
 
 use anyhow::Result;
@@ -49,6 +51,8 @@ enum Command {
     /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
+    /// A simulated scan with paper 2's underwater laser scanner, written as a PLY/PCD cloud.
+    Scan(scan_cmd::ScanArgs),
 }
 
 fn main() {
@@ -61,6 +65,7 @@ fn main() {
         Command::Experiment(c) => experiment::run(c),
         Command::Map(c) => map_cmd::run(c),
         Command::Bench(c) => bench_cmd::run(c),
+        Command::Scan(a) => scan_cmd::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
