@@ -17,6 +17,8 @@
 //! Every random quantity takes a seed.
 
 pub mod arm;
+pub mod board;
+pub mod calibration;
 pub mod camera;
 pub mod config;
 pub mod grasp;

@@ -1,0 +1,204 @@
+//! End-to-end calibration on what the simulator renders: chessboard images → detection →
+//! Zhang + Levenberg–Marquardt, scored against the simulator's true camera; marker images +
+//! encoder readings → hand-eye calibration, scored against the true mounting transforms.
+
+use seagrasp_calib::camera::calibrate_from_images;
+use seagrasp_calib::handeye::pose_error;
+use seagrasp_calib::{
+    calibrate_fixed_mount, calibrate_pan_tilt, detect_chessboard, estimate_planar_pose, BoardSpec,
+    CalibrationOptions, CameraCalibration, DetectorConfig, HandEyeObservation,
+};
+use seagrasp_geometry::CameraModel;
+use seagrasp_sim::board::BoardImaging;
+use seagrasp_sim::calibration::{
+    calibration_board, calibration_camera, camera_views, hand_eye_dataset, HandEyeDataset, Mount,
+};
+use std::sync::OnceLock;
+
+fn calibrated() -> &'static CameraCalibration {
+    static CAL: OnceLock<CameraCalibration> = OnceLock::new();
+    CAL.get_or_init(|| {
+        let board = calibration_board();
+        let views = camera_views(
+            &calibration_camera(),
+            &board,
+            &BoardImaging::default(),
+            40,
+            11,
+        )
+        .unwrap();
+        let images: Vec<(String, image::GrayImage)> =
+            views.into_iter().map(|v| (v.name, v.image)).collect();
+        let spec = BoardSpec {
+            cols: board.cols,
+            rows: board.rows,
+            square_m: board.square_m,
+        };
+        let (cal, rejected) = calibrate_from_images(
+            &images,
+            &spec,
+            &DetectorConfig::default(),
+            &CalibrationOptions::default(),
+        )
+        .unwrap();
+        assert!(rejected.is_empty(), "{rejected:?}");
+        cal
+    })
+}
+
+#[test]
+fn rendered_chessboards_recover_the_camera() {
+    let cal = calibrated();
+    let t = calibration_camera();
+    let (k, e) = (&t.intrinsics, &cal.camera.intrinsics);
+    for (name, truth, est) in [
+        ("fx", k.fx_px, e.fx_px),
+        ("fy", k.fy_px, e.fy_px),
+        ("cx", k.cx_px, e.cx_px),
+        ("cy", k.cy_px, e.cy_px),
+    ] {
+        let rel = (est - truth).abs() / truth;
+        assert!(
+            rel < 1e-3,
+            "{name}: {est} vs {truth} ({:.4} %)",
+            rel * 100.0
+        );
+    }
+    let (d, f) = (&t.distortion, &cal.camera.distortion);
+    for (name, truth, est) in [
+        ("k1", d.k1, f.k1),
+        ("k2", d.k2, f.k2),
+        ("k3", d.k3, f.k3),
+        ("p1", d.p1, f.p1),
+        ("p2", d.p2, f.p2),
+    ] {
+        assert!((est - truth).abs() < 1e-3, "{name}: {est} vs {truth}");
+    }
+    // The residual is what sub-pixel detection on noisy, blurred pixels leaves: well below a
+    // pixel, and above zero (the images are noisy).
+    assert!(cal.rms_px > 0.005 && cal.rms_px < 0.2, "rms {}", cal.rms_px);
+    assert_eq!(cal.views.len(), 40);
+}
+
+fn observations(ds: &HandEyeDataset, camera: &CameraModel) -> Vec<HandEyeObservation> {
+    let spec = BoardSpec {
+        cols: ds.marker.cols,
+        rows: ds.marker.rows,
+        square_m: ds.marker.square_m,
+    };
+    let object = spec.object_points();
+    ds.samples
+        .iter()
+        .filter_map(|s| {
+            let corners = detect_chessboard(&s.image, &spec, &DetectorConfig::default()).ok()?;
+            let pose = estimate_planar_pose(camera, &object, &corners).ok()?;
+            Some(HandEyeObservation {
+                arm_q: s.arm_q.clone(),
+                pan_tilt_q: s.pan_tilt_q.clone(),
+                camera_from_marker: pose.camera_from_target,
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn fixed_mount_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
+    let cam = calibrated().camera;
+    let ds = hand_eye_dataset(
+        Mount::Fixed,
+        &calibration_camera(),
+        &BoardImaging::default(),
+        40,
+        21,
+    )
+    .unwrap();
+    let obs = observations(&ds, &cam);
+    assert!(
+        obs.len() >= 36,
+        "marker found in {} of 40 images",
+        obs.len()
+    );
+    let spec = BoardSpec {
+        cols: ds.marker.cols,
+        rows: ds.marker.rows,
+        square_m: ds.marker.square_m,
+    };
+    let r = calibrate_fixed_mount(&ds.arm, ds.ee_frame, &obs, &spec.object_points()).unwrap();
+    let (dt, dr) = pose_error(&r.base_from_camera, &ds.truth.base_from_camera);
+    assert!(
+        dt < 1e-3 && dr.to_degrees() < 0.1,
+        "base_from_camera: {:.3} mm {:.4}°",
+        dt * 1e3,
+        dr.to_degrees()
+    );
+    let (dt, dr) = pose_error(&r.ee_from_marker, &ds.truth.ee_from_marker);
+    assert!(
+        dt < 1e-3 && dr.to_degrees() < 0.1,
+        "ee_from_marker: {:.3} mm {:.4}°",
+        dt * 1e3,
+        dr.to_degrees()
+    );
+    assert!(r.rms_m <= r.closed_form_rms_m + 1e-12);
+}
+
+#[test]
+fn pan_tilt_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
+    let cam = calibrated().camera;
+    let ds = hand_eye_dataset(
+        Mount::PanTilt,
+        &calibration_camera(),
+        &BoardImaging::default(),
+        8,
+        31,
+    )
+    .unwrap();
+    let obs = observations(&ds, &cam);
+    let spec = BoardSpec {
+        cols: ds.marker.cols,
+        rows: ds.marker.rows,
+        square_m: ds.marker.square_m,
+    };
+    let pt = ds.pan_tilt.as_ref().unwrap();
+    let r = calibrate_pan_tilt(
+        &ds.arm,
+        ds.ee_frame,
+        pt,
+        ds.head_frame,
+        &obs,
+        &spec.object_points(),
+    )
+    .unwrap();
+    assert_eq!(r.head_configurations, 6);
+    for (name, est, truth) in [
+        (
+            "t3 ee_from_marker",
+            r.ee_from_marker,
+            ds.truth.ee_from_marker,
+        ),
+        (
+            "t4 base_from_pan_tilt",
+            r.base_from_pan_tilt,
+            ds.truth.base_from_pan_tilt.unwrap(),
+        ),
+        (
+            "t6 pan_tilt_from_camera",
+            r.pan_tilt_from_camera,
+            ds.truth.pan_tilt_from_camera.unwrap(),
+        ),
+    ] {
+        let (dt, dr) = pose_error(&est, &truth);
+        eprintln!(
+            "pan-tilt {name}: {:.3} mm {:.4}° (closed form rms {:.3} mm, LM rms {:.3} mm)",
+            dt * 1e3,
+            dr.to_degrees(),
+            r.closed_form_rms_m * 1e3,
+            r.rms_m * 1e3
+        );
+        assert!(
+            dt < 1e-3 && dr.to_degrees() < 0.1,
+            "{name}: {:.3} mm {:.4}°",
+            dt * 1e3,
+            dr.to_degrees()
+        );
+    }
+}
