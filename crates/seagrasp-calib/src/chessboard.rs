@@ -348,17 +348,33 @@ fn detect_at_scale(
         for i in 0..cols {
             let p = at(&ordered, i, j);
             let mut spacing = f64::INFINITY;
-            for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+            // Nearest other corner, diagonals included: on an oblique board the short
+            // diagonal of the rhombus-shaped squares is shorter than the grid step.
+            for (di, dj) in [
+                (-1i64, 0i64),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (1, 1),
+                (-1, 1),
+                (1, -1),
+            ] {
                 let (ii, jj) = (i as i64 + di, j as i64 + dj);
                 if ii >= 0 && jj >= 0 && (ii as usize) < cols && (jj as usize) < rows {
                     spacing = spacing.min((at(&ordered, ii as usize, jj as usize) - p).norm());
                 }
             }
             let hw = (0.4 * spacing).floor().clamp(2.0, 11.0) as i32;
-            let q = refine_corner(raw, &p, hw).ok_or(BoardRejection::Refinement {
-                i: i as u32,
-                j: j as u32,
-            })?;
+            // A window that reaches past the outer squares (strong foreshortening along the
+            // other axis) can fail; smaller windows are tried before giving up.
+            let q = [hw, (hw / 2).max(2), 2]
+                .iter()
+                .find_map(|&h| refine_corner(raw, &p, h))
+                .ok_or(BoardRejection::Refinement {
+                    i: i as u32,
+                    j: j as u32,
+                })?;
             out.push(q);
         }
     }

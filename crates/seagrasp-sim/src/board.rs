@@ -16,9 +16,9 @@
 
 use crate::SimError;
 use image::GrayImage;
+use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::StandardNormal;
 use rayon::prelude::*;
 use seagrasp_geometry::{CameraModel, Point2, Point3, Pose};
 use serde::{Deserialize, Serialize};
@@ -148,18 +148,15 @@ impl Default for BoardImaging {
     }
 }
 
-/// Renders chessboards through one camera; the undistorted ray of every sub-sample is computed
-/// once here and reused for every view.
+/// Renders chessboards through one camera.
 #[derive(Debug, Clone)]
 pub struct BoardRenderer {
     camera: CameraModel,
     imaging: BoardImaging,
-    /// Per sub-sample: undistorted normalised `(x, y)`, or NaN where the model has no inverse.
-    rays: Vec<[f32; 2]>,
 }
 
 impl BoardRenderer {
-    /// Precomputes the rays of `camera` for `imaging.supersample²` sub-samples per pixel.
+    /// A renderer for `camera` with `imaging.supersample²` sub-samples per pixel.
     ///
     /// # Errors
     /// [`SimError::InvalidParameter`] for an invalid camera or a supersampling outside 1..=8.
@@ -172,27 +169,65 @@ impl BoardRenderer {
                 reason: "must be in 1..=8".to_owned(),
             });
         }
-        let (w, h) = (camera.intrinsics.width_px, camera.intrinsics.height_px);
-        let s = imaging.supersample;
-        let rays = (0..h * s)
-            .into_par_iter()
-            .flat_map_iter(|sv| {
-                (0..w * s).map(move |su| {
-                    let u = (f64::from(su) + 0.5) / f64::from(s) - 0.5;
-                    let v = (f64::from(sv) + 0.5) / f64::from(s) - 0.5;
-                    let (xd, yd) = camera.pixel_to_normalized(&Point2::new(u, v));
-                    match camera.distortion.undistort(xd, yd) {
-                        Ok((x, y)) => [x as f32, y as f32],
-                        Err(_) => [f32::NAN, f32::NAN],
+        Ok(Self { camera, imaging })
+    }
+
+    /// The pixel rectangle `(u0, v0, u1, v1)` (inclusive) outside which the board cannot
+    /// appear: its outline sampled densely and projected, padded for blur; the whole image if
+    /// any outline point is behind the camera.
+    fn board_bounds(&self, board: &ChessboardTarget, pose: &Pose) -> (usize, usize, usize, usize) {
+        let (w, h) = (
+            self.camera.intrinsics.width_px as usize,
+            self.camera.intrinsics.height_px as usize,
+        );
+        let s = board.square_m;
+        let (x0, y0) = (-s - board.margin_m, -s - board.margin_m);
+        let (x1, y1) = (
+            f64::from(board.cols) * s + board.margin_m,
+            f64::from(board.rows) * s + board.margin_m,
+        );
+        let (mut umin, mut vmin, mut umax, mut vmax) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        const N: usize = 64;
+        for k in 0..=N {
+            let f = k as f64 / N as f64;
+            for p in [
+                Point3::new(x0 + f * (x1 - x0), y0, 0.0),
+                Point3::new(x0 + f * (x1 - x0), y1, 0.0),
+                Point3::new(x0, y0 + f * (y1 - y0), 0.0),
+                Point3::new(x1, y0 + f * (y1 - y0), 0.0),
+            ] {
+                match self.camera.project(&(pose * p)) {
+                    Ok(px) if px.x.is_finite() && px.y.is_finite() => {
+                        umin = umin.min(px.x);
+                        umax = umax.max(px.x);
+                        vmin = vmin.min(px.y);
+                        vmax = vmax.max(px.y);
                     }
-                })
-            })
-            .collect();
-        Ok(Self {
-            camera,
-            imaging,
-            rays,
-        })
+                    _ => return (0, 0, w - 1, h - 1),
+                }
+            }
+        }
+        // A board reaching far outside the image may fold under strong distortion: render all.
+        if umin < -(w as f64)
+            || vmin < -(h as f64)
+            || umax > 2.0 * w as f64
+            || vmax > 2.0 * h as f64
+        {
+            return (0, 0, w - 1, h - 1);
+        }
+        let pad = 4.0 + 4.0 * self.imaging.blur_sigma_px;
+        let clamp = |x: f64, hi: usize| (x.max(0.0) as usize).min(hi);
+        (
+            clamp((umin - pad).floor(), w - 1),
+            clamp((vmin - pad).floor(), h - 1),
+            clamp((umax + pad).ceil(), w - 1),
+            clamp((vmax + pad).ceil(), h - 1),
+        )
     }
 
     /// The camera.
@@ -218,108 +253,126 @@ impl BoardRenderer {
         let r = rot.matrix();
         let o = inv.translation.vector;
         let bg = self.imaging.background;
-        let mut radiance: Vec<f32> = (0..h)
-            .into_par_iter()
-            .flat_map_iter(|v| {
-                (0..w).map(move |u| {
+        let (u0, v0, u1, v1) = self.board_bounds(board, camera_from_board);
+        let cam = &self.camera;
+        let mut radiance = vec![bg; w * h];
+        radiance
+            .par_chunks_mut(w)
+            .enumerate()
+            .filter(|(v, _)| (v0..=v1).contains(v))
+            .for_each(|(v, row)| {
+                for (u, out) in row.iter_mut().enumerate().take(u1 + 1).skip(u0) {
+                    // Undistort the pixel centre by Newton's method, then reach the sub-samples
+                    // through the inverse Jacobian of the distortion there: the sub-samples are
+                    // within half a pixel, so the second-order error is ~k1·(0.5/f)² ≈ 1e-8 in
+                    // normalised units (1e-5 px), and one Newton solve serves s² rays.
+                    let (xd, yd) = cam.pixel_to_normalized(&Point2::new(u as f64, v as f64));
+                    let Ok((xc, yc)) = cam.distortion.undistort(xd, yd) else {
+                        continue;
+                    };
+                    let (_, [[a, b], [c, d]]) = cam.distortion.distort_with_jacobian(xc, yc);
+                    let det = a * d - b * c;
+                    if det.abs() < 1e-12 {
+                        continue;
+                    }
+                    let (ia, ib, ic, id) = (d / det, -b / det, -c / det, a / det);
                     let mut acc = 0.0f32;
                     for sv in 0..s {
-                        let row = (v * s + sv) * w * s;
                         for su in 0..s {
-                            let [x, y] = self.rays[row + u * s + su];
-                            if x.is_nan() {
-                                acc += bg;
-                                continue;
-                            }
-                            let (x, y) = (f64::from(x), f64::from(y));
+                            let du = ((su as f64 + 0.5) / s as f64 - 0.5) / cam.intrinsics.fx_px;
+                            let dv = ((sv as f64 + 0.5) / s as f64 - 0.5) / cam.intrinsics.fy_px;
+                            let x = xc + ia * du + ib * dv;
+                            let y = yc + ic * du + id * dv;
                             // Ray direction (x, y, 1) into the board frame.
                             let d = r * nalgebra::Vector3::new(x, y, 1.0);
                             let lambda = if d.z.abs() > 1e-12 { -o.z / d.z } else { -1.0 };
-                            let refl = if lambda > 0.0 {
+                            acc += if lambda > 0.0 {
                                 board
                                     .reflectance(o.x + lambda * d.x, o.y + lambda * d.y)
                                     .unwrap_or(bg)
                             } else {
                                 bg
                             };
-                            acc += refl;
                         }
                     }
-                    acc / (s * s) as f32
-                })
-            })
-            .collect();
+                    *out = acc / (s * s) as f32;
+                }
+            });
         if self.imaging.blur_sigma_px > 0.0 {
-            radiance = gaussian_blur(&radiance, w, h, self.imaging.blur_sigma_px);
+            // Outside the padded board rectangle the image is the constant background, which
+            // blurring leaves unchanged.
+            gaussian_blur(
+                &mut radiance,
+                w,
+                (u0, v0, u1, v1),
+                self.imaging.blur_sigma_px,
+            );
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = SmallRng::seed_from_u64(seed);
         let lv = self.imaging.light_variation.max(0.0);
         let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
         let (ga, gb) = (angle.cos(), angle.sin());
         let diag = ((w * w + h * h) as f64).sqrt();
-        let read = Normal::new(0.0, self.imaging.read_noise.max(0.0)).ok();
+        let read2 = self.imaging.read_noise.max(0.0).powi(2);
+        let shot = self.imaging.shot_noise.max(0.0);
         let mut img = GrayImage::new(w as u32, h as u32);
-        for v in 0..h {
-            for u in 0..w {
-                let du = u as f64 - w as f64 / 2.0;
-                let dv = v as f64 - h as f64 / 2.0;
-                let gradient = 1.0 + lv * (ga * du + gb * dv) / diag;
-                let r2 = (du * du + dv * dv) / (diag * diag / 4.0);
-                let vignette = 1.0 - lv * 0.5 * r2;
-                let signal =
-                    f64::from(radiance[v * w + u]) * self.imaging.exposure * gradient * vignette;
-                let shot = (self.imaging.shot_noise.max(0.0) * signal.max(0.0)).sqrt();
-                let n = read.as_ref().map_or(0.0, |d| d.sample(&mut rng))
-                    + shot * standard_normal(&mut rng);
-                let value = ((signal + n).clamp(0.0, 1.0) * 255.0).round() as u8;
-                img.put_pixel(u as u32, v as u32, image::Luma([value]));
-            }
+        for (k, px) in img.as_mut().iter_mut().enumerate() {
+            let (u, v) = (k % w, k / w);
+            let du = u as f64 - w as f64 / 2.0;
+            let dv = v as f64 - h as f64 / 2.0;
+            let gradient = 1.0 + lv * (ga * du + gb * dv) / diag;
+            let r2 = (du * du + dv * dv) / (diag * diag / 4.0);
+            let vignette = 1.0 - lv * 0.5 * r2;
+            let signal = f64::from(radiance[k]) * self.imaging.exposure * gradient * vignette;
+            // Read and shot noise are independent Gaussians: one draw of their summed variance.
+            let sigma = (read2 + shot * signal.max(0.0)).sqrt();
+            let n: f64 = rng.sample(StandardNormal);
+            *px = ((signal + sigma * n).clamp(0.0, 1.0) * 255.0).round() as u8;
         }
         img
     }
 }
 
-fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
-    rand_distr::StandardNormal.sample(rng)
-}
-
-/// Separable Gaussian blur with clamped edges.
-fn gaussian_blur(src: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
+/// Separable Gaussian blur of the rectangle `(u0, v0, u1, v1)` of a row-major image of width
+/// `w`, edges clamped to the rectangle.
+fn gaussian_blur(img: &mut [f32], w: usize, rect: (usize, usize, usize, usize), sigma: f64) {
+    let (u0, v0, u1, v1) = rect;
+    let (rw, rh) = (u1 + 1 - u0, v1 + 1 - v0);
     let radius = (3.0 * sigma).ceil() as isize;
     let kernel: Vec<f32> = (-radius..=radius)
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
         .collect();
     let sum: f32 = kernel.iter().sum();
     let kernel: Vec<f32> = kernel.iter().map(|k| k / sum).collect();
-    let mut tmp = vec![0.0f32; w * h];
-    for v in 0..h {
-        for u in 0..w {
-            let mut acc = 0.0;
-            for (k, kv) in kernel.iter().enumerate() {
-                let uu = (u as isize + k as isize - radius).clamp(0, w as isize - 1) as usize;
-                acc += kv * src[v * w + uu];
-            }
-            tmp[v * w + u] = acc;
+    let at = |x: isize, lim: usize| x.clamp(0, lim as isize - 1) as usize;
+    let mut tmp = vec![0.0f32; rw * rh];
+    for y in 0..rh {
+        for x in 0..rw {
+            tmp[y * rw + x] = kernel
+                .iter()
+                .enumerate()
+                .map(|(k, kv)| {
+                    kv * img[(v0 + y) * w + u0 + at(x as isize + k as isize - radius, rw)]
+                })
+                .sum();
         }
     }
-    let mut out = vec![0.0f32; w * h];
-    for v in 0..h {
-        for u in 0..w {
-            let mut acc = 0.0;
-            for (k, kv) in kernel.iter().enumerate() {
-                let vv = (v as isize + k as isize - radius).clamp(0, h as isize - 1) as usize;
-                acc += kv * tmp[vv * w + u];
-            }
-            out[v * w + u] = acc;
+    for y in 0..rh {
+        for x in 0..rw {
+            img[(v0 + y) * w + u0 + x] = kernel
+                .iter()
+                .enumerate()
+                .map(|(k, kv)| kv * tmp[at(y as isize + k as isize - radius, rh) * rw + x])
+                .sum();
         }
     }
-    out
 }
 
 /// Draws a board pose that keeps every inner corner (plus a square of margin) inside the image
 /// at least `border_px` from its edge: distance uniform in `range_m`, the board tilted up to
-/// `max_tilt_rad` about a random in-plane axis, rotated about its normal up to ±30°, and
-/// placed so its centre lands at a random image position. Tries up to 200 draws.
+/// `max_tilt_rad` away from facing the camera (angle between its normal and the line of sight
+/// to its centre) about a random axis, rotated about its normal up to ±30°, and placed so its
+/// centre lands at a random image position. Tries up to 200 draws.
 ///
 /// # Errors
 /// [`SimError::InvalidParameter`] if no draw fits (board too large for the range).
@@ -347,8 +400,6 @@ pub fn random_board_pose(
         let spin = rng.random_range(-0.5..0.5);
         let axis =
             nalgebra::Unit::new_normalize(Vector3::new(axis_angle.cos(), axis_angle.sin(), 0.0));
-        let rot = UnitQuaternion::from_axis_angle(&axis, tilt)
-            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spin);
         // Centre direction: a random point of the image.
         let k = &camera.intrinsics;
         let u = rng.random_range(0.1..0.9) * f64::from(k.width_px);
@@ -356,6 +407,12 @@ pub fn random_board_pose(
         let Ok(dir) = camera.unproject(&Point2::new(u, v)) else {
             continue;
         };
+        // Tilt relative to the line of sight, so `max_tilt_rad` bounds the viewing obliquity.
+        let los = UnitQuaternion::rotation_between(&Vector3::z(), &dir.into_inner())
+            .unwrap_or_else(UnitQuaternion::identity);
+        let rot = los
+            * UnitQuaternion::from_axis_angle(&axis, tilt)
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spin);
         let centre_cam = dir.into_inner() * (dist / dir.z);
         let t = centre_cam - rot * c.coords;
         let pose = Pose::from_parts(Translation3::from(t), rot);

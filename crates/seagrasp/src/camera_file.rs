@@ -1,4 +1,5 @@
-//! Camera calibration files: seagrasp TOML (a `CameraModel`) or ROS `camera_info` YAML.
+//! Camera calibration files: seagrasp TOML (a `CameraModel`), ROS `camera_info` YAML or OpenCV
+//! FileStorage YAML (`%YAML:1.0`, `!!opencv-matrix`), read and written.
 
 use anyhow::{anyhow, bail, Context, Result};
 use seagrasp_geometry::{BrownConrady, CameraModel, PinholeIntrinsics};
@@ -23,11 +24,24 @@ struct RosCameraInfo {
     distortion_coefficients: Option<RosMatrix>,
 }
 
-/// Loads a camera: `.yaml`/`.yml` as ROS `camera_info` (plumb_bob: k1, k2, p1, p2, k3),
+/// Loads a camera: `.yaml`/`.yml` as ROS `camera_info` (plumb_bob: k1, k2, p1, p2, k3) or, when
+/// it starts with `%YAML:1.0`, as OpenCV FileStorage (`image_width`, `image_height`,
+/// `camera_matrix`, `distortion_coefficients`: the fields OpenCV's calibration sample writes);
 /// anything else as seagrasp TOML (`[intrinsics]` and optional `[distortion]`).
 pub fn load(path: &Path) -> Result<CameraModel> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading camera file {}", path.display()))?;
+    // OpenCV's FileStorage YAML is YAML 1.0 with a non-standard directive and a matrix tag;
+    // without them it has the same fields as ROS camera_info.
+    let text = if text.trim_start().starts_with("%YAML:1.0") {
+        text.lines()
+            .filter(|l| !l.trim_start().starts_with("%YAML"))
+            .map(|l| l.replace("!!opencv-matrix", ""))
+            .collect::<Vec<_>>()
+            .join("\n")
+    } else {
+        text
+    };
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -100,4 +114,100 @@ pub fn load(path: &Path) -> Result<CameraModel> {
     cam.validate()
         .map_err(|e| anyhow!("camera file {}: {e}", path.display()))?;
     Ok(cam)
+}
+
+/// `[k1, k2, p1, p2, k3]`, the order of ROS plumb_bob and OpenCV.
+fn dist_vector(cam: &CameraModel) -> [f64; 5] {
+    let d = &cam.distortion;
+    [d.k1, d.k2, d.p1, d.p2, d.k3]
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// ROS `camera_info` YAML (the `camera_calibration_parsers` layout), plumb_bob model.
+pub fn to_ros_yaml(cam: &CameraModel, camera_name: &str) -> String {
+    let k = &cam.intrinsics;
+    format!(
+        "image_width: {}\nimage_height: {}\ncamera_name: {camera_name}\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{}]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{}]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]\nprojection_matrix:\n  rows: 3\n  cols: 4\n  data: [{}]\n",
+        k.width_px,
+        k.height_px,
+        list(&[k.fx_px, 0.0, k.cx_px, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 1.0]),
+        list(&dist_vector(cam)),
+        list(&[k.fx_px, 0.0, k.cx_px, 0.0, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 0.0, 1.0, 0.0]),
+    )
+}
+
+/// OpenCV FileStorage YAML, as OpenCV's calibration sample writes it (readable with
+/// `cv::FileStorage` / `cv2.FileStorage`).
+pub fn to_opencv_yaml(cam: &CameraModel, rms_px: f64) -> String {
+    let k = &cam.intrinsics;
+    format!(
+        "%YAML:1.0\n---\nimage_width: {}\nimage_height: {}\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ {} ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n   dt: d\n   data: [ {} ]\navg_reprojection_error: {rms_px:?}\n",
+        k.width_px,
+        k.height_px,
+        list(&[k.fx_px, 0.0, k.cx_px, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 1.0]),
+        list(&dist_vector(cam)),
+    )
+}
+
+/// Writes `text` to `path`, naming the file on failure.
+pub fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> CameraModel {
+        CameraModel {
+            intrinsics: PinholeIntrinsics {
+                width_px: 1280,
+                height_px: 960,
+                fx_px: 762.812345678901,
+                fy_px: 759.2,
+                cx_px: 644.8,
+                cy_px: 474.2,
+            },
+            distortion: BrownConrady {
+                k1: -0.2,
+                k2: 0.05,
+                k3: -0.008,
+                p1: 0.0008,
+                p2: -0.0005,
+            },
+        }
+    }
+
+    #[test]
+    fn ros_and_opencv_yaml_round_trip_exactly() {
+        let dir = std::env::temp_dir().join(format!("seagrasp-camfile-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ros = dir.join("camera_info.yaml");
+        write(&ros, &to_ros_yaml(&cam(), "cam")).unwrap();
+        assert_eq!(load(&ros).unwrap(), cam());
+        let cv = dir.join("opencv.yaml");
+        write(&cv, &to_opencv_yaml(&cam(), 0.05)).unwrap();
+        assert_eq!(load(&cv).unwrap(), cam());
+    }
+
+    #[test]
+    fn opencv_yaml_reads_as_written_by_opencv() {
+        // The layout cv::FileStorage writes (OpenCV's calibration sample), by hand.
+        let text = "%YAML:1.0\n---\ncalibration_time: \"x\"\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 5.0e+02, 0., 3.2e+02, 0., 5.1e+02, 2.4e+02, 0., 0., 1. ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n   dt: d\n   data: [ -0.1, 0.01, 0.001, -0.002, 0.003 ]\n";
+        let dir = std::env::temp_dir().join(format!("seagrasp-camfile-cv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("cv.yaml");
+        std::fs::write(&p, text).unwrap();
+        let c = load(&p).unwrap();
+        assert_eq!(c.intrinsics.fx_px, 500.0);
+        assert_eq!(c.intrinsics.cy_px, 240.0);
+        assert_eq!(c.distortion.p1, 0.001);
+        assert_eq!(c.distortion.k3, 0.003);
+    }
 }

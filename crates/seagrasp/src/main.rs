@@ -4,6 +4,8 @@
 //! and progress bars go to stdout/stderr otherwise.
 
 mod arm_cmd;
+mod calib_cmd;
+mod calib_plot;
 mod camera_file;
 mod demo;
 mod estimate;
@@ -41,6 +43,10 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// Calibration (paper 2 §4): `camera` from chessboard images, `arm` (scanner-to-arm
+    /// hand-eye) from marker images and joint readings.
+    #[command(subcommand)]
+    Calibrate(calib_cmd::CalibrateCommand),
 }
 
 fn main() {
@@ -51,6 +57,7 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Calibrate(c) => calib_cmd::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

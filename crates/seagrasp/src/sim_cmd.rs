@@ -19,6 +19,9 @@ pub enum SimCommand {
     },
     /// Render what the end-effector camera sees at a joint configuration.
     Render(RenderArgs),
+    /// Generate the simulated calibration data sets (chessboard views, hand-eye marker sets for
+    /// a fixed and a pan-tilt camera) with their truth, for `seagrasp calibrate`.
+    CalibrationData(crate::calib_cmd::CalibrationDataArgs),
 }
 
 #[derive(Debug, Args)]
@@ -63,6 +66,7 @@ pub fn run(cmd: SimCommand) -> Result<()> {
             Ok(())
         }
         SimCommand::Render(a) => render(&a),
+        SimCommand::CalibrationData(a) => crate::calib_cmd::run_calibration_data(a),
     }
 }
 
