@@ -365,7 +365,7 @@ fn detect_at_scale(
                     spacing = spacing.min((at(&ordered, ii as usize, jj as usize) - p).norm());
                 }
             }
-            let hw = (0.4 * spacing).floor().clamp(2.0, 11.0) as i32;
+            let hw = (0.5 * spacing).floor().clamp(2.0, 11.0) as i32;
             // A window that reaches past the outer squares (strong foreshortening along the
             // other axis) can fail; smaller windows are tried before giving up.
             let q = [hw, (hw / 2).max(2), 2]

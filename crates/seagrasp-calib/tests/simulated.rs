@@ -76,6 +76,19 @@ fn rendered_chessboards_recover_the_camera() {
     }
     // The residual is what sub-pixel detection on noisy, blurred pixels leaves: well below a
     // pixel, and above zero (the images are noisy).
+    eprintln!(
+        "camera: rms {:.4} px; errors fx {:.4} % fy {:.4} % cx {:.4} % cy {:.4} %; k1 {:.1e} k2 {:.1e} k3 {:.1e} p1 {:.1e} p2 {:.1e}",
+        cal.rms_px,
+        100.0 * (e.fx_px - k.fx_px) / k.fx_px,
+        100.0 * (e.fy_px - k.fy_px) / k.fy_px,
+        100.0 * (e.cx_px - k.cx_px) / k.cx_px,
+        100.0 * (e.cy_px - k.cy_px) / k.cy_px,
+        f.k1 - d.k1,
+        f.k2 - d.k2,
+        f.k3 - d.k3,
+        f.p1 - d.p1,
+        f.p2 - d.p2
+    );
     assert!(cal.rms_px > 0.005 && cal.rms_px < 0.2, "rms {}", cal.rms_px);
     assert_eq!(cal.views.len(), 40);
 }
@@ -125,6 +138,12 @@ fn fixed_mount_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
     };
     let r = calibrate_fixed_mount(&ds.arm, ds.ee_frame, &obs, &spec.object_points()).unwrap();
     let (dt, dr) = pose_error(&r.base_from_camera, &ds.truth.base_from_camera);
+    eprintln!(
+        "fixed base_from_camera: {:.3} mm {:.4}° (rms {:.3} mm)",
+        dt * 1e3,
+        dr.to_degrees(),
+        r.rms_m * 1e3
+    );
     assert!(
         dt < 1e-3 && dr.to_degrees() < 0.1,
         "base_from_camera: {:.3} mm {:.4}°",
@@ -132,6 +151,11 @@ fn fixed_mount_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
         dr.to_degrees()
     );
     let (dt, dr) = pose_error(&r.ee_from_marker, &ds.truth.ee_from_marker);
+    eprintln!(
+        "fixed ee_from_marker: {:.3} mm {:.4}°",
+        dt * 1e3,
+        dr.to_degrees()
+    );
     assert!(
         dt < 1e-3 && dr.to_degrees() < 0.1,
         "ee_from_marker: {:.3} mm {:.4}°",
@@ -148,7 +172,7 @@ fn pan_tilt_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
         Mount::PanTilt,
         &calibration_camera(),
         &BoardImaging::default(),
-        8,
+        10,
         31,
     )
     .unwrap();

@@ -184,11 +184,7 @@ fn spinner(json: bool, msg: &str) -> ProgressBar {
 type FolderCalibration = (CameraCalibration, Vec<(String, String)>, [f64; 3]);
 
 /// Camera calibration of a folder; returns the calibration, rejected images and timings.
-fn calibrate_folder(
-    dir: &Path,
-    board: &BoardSpec,
-    json: bool,
-) -> Result<FolderCalibration> {
+fn calibrate_folder(dir: &Path, board: &BoardSpec, json: bool) -> Result<FolderCalibration> {
     let t0 = Instant::now();
     let images = load_images(dir)?;
     let t_load = t0.elapsed().as_secs_f64();
