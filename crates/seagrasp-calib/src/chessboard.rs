@@ -280,7 +280,9 @@ fn detect_at_scale(
     let mut points: Vec<Point2> = candidates
         .into_iter()
         .filter(|p| is_x_junction(&smooth, p, ring, config.min_relative_contrast))
-        .filter_map(|p| refine_corner(raw, &p, 3))
+        // A first, coarse refinement on the smoothed image (noise would make a small window on
+        // the raw image wander); the final one on the raw image uses the grid spacing.
+        .filter_map(|p| refine_corner(&smooth, &p, (2.0 * sigma).ceil().max(3.0) as i32))
         .collect();
     dedup_points(&mut points, 2.0);
     if points.len() < 4 {
@@ -582,13 +584,21 @@ fn grow_best_grid(
         }
     }
     match best {
-        Some((_, nx, ny, filled)) => Err(BoardRejection::Partial {
-            found_cols: nx as u32,
-            found_rows: ny as u32,
-            found: filled,
-            cols: cols as u32,
-            rows: rows as u32,
-        }),
+        Some((_, nx, ny, filled)) => {
+            // The grid's axes are arbitrary: report the extent in the board's orientation.
+            let (nx, ny) = if (nx >= ny) == (cols >= rows) {
+                (nx, ny)
+            } else {
+                (ny, nx)
+            };
+            Err(BoardRejection::Partial {
+                found_cols: nx as u32,
+                found_rows: ny as u32,
+                found: filled,
+                cols: cols as u32,
+                rows: rows as u32,
+            })
+        }
         None => Err(BoardRejection::NoCorners),
     }
 }

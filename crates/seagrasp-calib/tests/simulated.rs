@@ -226,3 +226,57 @@ fn pan_tilt_hand_eye_within_a_millimetre_and_a_tenth_of_a_degree() {
         );
     }
 }
+
+#[test]
+fn detector_handles_blur_dim_uneven_light_and_rejects_partial_boards() {
+    use rand::SeedableRng;
+    use seagrasp_calib::BoardRejection;
+    use seagrasp_sim::board::{random_board_pose, BoardRenderer};
+    let cam = calibration_camera();
+    let board = calibration_board();
+    let spec = BoardSpec {
+        cols: board.cols,
+        rows: board.rows,
+        square_m: board.square_m,
+    };
+    // What a poor real photo looks like: defocus σ = 2.5 px, light falling by half across the
+    // frame, dim exposure and twice the read noise (without the noise the corners are within 0.07 px rms;
+    // with it, the noise on the weak gradients dominates).
+    let harsh = BoardImaging {
+        blur_sigma_px: 2.5,
+        light_variation: 1.0,
+        exposure: 0.45,
+        read_noise: 0.012,
+        ..BoardImaging::default()
+    };
+    let renderer = BoardRenderer::new(cam, harsh).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let object = spec.object_points();
+    for k in 0..3 {
+        let pose = random_board_pose(&cam, &board, (0.3, 0.5), 0.7, 4.0, &mut rng).unwrap();
+        let img = renderer.render(&board, &pose, k);
+        let corners = detect_chessboard(&img, &spec, &DetectorConfig::default()).unwrap();
+        // Each detected corner is the projection of the same-index object point (ordering and
+        // the colour-fixed half turn included), to sub-pixel accuracy (the noise on these dim,
+        // blurred edges allows no better than a few tenths of a pixel).
+        let mut sq = 0.0;
+        for (c, p) in corners.iter().zip(&object) {
+            let truth = cam.project(&(pose * p)).unwrap();
+            let d = (c - truth).norm();
+            assert!(d < 1.0, "view {k}: corner off by {d} px");
+            sq += d * d;
+        }
+        let rms = (sq / corners.len() as f64).sqrt();
+        eprintln!("harsh view {k}: corner rms {rms:.3} px");
+        assert!(rms < 0.3, "view {k}: rms {rms}");
+    }
+    // The same board pushed half out of the image is rejected as partial, with the count.
+    let pose = seagrasp_geometry::Pose::translation(0.15, -0.06, 0.35);
+    let img = BoardRenderer::new(cam, BoardImaging::default())
+        .unwrap()
+        .render(&board, &pose, 9);
+    match detect_chessboard(&img, &spec, &DetectorConfig::default()) {
+        Err(BoardRejection::Partial { found, .. }) => assert!(found > 0 && found < 54),
+        other => panic!("expected a partial board, got {other:?}"),
+    }
+}
