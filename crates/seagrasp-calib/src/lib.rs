@@ -21,6 +21,7 @@
 
 // `!(x > y)` is used on purpose: it is also true for NaN, which must be rejected too.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![warn(missing_docs)]
 
 pub mod camera;
 pub mod chessboard;
