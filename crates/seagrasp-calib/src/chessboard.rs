@@ -207,12 +207,24 @@ impl GrayF {
         for y in 0..h {
             let row = &self.data[y * w..(y + 1) * w];
             for x in 0..w {
-                let mut acc = 0.0;
-                for (k, kv) in kernel.iter().enumerate() {
-                    let xx = (x as isize + k as isize - radius).clamp(0, w as isize - 1) as usize;
-                    acc += kv * row[xx];
-                }
-                tmp[y * w + x] = acc;
+                let r = radius as usize;
+                tmp[y * w + x] = if x >= r && x + r < w {
+                    // Interior: no clamping, so the loop vectorises.
+                    row[x - r..=x + r]
+                        .iter()
+                        .zip(&kernel)
+                        .map(|(a, k)| a * k)
+                        .sum()
+                } else {
+                    kernel
+                        .iter()
+                        .enumerate()
+                        .map(|(k, kv)| {
+                            let xx = (x as isize + k as isize - radius).clamp(0, w as isize - 1);
+                            kv * row[xx as usize]
+                        })
+                        .sum()
+                };
             }
         }
         let mut out = vec![0.0f32; w * h];
@@ -486,7 +498,8 @@ fn is_x_junction(img: &GrayF, p: &Point2, radius: f64, min_contrast: f64) -> boo
 pub(crate) fn refine_corner(img: &GrayF, p0: &Point2, hw: i32) -> Option<Point2> {
     let mut q = *p0;
     let sigma2 = 2.0 * (f64::from(hw) * 0.7).powi(2);
-    for _ in 0..40 {
+    // 30 iterations or a step below 1e-3 px, as OpenCV's calibration tutorial runs cornerSubPix.
+    for _ in 0..30 {
         let (mut a, mut b, mut c, mut bx, mut by) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for dy in -hw..=hw {
             for dx in -hw..=hw {
@@ -518,7 +531,7 @@ pub(crate) fn refine_corner(img: &GrayF, p0: &Point2, hw: i32) -> Option<Point2>
         {
             return None;
         }
-        if step < 1e-4 {
+        if step < 1e-3 {
             break;
         }
     }
@@ -550,14 +563,18 @@ fn grow_best_grid(
         .iter()
         .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
         / points.len() as f64;
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| {
+    let mut by_centre: Vec<usize> = (0..points.len()).collect();
+    by_centre.sort_by(|&a, &b| {
         (points[a].coords - centroid)
             .norm()
             .total_cmp(&(points[b].coords - centroid).norm())
     });
+    // Seeds: the strongest saddles first (`points` is in response order; on a cluttered photo
+    // the board's high-contrast corners lead), then those nearest the centroid.
+    let mut seeds: Vec<usize> = (0..points.len().min(30)).collect();
+    seeds.extend(by_centre.iter().copied().filter(|&k| k >= 30).take(20));
     let mut best: Option<(Grid, usize, usize, usize)> = None; // grid, nx, ny, filled
-    for &seed in order.iter().take(30) {
+    for &seed in &seeds {
         let Some(grid) = grow_from(img, points, seed) else {
             continue;
         };

@@ -534,6 +534,32 @@ mod tests {
         assert!(dt < 1e-9 && dr < 1e-9, "{dt} {dr}");
     }
 
+    proptest::proptest! {
+        /// Any X and any set of motions about at least two axes: Park–Martin recovers X exactly.
+        #[test]
+        fn ax_xb_recovers_any_transform(seed in 0u64..1_000_000) {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let x = random_pose(&mut rng, 3.0, 1.0);
+            // Motions rotating 0.3–1.2 rad about the x and y axes (tilted randomly): never
+            // parallel, never below the 5° pair threshold.
+            let pairs: Vec<(Pose, Pose)> = (0..4)
+                .map(|k| {
+                    let axis = if k % 2 == 0 { Vector3::x() } else { Vector3::y() };
+                    let tilt = random_pose(&mut rng, 0.2, 1e-9).rotation;
+                    let angle = rng.random_range(0.3..1.2);
+                    let a = Pose::from_parts(
+                        Vector3::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)).into(),
+                        UnitQuaternion::from_scaled_axis(tilt * axis * angle),
+                    );
+                    (a, x.inverse() * a * x)
+                })
+                .collect();
+            let est = solve_ax_xb(&pairs).unwrap();
+            let (dt, dr) = pose_error(&est, &x);
+            proptest::prop_assert!(dt < 1e-8 && dr < 1e-8, "{} {}", dt, dr);
+        }
+    }
+
     #[test]
     fn ax_xb_single_axis_is_degenerate() {
         let x = pose_from_vectors(&Vector3::new(0.2, 0.1, 0.3), &Vector3::new(0.1, 0.0, 0.2));

@@ -432,6 +432,31 @@ mod tests {
         }
     }
 
+    proptest! {
+        /// The homography of a board seen from any pose maps every board point onto its
+        /// normalised projection, and decomposes back into that pose.
+        #[test]
+        fn homography_decomposes_into_the_pose(
+            wx in -0.8f64..0.8, wy in -0.8f64..0.8, wz in -3.0f64..3.0,
+            tx in -0.2f64..0.2, ty in -0.2f64..0.2, tz in 0.3f64..2.0,
+        ) {
+            let pose = pose_from_vectors(&Vector3::new(wx, wy, wz), &Vector3::new(tx, ty, tz));
+            let src: Vec<[f64; 2]> = (0..5).flat_map(|j| (0..6).map(move |i| [i as f64 * 0.03, j as f64 * 0.03])).collect();
+            let dst: Vec<[f64; 2]> = src.iter().map(|p| {
+                let q = pose * Point3::new(p[0], p[1], 0.0);
+                [q.x / q.z, q.y / q.z]
+            }).collect();
+            let h = homography(&src, &dst).unwrap();
+            for (s, d) in src.iter().zip(&dst) {
+                let q = h * Vector3::new(s[0], s[1], 1.0);
+                prop_assert!((q.x / q.z - d[0]).abs() < 1e-9 && (q.y / q.z - d[1]).abs() < 1e-9);
+            }
+            let est = pose_from_homography(&h).unwrap();
+            prop_assert!((est.translation.vector - pose.translation.vector).norm() < 1e-8);
+            prop_assert!((est.rotation.inverse() * pose.rotation).angle() < 1e-8);
+        }
+    }
+
     #[test]
     fn planar_pose_recovers_a_known_pose() {
         let c = cam();
