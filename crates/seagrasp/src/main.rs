@@ -4,12 +4,14 @@
 //! and progress bars go to stdout/stderr otherwise.
 
 mod arm_cmd;
+mod bench_cmd;
 mod calib_cmd;
 mod calib_plot;
 mod camera_file;
 mod demo;
 mod estimate;
 mod experiment;
+mod map_cmd;
 mod plot;
 mod sim_cmd;
 
@@ -47,6 +49,12 @@ enum Command {
     /// hand-eye) from marker images and joint readings.
     #[command(subcommand)]
     Calibrate(calib_cmd::CalibrateCommand),
+    /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
+    #[command(subcommand)]
+    Map(map_cmd::MapCommand),
+    /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
+    #[command(subcommand)]
+    Bench(bench_cmd::BenchCommand),
 }
 
 fn main() {
@@ -58,6 +66,8 @@ fn main() {
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
         Command::Calibrate(c) => calib_cmd::run(c),
+        Command::Map(c) => map_cmd::run(c),
+        Command::Bench(c) => bench_cmd::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
