@@ -5,6 +5,8 @@
 
 mod arm_cmd;
 mod bench_cmd;
+mod calib_cmd;
+mod calib_plot;
 mod camera_file;
 mod demo;
 mod estimate;
@@ -45,6 +47,10 @@ enum Command {
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
+    /// Calibration (paper 2 §4): `camera` from chessboard images, `arm` (scanner-to-arm
+    /// hand-eye) from marker images and joint readings.
+    #[command(subcommand)]
+    Calibrate(calib_cmd::CalibrateCommand),
     /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
     #[command(subcommand)]
     Map(map_cmd::MapCommand),
@@ -63,6 +69,7 @@ fn main() {
         Command::Demo(a) => demo::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
+        Command::Calibrate(c) => calib_cmd::run(c),
         Command::Map(c) => map_cmd::run(c),
         Command::Bench(c) => bench_cmd::run(c),
         Command::Scan(a) => scan_cmd::run(a),

@@ -39,7 +39,7 @@ struct Panel<'a> {
     series: Vec<Series<'a>>,
 }
 
-fn e<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
+pub(crate) fn e<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
     move |err| anyhow!("plot {}: {err}", path.display())
 }
 
