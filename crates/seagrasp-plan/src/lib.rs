@@ -32,6 +32,7 @@ pub mod sensor;
 pub mod space;
 pub mod trajectory;
 pub mod validity;
+pub mod waypoints;
 
 pub use collision::{ArmCollisionChecker, Capsule, Obb, VoxelGrid, VoxelGridOptions};
 pub use execute::{ExecutionConfig, ExecutionReport, Executor, Scan, ScanSource};

@@ -28,6 +28,8 @@ pub enum ExperimentCommand {
     Distance(CaseArgs),
     /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
     Grasp(CaseArgs),
+    /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
+    Waypoints(crate::waypoints_cmd::WaypointsArgs),
 }
 
 #[derive(Debug, Args)]
@@ -72,6 +74,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
     let (args, grasp) = match cmd {
         ExperimentCommand::Distance(a) => (a, false),
         ExperimentCommand::Grasp(a) => (a, true),
+        ExperimentCommand::Waypoints(a) => return crate::waypoints_cmd::run(a),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");

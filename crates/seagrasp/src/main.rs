@@ -12,6 +12,7 @@ mod experiment;
 mod map_cmd;
 mod plot;
 mod sim_cmd;
+mod waypoints_cmd;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

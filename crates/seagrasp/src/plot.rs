@@ -7,7 +7,7 @@ use seagrasp_mission::{Mode, ModeSpan, Telemetry};
 use std::path::Path;
 use std::sync::Once;
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // Registering an embedded, valid TTF cannot fail in practice; if it did, plots would
