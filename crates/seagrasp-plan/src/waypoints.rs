@@ -254,6 +254,73 @@ pub fn head_sensor(scene: &TankScene) -> Result<MeshDepthSensor, PlanError> {
     Ok(s)
 }
 
+/// A map of the whole tank from scans taken by `sensor` with the robot at `posture`, the gantry
+/// on a grid of positions `step_m` apart, at eight pan phases each (for benchmarks and tests of
+/// planning on a known map).
+pub fn survey_map(
+    robot: &PlanningRobot,
+    sensor: &mut MeshDepthSensor,
+    posture: &[f64],
+    step_m: f64,
+) -> Result<OccupancyOcTree, PlanError> {
+    use crate::execute::ScanSource;
+    if !(step_m.is_finite() && step_m > 0.05) {
+        return Err(PlanError::Param {
+            field: "step_m".into(),
+            value: step_m,
+            reason: "must be more than 0.05 m",
+        });
+    }
+    let mut map = OccupancyOcTree::with_resolution(0.02)?;
+    let space = robot.joint_space()?;
+    let (lo, hi) = (space.lower().to_vec(), space.upper().to_vec());
+    let mut x = lo[0];
+    while x <= hi[0] {
+        let mut y = lo[1];
+        while y <= hi[1] {
+            let mut q = vec![x, y];
+            q.extend_from_slice(posture);
+            for k in 0..8 {
+                let scan = sensor.scan(robot, &q, sensor.pan_period_s * f64::from(k) / 8.0)?;
+                map.insert_point_cloud(&scan.points, &scan.origin, scan.max_range_m)?;
+            }
+            y += step_m;
+        }
+        x += step_m;
+    }
+    Ok(map)
+}
+
+/// The planning setup on a surveyed (known) map: the robot, the true scene, the map and a
+/// checker against the map's snapshot and the tank's static boxes (for benchmarks and tests).
+pub fn known_map_setup() -> Result<
+    (
+        Arc<PlanningRobot>,
+        TankScene,
+        OccupancyOcTree,
+        crate::collision::ArmCollisionChecker,
+    ),
+    PlanError,
+> {
+    let robot = Arc::new(gantry_arm());
+    let scene = TankScene::paper2()?;
+    let mut sensor = head_sensor(&scene)?;
+    let map = survey_map(&robot, &mut sensor, &ARM_POSTURE, 0.5)?;
+    let cfg = execution_config(0);
+    let grid = crate::collision::VoxelGrid::from_octree(
+        &map,
+        &cfg.grid_min,
+        &cfg.grid_max,
+        cfg.grid_options,
+    )?;
+    let checker = crate::collision::ArmCollisionChecker::new(
+        robot.clone(),
+        Some(Arc::new(grid)),
+        scene.static_boxes.clone(),
+    )?;
+    Ok((robot, scene, map, checker))
+}
+
 /// The executor settings of the experiment.
 pub fn execution_config(seed: u64) -> ExecutionConfig {
     let (tx, ty) = TANK_M;

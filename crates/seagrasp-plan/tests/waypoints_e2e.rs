@@ -21,3 +21,42 @@ fn one_cycle_reaches_every_waypoint_replans_and_never_touches_the_true_scene() {
     assert!(legs.iter().map(|l| l.replans).sum::<usize>() >= 1);
     assert!(map.num_leaf_nodes() > 1000);
 }
+
+/// Planning between the way-points on a map surveyed beforehand (the obstacles known): success
+/// rate over seeds, every path checked densely against the true shapes.
+#[test]
+fn known_map_planning_succeeds_for_every_seed_and_is_truly_collision_free() {
+    use std::time::Duration;
+
+    use seagrasp_plan::path::{interpolate, shortcut};
+    use seagrasp_plan::waypoints::{execution_config, known_map_setup, waypoints};
+    use seagrasp_plan::{DiscreteMotionValidator, GoalState, Planner, RrtConnect, Termination};
+
+    let (robot, scene, _, mut checker) = known_map_setup().unwrap();
+    let space = robot.joint_space().unwrap();
+    let mut motion = DiscreteMotionValidator::new(execution_config(0).edge_resolution).unwrap();
+    let wps = waypoints();
+    let mut data = robot.data();
+    for seed in 0..4 {
+        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+            let mut sol = RrtConnect::new(seed)
+                .solve(
+                    &space,
+                    &mut checker,
+                    &mut motion,
+                    &wps[a],
+                    &mut GoalState(wps[b].clone()),
+                    &Termination::time(Duration::from_secs(5)),
+                )
+                .unwrap_or_else(|e| panic!("seed {seed} WP{} → WP{}: {e}", a + 1, b + 1));
+            shortcut(&space, &mut checker, &mut motion, &mut sol.path, 200, seed);
+            for q in interpolate(&space, &sol.path, 0.005) {
+                assert_eq!(
+                    scene.collides(&robot, &mut data, &q).unwrap(),
+                    None,
+                    "seed {seed}"
+                );
+            }
+        }
+    }
+}
