@@ -20,6 +20,9 @@ pub enum BenchCommand {
     /// Occupancy-map insertion of the synthetic seabed scan; with `--peer`, side by side with
     /// OctoMap (bench/octomap/run.sh builds the peer and runs this).
     Map(MapBenchArgs),
+    /// RRT-Connect on the §5.2 tank; with `--peer`, side by side with OMPL RRTConnect + FCL
+    /// (bench/ompl/run.sh builds the peer and runs this).
+    Plan(crate::bench_plan_cmd::PlanBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -44,6 +47,7 @@ pub struct MapBenchArgs {
 pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Map(a) => bench_map(a),
+        BenchCommand::Plan(a) => crate::bench_plan_cmd::bench_plan(a),
     }
 }
 

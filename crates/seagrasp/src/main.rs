@@ -5,6 +5,7 @@
 
 mod arm_cmd;
 mod bench_cmd;
+mod bench_plan_cmd;
 mod camera_file;
 mod demo;
 mod estimate;
