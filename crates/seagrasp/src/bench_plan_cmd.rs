@@ -311,13 +311,42 @@ fn check_agreement(
     use rand::SeedableRng;
     use seagrasp_plan::StateValidityChecker;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
-    let n = 5000;
-    let mut text = String::new();
-    let mut ours = Vec::with_capacity(n);
+    let mut qs: Vec<Vec<f64>> = Vec::new();
     let mut q = vec![0.0; space.dimension()];
-    for _ in 0..n {
+    for _ in 0..4000 {
         space.sample_uniform(&mut rng, &mut q);
-        ours.push(checker.is_valid(&q));
+        qs.push(q.clone());
+    }
+    // Near-boundary states: bisect between a valid and an invalid random state (seagrasp's
+    // verdicts) until they are 1e-3 apart in joint space, keep both sides.
+    let mut ours: Vec<bool> = qs.iter().map(|q| checker.is_valid(q)).collect();
+    let mut boundary = Vec::new();
+    for pair in qs.chunks(2).take(1000) {
+        let (mut a, mut b) = (pair[0].clone(), pair[1].clone());
+        match (checker.is_valid(&a), checker.is_valid(&b)) {
+            (true, false) => {}
+            (false, true) => std::mem::swap(&mut a, &mut b),
+            _ => continue,
+        }
+        let mut m = vec![0.0; a.len()];
+        while space.distance(&a, &b) > 1e-3 {
+            space.interpolate(&a, &b, 0.5, &mut m);
+            if checker.is_valid(&m) {
+                a.clone_from(&m);
+            } else {
+                b.clone_from(&m);
+            }
+        }
+        boundary.push((a, true));
+        boundary.push((b, false));
+    }
+    for (q, v) in boundary {
+        qs.push(q);
+        ours.push(v);
+    }
+    let n = qs.len();
+    let mut text = String::new();
+    for q in &qs {
         let v: Vec<String> = q.iter().map(|x| format!("{x:.17e}")).collect();
         text.push_str(&v.join(" "));
         text.push('\n');
