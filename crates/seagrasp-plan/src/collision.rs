@@ -193,7 +193,7 @@ pub struct VoxelGridOptions {
 /// A dense bit grid of the blocked voxels of an octree inside a box, aligned with the octree's
 /// voxel keys: the planner's snapshot of the map. One bit per voxel (a 4 m × 3 m × 1.5 m tank at
 /// 2 cm is 2.25 M voxels, 281 kB).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct VoxelGrid {
     resolution_m: f64,
     key_min: [i64; 3],
@@ -264,14 +264,82 @@ impl VoxelGrid {
             grid.fill_leaf(leaf.key, leaf.depth, occupied);
         })?;
         // Clear the padding bits past the last voxel so counting is exact.
+        grid.recount();
+        Ok(grid)
+    }
+
+    /// Brings the part of the grid inside the box `[min, max]` up to date with `tree` (after a
+    /// scan whose rays all lie in that box: the box of its points and origin), leaving the rest
+    /// as it was. The result equals a fresh [`VoxelGrid::from_octree`] when nothing outside the
+    /// box changed. Errors: non-finite or inverted box.
+    pub fn refresh_box(
+        &mut self,
+        tree: &OccupancyOcTree,
+        min: &Point3<f64>,
+        max: &Point3<f64>,
+    ) -> Result<(), PlanError> {
+        crate::check_finite("refresh min", min.coords.as_slice())?;
+        crate::check_finite("refresh max", max.coords.as_slice())?;
+        if (0..3).any(|i| min[i] > max[i]) {
+            return Err(PlanError::Degenerate {
+                what: "refresh box: min above max".into(),
+            });
+        }
+        let inv = 1.0 / self.resolution_m;
+        let mut lo = [0usize; 3];
+        let mut hi = [0usize; 3];
+        for i in 0..3 {
+            let k0 = (min[i] * inv).floor() as i64 + KEY_CENTER - self.key_min[i];
+            let k1 = (max[i] * inv).floor() as i64 + KEY_CENTER - self.key_min[i];
+            let a = k0.max(0);
+            let b = k1.min(self.dims[i] as i64 - 1);
+            if a > b {
+                return Ok(());
+            }
+            lo[i] = a as usize;
+            hi[i] = b as usize;
+        }
+        let fill = self.options.unknown_is_occupied;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    let idx = self.index(x, y, z);
+                    if fill {
+                        self.bits[idx / 64] |= 1 << (idx % 64);
+                    } else {
+                        self.bits[idx / 64] &= !(1 << (idx % 64));
+                    }
+                }
+            }
+        }
+        // Leaves overlapping the cleared voxels (the grid box clipped to the refresh box).
+        let lower = |i: usize, k: usize| self.lower(i, k as i64) + 0.5 * self.resolution_m;
+        let bmin = Point3::new(lower(0, lo[0]), lower(1, lo[1]), lower(2, lo[2]));
+        let bmax = Point3::new(lower(0, hi[0]), lower(1, hi[1]), lower(2, hi[2]));
+        let unknown = self.options.unknown_is_occupied;
+        let mut leaves = Vec::new();
+        tree.for_each_leaf_in_box(&bmin, &bmax, |leaf| {
+            let occupied = tree.is_occupied_log_odds(leaf.log_odds);
+            if occupied != unknown {
+                leaves.push((leaf.key, leaf.depth, occupied));
+            }
+        })?;
+        for (key, depth, occupied) in leaves {
+            self.fill_leaf(key, depth, occupied);
+        }
+        self.recount();
+        Ok(())
+    }
+
+    fn recount(&mut self) {
+        let total = self.dims[0] * self.dims[1] * self.dims[2];
         let tail = total % 64;
         if tail != 0 {
-            if let Some(last) = grid.bits.last_mut() {
+            if let Some(last) = self.bits.last_mut() {
                 *last &= (1u64 << tail) - 1;
             }
         }
-        grid.blocked = grid.bits.iter().map(|w| w.count_ones() as usize).sum();
-        Ok(grid)
+        self.blocked = self.bits.iter().map(|w| w.count_ones() as usize).sum();
     }
 
     fn fill_leaf(&mut self, key: OcTreeKey, depth: u32, value: bool) {
@@ -415,6 +483,20 @@ impl ArmCollisionChecker {
     /// Replaces the map snapshot (after a scan was inserted).
     pub fn set_grid(&mut self, grid: Option<Arc<VoxelGrid>>) {
         self.grid = grid;
+    }
+
+    /// Refreshes the map snapshot inside `[min, max]` from `tree` ([`VoxelGrid::refresh_box`]);
+    /// copies the snapshot first if someone else shares it. No-op without a snapshot.
+    pub fn refresh_grid(
+        &mut self,
+        tree: &OccupancyOcTree,
+        min: &Point3<f64>,
+        max: &Point3<f64>,
+    ) -> Result<(), PlanError> {
+        match &mut self.grid {
+            Some(g) => Arc::make_mut(g).refresh_box(tree, min, max),
+            None => Ok(()),
+        }
     }
 
     /// The robot.

@@ -163,15 +163,23 @@ impl Executor {
         )?))
     }
 
+    /// Takes a scan and inserts it; returns the box holding all its rays (points and origin,
+    /// padded by a voxel), outside which the map did not change.
     fn scan_into(
         &self,
         map: &mut OccupancyOcTree,
         scanner: &mut dyn ScanSource,
         q: &[f64],
-    ) -> Result<(), PlanError> {
+    ) -> Result<(Point3<f64>, Point3<f64>), PlanError> {
         let scan = scanner.scan(&self.robot, q, self.time_s)?;
         map.insert_point_cloud(&scan.points, &scan.origin, scan.max_range_m)?;
-        Ok(())
+        let (mut lo, mut hi) = (scan.origin, scan.origin);
+        for p in &scan.points {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let pad = nalgebra::Vector3::repeat(map.resolution());
+        Ok((lo - pad, hi + pad))
     }
 
     fn plan(
@@ -274,9 +282,9 @@ impl Executor {
                 report.executed.push((self.time_s, q.clone()));
                 if self.time_s + 1e-12 >= next_scan {
                     next_scan += self.config.scan_period_s;
-                    self.scan_into(map, scanner, &q)?;
+                    let (lo, hi) = self.scan_into(map, scanner, &q)?;
                     report.scans += 1;
-                    checker.set_grid(Some(self.snapshot(map)?));
+                    checker.refresh_grid(map, &lo, &hi)?;
                     // The rest of the path: from here to the end of the current edge, then the
                     // remaining edges.
                     let seg = traj.segment_at(tl);

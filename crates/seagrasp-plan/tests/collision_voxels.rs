@@ -190,3 +190,32 @@ fn degenerate_grid_box_is_an_error() {
     )
     .is_err());
 }
+
+#[test]
+fn refreshing_the_scanned_box_equals_a_fresh_snapshot() {
+    let mut t = OccupancyOcTree::with_resolution(0.05).unwrap();
+    common::fill_box(&mut t, [0.0, 0.0, 0.0], [0.3, 0.2, 0.1]);
+    let (lo, hi) = (p(-0.5, -0.5, -0.5), p(1.0, 1.0, 1.0));
+    for unknown in [false, true] {
+        let opts = VoxelGridOptions {
+            unknown_is_occupied: unknown,
+            outside_is_occupied: false,
+        };
+        let mut g = VoxelGrid::from_octree(&t, &lo, &hi, opts).unwrap();
+        let mut t2 = t.clone();
+        // A scan from (0.8, 0.8, 0.5) to points on a new obstacle and through the old one.
+        let origin = p(0.8, 0.8, 0.5);
+        let pts = vec![
+            p(0.5, 0.6, 0.1),
+            p(0.55, 0.6, 0.1),
+            p(0.1, 0.1, 0.05),
+            p(0.6, 0.3, 0.0),
+        ];
+        t2.insert_point_cloud(&pts, &origin, None).unwrap();
+        g.refresh_box(&t2, &p(0.0, 0.0, -0.05), &p(0.85, 0.85, 0.55))
+            .unwrap();
+        let fresh = VoxelGrid::from_octree(&t2, &lo, &hi, opts).unwrap();
+        assert_eq!(g, fresh, "unknown_is_occupied = {unknown}");
+        assert_ne!(fresh, VoxelGrid::from_octree(&t, &lo, &hi, opts).unwrap());
+    }
+}
