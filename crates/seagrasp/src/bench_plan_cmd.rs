@@ -225,7 +225,7 @@ pub fn bench_plan(a: PlanBenchArgs) -> Result<()> {
         Some(p) => Some(run_peer(p, &problem, &map_path, a.seeds)?),
         None => None,
     };
-    // Collision checker against FCL on the same random states (uniform in the joint space).
+    // Collision checker against FCL on the same states (uniform, and near seagrasp's boundary).
     let agreement = match &a.peer {
         Some(p) => Some(check_agreement(
             p,
@@ -264,7 +264,8 @@ pub fn bench_plan(a: PlanBenchArgs) -> Result<()> {
         }
         if let Some((n, agree, v)) = agreement {
             println!(
-                "validity agrees with FCL on {agree} of {n} random states ({v} valid per FCL)"
+                "validity agrees with FCL on {agree} of {n} states (4000 uniform, the rest 1e-3 \
+                 either side of seagrasp's collision boundary; {v} valid per FCL)"
             );
         }
     }
