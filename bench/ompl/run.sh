@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Peer benchmark of seagrasp-plan against OMPL 1.5 RRTConnect + FCL 0.7 (Debian's libompl-dev,
-# libfcl-dev), in one run: the §5.2 8-DoF gantry + arm problems (WP1→2, 2→3, 3→1 on the tank map
+# libfcl-dev), in one run: a 4-DoF SeaArm-2 problem and the §5.2 8-DoF gantry + arm problems (WP1→2, 2→3, 3→1 on the tank map
 # surveyed by the simulated sensor, same map file, same capsules, same edge resolution and range),
 # N seeds each, printing success, median plan times (planner + 200 shortcut attempts on both
 # sides), the ratio, and the agreement of the two collision checkers on 5000 random states.

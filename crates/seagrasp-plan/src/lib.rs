@@ -26,6 +26,7 @@ pub mod collision;
 pub mod execute;
 pub mod path;
 pub mod planner;
+pub mod problems;
 pub mod robot;
 pub mod rrt_connect;
 pub mod sensor;

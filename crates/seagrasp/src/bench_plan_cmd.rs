@@ -13,7 +13,7 @@ use clap::Args;
 use seagrasp_arm::DhVariable;
 use seagrasp_geometry::Pose;
 use seagrasp_plan::path::{path_length, shortcut};
-use seagrasp_plan::waypoints::{known_map_setup, waypoints};
+use seagrasp_plan::problems::{seaarm2_4dof, tank_8dof, PlanningProblem};
 use seagrasp_plan::{
     DiscreteMotionValidator, GoalState, Planner, PlanningRobot, RrtConnect, StateSpace, Termination,
 };
@@ -163,25 +163,44 @@ pub fn bench_plan(a: PlanBenchArgs) -> Result<()> {
     if !(a.time_s.is_finite() && a.time_s > 0.0) {
         bail!("--time-s must be positive, got {}", a.time_s);
     }
-    let (robot, scene, map, mut checker) = known_map_setup()?;
+    std::fs::create_dir_all(&a.workdir)
+        .with_context(|| format!("creating {}", a.workdir.display()))?;
+    let mut results = Vec::new();
+    for problem in [seaarm2_4dof()?, tank_8dof()?] {
+        let (text, value) = bench_problem(&a, problem)?;
+        if !a.json {
+            println!("{text}");
+        }
+        results.push(value);
+    }
+    if a.json {
+        println!("{}", json!({"seeds": a.seeds, "problems": results}));
+    }
+    Ok(())
+}
+
+/// One problem on both sides: the text report and the JSON value.
+fn bench_problem(a: &PlanBenchArgs, p: PlanningProblem) -> Result<(String, serde_json::Value)> {
+    let PlanningProblem {
+        name,
+        description,
+        robot,
+        static_boxes,
+        map,
+        mut checker,
+        queries,
+    } = p;
     let space = robot.joint_space()?;
     let resolution = 0.02;
     let range = 0.2 * space.maximum_extent();
     let shortcut_n = 200;
-    let wps = waypoints();
-    let queries: Vec<(Vec<f64>, Vec<f64>)> = [(0, 1), (1, 2), (2, 0)]
-        .iter()
-        .map(|&(i, j)| (wps[i].clone(), wps[j].clone()))
-        .collect();
-    std::fs::create_dir_all(&a.workdir)
-        .with_context(|| format!("creating {}", a.workdir.display()))?;
-    let problem = a.workdir.join("problem.txt");
-    let map_path = a.workdir.join("map.bt");
+    let problem = a.workdir.join(format!("problem_{name}.txt"));
+    let map_path = a.workdir.join(format!("map_{name}.bt"));
     std::fs::write(
         &problem,
         problem_text(
             &robot,
-            &scene.static_boxes,
+            &static_boxes,
             resolution,
             range,
             a.time_s,
@@ -241,35 +260,30 @@ pub fn bench_plan(a: PlanBenchArgs) -> Result<()> {
     let theirs = peer_rows.as_deref().map(summarise);
     let side = |s: &Side| json!({"success": s.0, "runs": s.1, "plan_ms_median": s.2, "path_length_median": s.3});
     let out = json!({
-        "problem": "8-DoF gantry + arm, §5.2 tank, surveyed 2 cm map, WP1→2, 2→3, 3→1",
-        "seeds": a.seeds,
+        "problem": name,
+        "description": description,
         "seagrasp": side(&mine),
         "ompl_fcl": theirs.as_ref().map(side),
         "plan_time_ratio_ompl_over_seagrasp": theirs.as_ref().map(|t| t.2 / mine.2),
         "validity_agreement_with_fcl": agreement.map(|(n, agree, v)| json!({"states": n, "agree": agree, "valid_fcl": v})),
     });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!(
-            "seagrasp: {}/{} solved, median {:.2} ms, median path length {:.3}",
-            mine.0, mine.1, mine.2, mine.3
+    let mut text = format!(
+        "{description}\n  seagrasp: {}/{} solved, median {:.2} ms, median path length {:.3}",
+        mine.0, mine.1, mine.2, mine.3
+    );
+    if let Some(t) = theirs {
+        text += &format!(
+            "\n  OMPL+FCL: {}/{} solved, median {:.2} ms, median path length {:.3}\n  OMPL+FCL / seagrasp plan time: {:.2}×",
+            t.0, t.1, t.2, t.3, t.2 / mine.2
         );
-        if let Some(t) = theirs {
-            println!(
-                "OMPL+FCL: {}/{} solved, median {:.2} ms, median path length {:.3}",
-                t.0, t.1, t.2, t.3
-            );
-            println!("OMPL+FCL / seagrasp plan time: {:.2}×", t.2 / mine.2);
-        }
-        if let Some((n, agree, v)) = agreement {
-            println!(
-                "validity agrees with FCL on {agree} of {n} states (4000 uniform, the rest 1e-3 \
-                 either side of seagrasp's collision boundary; {v} valid per FCL)"
-            );
-        }
     }
-    Ok(())
+    if let Some((n, agree, v)) = agreement {
+        text += &format!(
+            "\n  validity agrees with FCL on {agree} of {n} states (4000 uniform, the rest 1e-3 \
+             either side of seagrasp's collision boundary; {v} valid per FCL)"
+        );
+    }
+    Ok((text, out))
 }
 
 fn run_peer(peer: &Path, problem: &Path, map: &Path, seeds: u64) -> Result<Vec<Run>> {
