@@ -19,6 +19,8 @@
 //! - [`execute`]: stepping the arm along the trajectory while scans ([`ScanSource`]) update the
 //!   map, stopping and replanning when the rest of the path becomes invalid (paper 2, Fig. 14);
 //!   [`sensor`] is a simulated depth sensor that ray-casts the scene's true meshes.
+//! - [`waypoints`]: the §5.2 experiment (8-DoF gantry + arm, tank, box / cup / sphere);
+//!   [`problems`]: the benchmark problems shared with the OMPL + FCL peer.
 
 #![warn(missing_docs)]
 
