@@ -23,6 +23,9 @@ pub enum BenchCommand {
     /// Whole case-study-2 grasp trials (Base → … → Retrieve with the real detector and tracker on
     /// every rendered frame), one after another on one thread: simulated time over CPU time.
     Grasp(GraspBenchArgs),
+    /// RRT-Connect on the §5.2 tank; with `--peer`, side by side with OMPL RRTConnect + FCL
+    /// (bench/ompl/run.sh builds the peer and runs this).
+    Plan(crate::bench_plan_cmd::PlanBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -61,6 +64,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Map(a) => bench_map(a),
         BenchCommand::Grasp(a) => bench_grasp(a),
+        BenchCommand::Plan(a) => crate::bench_plan_cmd::bench_plan(a),
     }
 }
 

@@ -33,6 +33,8 @@ pub enum ExperimentCommand {
     Peaks(crate::prism_cmd::PeaksArgs),
     /// Paper 2, Fig. 2: scans per second against angular resolution (the frame-rate model).
     Framerate(crate::prism_cmd::FramerateArgs),
+    /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
+    Waypoints(crate::waypoints_cmd::WaypointsArgs),
 }
 
 #[derive(Debug, Args)]
@@ -102,6 +104,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         ExperimentCommand::Prism(a) => return crate::prism_cmd::run_prism(a),
         ExperimentCommand::Peaks(a) => return crate::prism_cmd::run_peaks(a),
         ExperimentCommand::Framerate(a) => return crate::prism_cmd::run_framerate(a),
+        ExperimentCommand::Waypoints(a) => return crate::waypoints_cmd::run(a),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");

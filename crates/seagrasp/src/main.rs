@@ -5,6 +5,7 @@
 
 mod arm_cmd;
 mod bench_cmd;
+mod bench_plan_cmd;
 mod calib_cmd;
 mod calib_plot;
 mod camera_file;
@@ -16,6 +17,7 @@ mod plot;
 mod prism_cmd;
 mod scan_cmd;
 mod sim_cmd;
+mod waypoints_cmd;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
