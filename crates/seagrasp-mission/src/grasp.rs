@@ -86,8 +86,12 @@ pub struct GraspConfig {
     /// Weight of the centring (pan/tilt) rows while stepping along the axis (1 while centring
     /// at a stop); see [`TwistWeights::turn`].
     pub step_turn_weight: f64,
-    /// The point between the jaws that goes to the object, in frame 10, metres (3 cm beyond
-    /// frame 10 along the bisector: 7 cm from the hinge, where the open jaws are 7 cm apart).
+    /// The point between the jaws that goes to the object, in frame 10, metres (4 cm beyond
+    /// frame 10 along the bisector: 8 cm from the hinge, where the open jaws are 8 cm apart,
+    /// as deep as an object a few centimetres wide can sit and stay within the 10 cm fingers;
+    /// the wider gap there absorbs more of the position estimate's error than 7 cm from the
+    /// hinge did: 40/43 grasps against 37/43 on the first 43 trials of `experiment grasp
+    /// --seed 11 --turbidity-max 0.6`).
     pub grip_point_m: [f64; 3],
     /// Height of the pre-grasp point above the object, metres.
     pub pregrasp_height_m: f64,
@@ -125,7 +129,7 @@ impl Default for GraspConfig {
             damping: 1e-4,
             lateral_weight: 0.3,
             step_turn_weight: 0.3,
-            grip_point_m: [0.03, 0.0, 0.0],
+            grip_point_m: [0.04, 0.0, 0.0],
             pregrasp_height_m: 0.07,
             grip_duty: 0.4,
             deposit_q_rad: vec![1.4, 1.35, -1.85, 0.0],
