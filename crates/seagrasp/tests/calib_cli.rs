@@ -3,42 +3,10 @@
 use seagrasp_geometry::Pose;
 use seagrasp_sim::board::{BoardImaging, BoardRenderer};
 use seagrasp_sim::calibration::{calibration_board, calibration_camera, camera_views};
-use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn seagrasp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_seagrasp"))
-        .args(args)
-        .output()
-        .expect("run seagrasp")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = seagrasp(args);
-    assert!(
-        out.status.success(),
-        "seagrasp {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
-}
-
-fn fails_with(args: &[&str], must_contain: &[&str]) {
-    let out = seagrasp(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "seagrasp {args:?} should fail");
-    assert!(
-        !stderr.contains("panicked"),
-        "seagrasp {args:?} panicked: {stderr}"
-    );
-    for s in must_contain {
-        assert!(
-            stderr.contains(s),
-            "seagrasp {args:?}: expected '{s}' in: {stderr}"
-        );
-    }
-}
+use common::{fails_cleanly, json};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("seagrasp-calib-cli-{}-{name}", std::process::id()));
@@ -103,7 +71,7 @@ fn camera_calibration_json_and_files() {
 #[test]
 fn bad_camera_inputs_name_what_is_missing() {
     let empty = tmp("empty");
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -116,7 +84,7 @@ fn bad_camera_inputs_name_what_is_missing() {
         ],
         &["no PNG or JPEG images", s(&empty)],
     );
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -129,7 +97,7 @@ fn bad_camera_inputs_name_what_is_missing() {
         ],
         &["--board", "COLSxROWS"],
     );
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -149,7 +117,7 @@ fn bad_camera_inputs_name_what_is_missing() {
             .save(blank.join(format!("b{i}.png")))
             .unwrap();
     }
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -178,7 +146,7 @@ fn bad_camera_inputs_name_what_is_missing() {
     for v in &views {
         v.image.save(few.join(&v.name)).unwrap();
     }
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -192,7 +160,7 @@ fn bad_camera_inputs_name_what_is_missing() {
         &["2 usable view(s), need at least 3"],
     );
     // Wrong board size: the 9×6 board looked for as 5×4 is a larger grid.
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -219,7 +187,7 @@ fn bad_camera_inputs_name_what_is_missing() {
             .save(par.join(format!("p{i}.png")))
             .unwrap();
     }
-    fails_with(
+    fails_cleanly(
         &[
             "calibrate",
             "camera",
@@ -267,5 +235,5 @@ fn simulated_data_sets_and_arm_calibration() {
     assert!(e["translation_mm"].as_f64().unwrap() < 3.0, "{v}");
     assert!(e["rotation_deg"].as_f64().unwrap() < 0.3, "{v}");
     let bad = tmp("arm-bad");
-    fails_with(&["calibrate", "arm", "--data", s(&bad)], &["setup.json"]);
+    fails_cleanly(&["calibrate", "arm", "--data", s(&bad)], &["setup.json"]);
 }

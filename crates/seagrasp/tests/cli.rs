@@ -2,40 +2,9 @@
 
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn seagrasp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_seagrasp"))
-        .args(args)
-        .output()
-        .expect("run seagrasp")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = seagrasp(args);
-    assert!(
-        out.status.success(),
-        "seagrasp {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
-}
-
-fn fails_cleanly(args: &[&str], must_contain: &[&str]) {
-    let out = seagrasp(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "seagrasp {args:?} should fail");
-    assert!(
-        !stderr.contains("panicked"),
-        "seagrasp {args:?} panicked: {stderr}"
-    );
-    for s in must_contain {
-        assert!(
-            stderr.contains(s),
-            "seagrasp {args:?}: expected '{s}' in: {stderr}"
-        );
-    }
-}
+use common::{fails_cleanly, json, seagrasp};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("seagrasp-cli-{}-{name}", std::process::id()));
