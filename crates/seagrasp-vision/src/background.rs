@@ -39,6 +39,32 @@ pub(crate) struct CellModel {
     pub sigma_br: Vec<f32>,
     pub sigma_l: Vec<f32>,
     pub valid: Vec<bool>,
+    /// The per-cell statistics this model was built from (for [`CellModel::re_estimate`]).
+    raw: RawCells,
+}
+
+/// Horizontal interpolation of a [`CellModel`] for every column of the image: runs of columns
+/// `(start, end, lower cell, upper cell)` between the same two cell centres, and each column's
+/// weight of the upper cell.
+pub(crate) struct Columns {
+    runs: Vec<(usize, usize, usize, usize)>,
+    wx: Vec<f32>,
+}
+
+/// Per-cell statistics of the background samples, before smoothing, outlier rejection and
+/// filling.
+#[derive(Debug, Clone)]
+struct RawCells {
+    cell: usize,
+    nx: usize,
+    ny: usize,
+    br: Vec<f32>,
+    gm: Vec<f32>,
+    ln_l: Vec<f32>,
+    ln_hi: Vec<f32>,
+    sigma_br: Vec<f32>,
+    sigma_l: Vec<f32>,
+    valid: Vec<bool>,
 }
 
 /// Robust noise floor for the chroma noise scale (after smoothing), and for log-luminance.
@@ -60,24 +86,51 @@ impl CellModel {
     /// Estimates the model from `planes`, skipping pixels where `exclude` is non-zero (when
     /// given). Returns `None` if no cell has enough background pixels.
     pub fn estimate(planes: &Planes, cell: usize, exclude: Option<&[u8]>) -> Option<CellModel> {
+        Self::from_raw(Self::raw_cells(planes, cell, exclude, None))
+    }
+
+    /// As [`CellModel::estimate`], re-using `previous`'s per-cell statistics for every cell
+    /// whose samples `exclude` does not touch (they would come out the same), so a second
+    /// pass with a few objects masked costs a fraction of the first. Bit-identical to
+    /// `estimate(planes, previous.cell, Some(exclude))` when `previous` was estimated from
+    /// the same planes with nothing excluded.
+    pub fn re_estimate(planes: &Planes, previous: &CellModel, exclude: &[u8]) -> Option<CellModel> {
+        Self::from_raw(Self::raw_cells(
+            planes,
+            previous.cell,
+            Some(exclude),
+            Some(&previous.raw),
+        ))
+    }
+
+    /// Per-cell statistics before any neighbourhood processing.
+    fn raw_cells(
+        planes: &Planes,
+        cell: usize,
+        exclude: Option<&[u8]>,
+        reuse: Option<&RawCells>,
+    ) -> RawCells {
         let (w, h) = (planes.width, planes.height);
         let cell = cell.max(4);
         let nx = w.div_ceil(cell);
         let ny = h.div_ceil(cell);
         let n = nx * ny;
-        let mut m = CellModel {
-            cell,
-            nx,
-            ny,
-            br: vec![0.0; n],
-            gm: vec![0.0; n],
-            ln_l: vec![0.0; n],
-            ln_hi: vec![0.0; n],
-            env: vec![0.0; n],
-            sigma_br: vec![0.0; n],
-            sigma_l: vec![0.0; n],
-            valid: vec![false; n],
+        let mut m = match reuse {
+            Some(r) if r.cell == cell && r.nx == nx && r.ny == ny => r.clone(),
+            _ => RawCells {
+                cell,
+                nx,
+                ny,
+                br: vec![0.0; n],
+                gm: vec![0.0; n],
+                ln_l: vec![0.0; n],
+                ln_hi: vec![0.0; n],
+                sigma_br: vec![0.0; n],
+                sigma_l: vec![0.0; n],
+                valid: vec![false; n],
+            },
         };
+        let reusing = reuse.is_some_and(|r| r.cell == cell && r.nx == nx && r.ny == ny);
         let mut s_br = Vec::with_capacity(cell * cell);
         let mut s_gm = Vec::with_capacity(cell * cell);
         let mut s_l = Vec::with_capacity(cell * cell);
@@ -87,13 +140,27 @@ impl CellModel {
         const LAG: usize = 3;
         for cy in 0..ny {
             for cx in 0..nx {
+                let (u0, v0) = (cx * cell, cy * cell);
+                let (u1, v1) = ((u0 + cell).min(w), (v0 + cell).min(h));
+                // A cell none of whose samples (nor their lagged partners) is excluded has the
+                // statistics it had without exclusion.
+                if reusing {
+                    let touched = exclude.is_some_and(|e| {
+                        (v0..v1).step_by(2).any(|v| {
+                            e[v * w + u0..v * w + (u1 + LAG).min(w)]
+                                .iter()
+                                .any(|&x| x != 0)
+                        })
+                    });
+                    if !touched {
+                        continue;
+                    }
+                }
                 s_br.clear();
                 s_gm.clear();
                 s_l.clear();
                 d_br.clear();
                 d_l.clear();
-                let (u0, v0) = (cx * cell, cy * cell);
-                let (u1, v1) = ((u0 + cell).min(w), (v0 + cell).min(h));
                 let mut total = 0usize;
                 // Every second row and column: plenty of samples, a quarter of the work.
                 for v in (v0..v1).step_by(2) {
@@ -115,6 +182,17 @@ impl CellModel {
                 let k = cy * nx + cx;
                 // A cell needs a third of its samples to be background.
                 if total == 0 || s_br.len() * 3 < total || d_br.len() < 4 {
+                    m.valid[k] = false;
+                    for map in [
+                        &mut m.br,
+                        &mut m.gm,
+                        &mut m.ln_l,
+                        &mut m.ln_hi,
+                        &mut m.sigma_br,
+                        &mut m.sigma_l,
+                    ] {
+                        map[k] = 0.0;
+                    }
                     continue;
                 }
                 m.valid[k] = true;
@@ -129,9 +207,29 @@ impl CellModel {
                 m.sigma_l[k] = sigma_l;
             }
         }
-        if !m.valid.iter().any(|&v| v) {
+        m
+    }
+
+    /// The model from per-cell statistics: smoothed noise scales, outlier cells rejected,
+    /// gaps filled, the envelope.
+    fn from_raw(raw: RawCells) -> Option<CellModel> {
+        if !raw.valid.iter().any(|&v| v) {
             return None;
         }
+        let mut m = CellModel {
+            cell: raw.cell,
+            nx: raw.nx,
+            ny: raw.ny,
+            br: raw.br.clone(),
+            gm: raw.gm.clone(),
+            ln_l: raw.ln_l.clone(),
+            ln_hi: raw.ln_hi.clone(),
+            env: vec![0.0; raw.nx * raw.ny],
+            sigma_br: raw.sigma_br.clone(),
+            sigma_l: raw.sigma_l.clone(),
+            valid: raw.valid.clone(),
+            raw,
+        };
         m.smooth_sigmas();
         m.reject_outlier_cells();
         m.fill_invalid();
@@ -319,24 +417,45 @@ impl CellModel {
 
     /// Bilinear interpolation of the per-pixel maps `[br, env, σ_br, σ_l]` along one image row
     /// into `out` (each `width` long).
-    pub fn row(&self, v: usize, width: usize, xs: &[(usize, usize, f32)], out: &mut [Vec<f32>; 4]) {
+    pub fn row(&self, v: usize, width: usize, xs: &Columns, out: &mut [Vec<f32>; 4]) {
         let (y0, y1, wy) = self.axis(v, self.ny);
         let maps: [&Vec<f32>; 4] = [&self.br, &self.env, &self.sigma_br, &self.sigma_l];
         for (map, o) in maps.iter().zip(out.iter_mut()) {
             o.resize(width, 0.0);
             let r0 = &map[y0 * self.nx..(y0 + 1) * self.nx];
             let r1 = &map[y1 * self.nx..(y1 + 1) * self.nx];
-            for (dst, &(x0, x1, wx)) in o.iter_mut().zip(xs) {
-                let a = r0[x0] + wx * (r0[x1] - r0[x0]);
-                let b = r1[x0] + wx * (r1[x1] - r1[x0]);
-                *dst = a + wy * (b - a);
+            // Runs of columns between the same two cell centres share their four corner
+            // values: hoisting them out leaves a loop the compiler vectorises, with the same
+            // operations in the same order as the pixel-by-pixel formula (bit-identical).
+            for &(start, end, x0, x1) in &xs.runs {
+                let (a0, d0) = (r0[x0], r0[x1] - r0[x0]);
+                let (a1, d1) = (r1[x0], r1[x1] - r1[x0]);
+                let end = end.min(width);
+                let start = start.min(end);
+                for (dst, &wx) in o[start..end].iter_mut().zip(&xs.wx[start..end]) {
+                    let a = a0 + wx * d0;
+                    let b = a1 + wx * d1;
+                    *dst = a + wy * (b - a);
+                }
             }
         }
     }
 
     /// The horizontal interpolation weights of every column, for [`CellModel::row`].
-    pub fn columns(&self, width: usize) -> Vec<(usize, usize, f32)> {
-        (0..width).map(|u| self.axis(u, self.nx)).collect()
+    pub fn columns(&self, width: usize) -> Columns {
+        let mut c = Columns {
+            runs: Vec::new(),
+            wx: Vec::with_capacity(width),
+        };
+        for u in 0..width {
+            let (x0, x1, wx) = self.axis(u, self.nx);
+            c.wx.push(wx);
+            match c.runs.last_mut() {
+                Some(run) if run.2 == x0 && run.3 == x1 => run.1 = u + 1,
+                _ => c.runs.push((u, u + 1, x0, x1)),
+            }
+        }
+        c
     }
 
     /// The background's `[br, gm, median ln L, env]` at pixel `(u, v)` (bilinear), for the few
@@ -559,6 +678,44 @@ mod tests {
         assert!(m.env[3] > -2.15, "{}", m.env[3]);
         // Far from the edge it is its own tile.
         assert!((m.env[0] + 2.3).abs() < 0.1, "{}", m.env[0]);
+    }
+
+    #[test]
+    fn re_estimating_with_a_mask_equals_estimating_with_it() {
+        let p = planes(200, 150, |u, v| {
+            let n = ((u * 31 + v * 17) % 11) as f32 * 0.002;
+            if (50..90).contains(&u) && (30..70).contains(&v) {
+                (0.4, 0.1, -1.2 + n)
+            } else {
+                (
+                    0.02 + n + 0.0005 * u as f32,
+                    -0.01 - n,
+                    -2.0 + 0.003 * v as f32 + n,
+                )
+            }
+        });
+        let first = CellModel::estimate(&p, 16, None).unwrap();
+        let mut ex = vec![0u8; 200 * 150];
+        for v in 25..75 {
+            for u in 45..95 {
+                ex[v * 200 + u] = 1;
+            }
+        }
+        let direct = CellModel::estimate(&p, 16, Some(&ex)).unwrap();
+        let reused = CellModel::re_estimate(&p, &first, &ex).unwrap();
+        for (name, a, b) in [
+            ("br", &direct.br, &reused.br),
+            ("gm", &direct.gm, &reused.gm),
+            ("ln_l", &direct.ln_l, &reused.ln_l),
+            ("env", &direct.env, &reused.env),
+            ("sigma_br", &direct.sigma_br, &reused.sigma_br),
+            ("sigma_l", &direct.sigma_l, &reused.sigma_l),
+        ] {
+            assert_eq!(a, b, "{name}");
+        }
+        assert_eq!(direct.valid, reused.valid);
+        // And the mask mattered: the object's cells are out of the statistics.
+        assert_ne!(first.valid, direct.valid);
     }
 
     #[test]

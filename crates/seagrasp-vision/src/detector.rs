@@ -6,7 +6,6 @@ use crate::background::{CellModel, Planes};
 use crate::types::{BoxPx, Class, Detection, APPEARANCE_LEN, OUTLINE_MAX};
 use crate::VisionError;
 use image::{GrayImage, Luma, RgbImage};
-use imageproc::distance_transform::Norm;
 use imageproc::region_labelling::{connected_components, Connectivity};
 
 /// Anything that turns an image into detections.
@@ -345,13 +344,25 @@ impl ClassicalDetector {
         let xs = model.columns(w);
         let mut px = vec![0u8; w * h];
         self.stack.clear();
+        let mut zs = vec![0.0f32; w];
+        let mut cls = vec![0u8; w];
         for v in 0..h {
             model.row(v, w, &xs, &mut self.bg);
             let [bg_br, env, s_br, s_l] = &self.bg;
-            for u in 0..w {
-                let i = v * w + u;
-                let e_b = planes.br[i] - bg_br[u];
-                let e_l = planes.ln_l[i] - env[u];
+            let (br, ln_l) = (
+                &planes.br[v * w..(v + 1) * w],
+                &planes.ln_l[v * w..(v + 1) * w],
+            );
+            // Branch-free (vectorised) scores of the whole row, then the rare foreground
+            // pixels picked out.
+            for u in 0..w
+                .min(bg_br.len())
+                .min(env.len())
+                .min(s_br.len())
+                .min(s_l.len())
+            {
+                let e_b = br[u] - bg_br[u];
+                let e_l = ln_l[u] - env[u];
                 let z_b = e_b / s_br[u];
                 let z_l = e_l / s_l[u];
                 // Blue: chroma towards blue.
@@ -364,14 +375,17 @@ impl ClassicalDetector {
                 } else {
                     0.0
                 };
-                let bone_z = (bright.max(0.0).powi(2) + warm.max(0.0).powi(2)).sqrt();
-                let (cls, z) = if blue_z >= bone_z {
-                    (PX_BLUE, blue_z)
-                } else {
-                    (PX_BONE, bone_z)
-                };
+                let (bp, wp) = (bright.max(0.0), warm.max(0.0));
+                let bone_z = (bp * bp + wp * wp).sqrt();
+                let blue = blue_z >= bone_z;
+                cls[u] = if blue { PX_BLUE } else { PX_BONE };
+                zs[u] = if blue { blue_z } else { bone_z };
+            }
+            for u in 0..w {
+                let z = zs[u];
                 if z >= c.weak_sigma {
-                    px[i] = cls;
+                    let i = v * w + u;
+                    px[i] = cls[u];
                     if z >= c.strong_sigma {
                         px[i] |= PX_STRONG;
                         self.stack.push(i as u32);
@@ -611,20 +625,43 @@ fn dilate_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
             dst[u] = u8::from(count > 0);
         }
     }
+    // Columns: one running count per column, advanced a whole row at a time (sequential
+    // memory access, vectorised), not column by column down the image.
     let mut out = vec![0u8; w * h];
-    for u in 0..w {
-        let mut count = (0..r.min(h)).filter(|&v| rows[v * w + u] != 0).count();
-        for v in 0..h {
-            if v + r < h && rows[(v + r) * w + u] != 0 {
-                count += 1;
+    let mut count = vec![0u32; w];
+    for row in rows.chunks_exact(w).take(r.min(h)) {
+        for (c, &p) in count.iter_mut().zip(row) {
+            *c += u32::from(p);
+        }
+    }
+    for v in 0..h {
+        if v + r < h {
+            for (c, &p) in count.iter_mut().zip(&rows[(v + r) * w..(v + r + 1) * w]) {
+                *c += u32::from(p);
             }
-            if v > r && rows[(v - r - 1) * w + u] != 0 {
-                count -= 1;
+        }
+        if v > r {
+            for (c, &p) in count.iter_mut().zip(&rows[(v - r - 1) * w..(v - r) * w]) {
+                *c -= u32::from(p);
             }
-            out[v * w + u] = u8::from(count > 0);
+        }
+        for (o, &c) in out[v * w..(v + 1) * w].iter_mut().zip(&count) {
+            *o = u8::from(c > 0);
         }
     }
     out
+}
+
+/// Morphological closing of the non-zero pixels of `px` by a `(2r + 1)²` square (dilation,
+/// then erosion, windows clipped at the image border): imageproc's `close` with the L∞ norm
+/// (checked against it in the tests), by running counts instead of two distance transforms.
+fn close_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    let dilated = dilate_square(px, w, h, r);
+    let holes: Vec<u8> = dilated.iter().map(|&p| u8::from(p == 0)).collect();
+    dilate_square(&holes, w, h, r)
+        .into_iter()
+        .map(|p| u8::from(p == 0))
+        .collect()
 }
 
 fn binary_image(w: u32, h: u32, px: &[u8]) -> GrayImage {
@@ -666,14 +703,19 @@ impl Detector for ClassicalDetector {
         };
         let px1 = self.classify_pixels(&planes, &model1);
         let exclude = dilate_square(&px1, w, h, cell / 2);
-        let model = CellModel::estimate(&planes, cell, Some(&exclude)).unwrap_or(model1);
+        let model = CellModel::re_estimate(&planes, &model1, &exclude).unwrap_or(model1);
         let px = self.classify_pixels(&planes, &model);
 
         // Morphology: close to join fragments (thin ribs onto the spine, noisy edges).
-        let mut mask = binary_image(wu, hu, &px);
-        if cfg.close_radius_px > 0 {
-            imageproc::morphology::close_mut(&mut mask, Norm::LInf, cfg.close_radius_px);
-        }
+        let mask = if cfg.close_radius_px > 0 {
+            binary_image(
+                wu,
+                hu,
+                &close_square(&px, w, h, usize::from(cfg.close_radius_px)),
+            )
+        } else {
+            binary_image(wu, hu, &px)
+        };
         let labels = connected_components(&mask, Connectivity::Eight, Luma([0u8]));
         let lab: &[u32] = labels.as_raw();
         let n_labels = lab.iter().copied().max().unwrap_or(0) as usize;
@@ -775,6 +817,7 @@ impl Detector for ClassicalDetector {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use imageproc::distance_transform::Norm;
     use rand::{Rng, SeedableRng};
 
     #[test]
@@ -790,6 +833,25 @@ mod tests {
             imageproc::morphology::dilate_mut(&mut theirs, Norm::LInf, r as u8);
             for (i, (a, b)) in ours.iter().zip(theirs.as_raw()).enumerate() {
                 assert_eq!(*a != 0, *b != 0, "r {r}, pixel {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn square_closing_matches_imageproc() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (w, h) = (41usize, 29usize);
+        for density in [0.05, 0.3, 0.7] {
+            let px: Vec<u8> = (0..w * h)
+                .map(|_| u8::from(rng.random::<f64>() < density))
+                .collect();
+            for r in [1usize, 2, 4] {
+                let ours = close_square(&px, w, h, r);
+                let mut theirs = binary_image(w as u32, h as u32, &px);
+                imageproc::morphology::close_mut(&mut theirs, Norm::LInf, r as u8);
+                for (i, (a, b)) in ours.iter().zip(theirs.as_raw()).enumerate() {
+                    assert_eq!(*a != 0, *b != 0, "density {density}, r {r}, pixel {i}");
+                }
             }
         }
     }
