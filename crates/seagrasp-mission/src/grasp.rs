@@ -83,6 +83,16 @@ pub struct GraspConfig {
     pub damping: f64,
     /// Weight of the zero-lateral-speed rows of the approach task.
     pub lateral_weight: f64,
+    /// A step towards the object ends when its box comes this close to the image border,
+    /// pixels (samples need the whole object in view, 2 px clear of the border).
+    pub step_border_margin_px: f64,
+    /// Back away (when the object fills the view before there are enough samples) by rising
+    /// straight up rather than retreating along the optical axis. Off by default: SeaArm-2
+    /// folded at its base position can rarely rise either, and the damped least-squares
+    /// solution then slides the camera sideways, which changes the view rather than the depth
+    /// (on the seven hardest of 200 randomised trials it rescued two grasps but lost one of
+    /// the mission tests' five poses).
+    pub rise_to_back_away: bool,
     /// Weight of the centring (pan/tilt) rows while stepping along the axis (1 while centring
     /// at a stop); see [`TwistWeights::turn`].
     pub step_turn_weight: f64,
@@ -128,6 +138,8 @@ impl Default for GraspConfig {
             stop_distance_m: 0.15,
             damping: 1e-4,
             lateral_weight: 0.3,
+            rise_to_back_away: false,
+            step_border_margin_px: 12.0,
             step_turn_weight: 0.3,
             grip_point_m: [0.04, 0.0, 0.0],
             pregrasp_height_m: 0.07,
@@ -591,7 +603,9 @@ where
             }
             let (model, id) = (r.model, s.as_ref().map(|s| s.track_id));
             r.tick(Mode::Distance, &mut |_, data, sightings| {
-                centred_twist(model, data, cam_frame, &mount, k, &cfg, sightings, id, 0.0)
+                centred_twist(
+                    model, data, cam_frame, &mount, k, &cfg, sightings, id, 0.0, 0.0,
+                )
             })?;
         }
         r.hold_still(Mode::Distance, cfg.settle_s)?;
@@ -700,31 +714,39 @@ where
             }
             last_estimate = estimator.object_estimate().ok().map(|e| e.distance_m);
             r.log.estimated_distance_m.push(last_estimate);
-            // Stops: the box fills the frame (back away instead while samples are few), the
-            // estimate says close enough, or enough steps.
+            // Stops: the box fills the frame (back away instead while samples are few or do not
+            // yet give an estimate), the estimate says close enough, or enough steps.
             let fills = b.w_px >= cfg.fill_fraction * f64::from(k.width_px)
                 || b.h_px >= cfg.fill_fraction * f64::from(k.height_px);
             let close = last_estimate.is_some_and(|d| d < cfg.stop_distance_m);
             let n = r.log.samples.len();
             if fills && n < 3 && direction > 0.0 && !blocked_back && !blocked_fwd {
                 direction = -1.0;
-            } else if (fills && (n >= 3 || (blocked_back && n >= 2)))
+            } else if (fills && last_estimate.is_some() && (n >= 3 || (blocked_back && n >= 2)))
                 || close
                 || step + 1 == cfg.max_steps
             {
                 break;
             }
         }
-        // Step forward along the optical axis, keeping the target centred.
+        // Step forward along the optical axis, keeping the target centred. Backing away is
+        // rising straight up instead: the camera looks down, so it gains depth, and a 4-DoF
+        // arm folded at its base position can rise where it cannot retreat along its axis
+        // (which it would turn into a slide sideways, changing the view instead of the depth).
         let start_pos = base_from_camera.translation.vector;
         let axis = base_from_camera.rotation * Vector3::x();
+        let rising = direction < 0.0 && cfg.rise_to_back_away;
         let t2 = r.platform.now_s();
         loop {
             let (model, id) = (r.model, r.log.target.as_ref().map(|s| s.track_id));
-            let forward = direction * cfg.approach_speed_m_s;
+            let (forward, rise) = if rising {
+                (0.0, cfg.approach_speed_m_s)
+            } else {
+                (direction * cfg.approach_speed_m_s, 0.0)
+            };
             let (q, _) = r.tick(Mode::Distance, &mut |_, data, sightings| {
                 centred_twist(
-                    model, data, cam_frame, &mount, k, &cfg, sightings, id, forward,
+                    model, data, cam_frame, &mount, k, &cfg, sightings, id, forward, rise,
                 )
             })?;
             let p = r
@@ -734,11 +756,18 @@ where
                     message: e.to_string(),
                 })?
                 * mount;
+            // Stop short of the border (the centring and settling that follow move the box a
+            // little): an object nearly filling the view stays whole for its sample.
             let filling = r
                 .target_sighting()
-                .is_some_and(|s| touches_border(&s.box_px, k, 2.0));
+                .is_some_and(|s| touches_border(&s.box_px, k, cfg.step_border_margin_px));
+            let travelled = if rising {
+                (p.translation.vector - start_pos).norm()
+            } else {
+                direction * (p.translation.vector - start_pos).dot(&axis)
+            };
             if (filling && direction > 0.0)
-                || direction * (p.translation.vector - start_pos).dot(&axis) >= cfg.step_m
+                || travelled >= cfg.step_m
                 || r.platform.now_s() - t2 > 3.0 * cfg.step_m / cfg.approach_speed_m_s
             {
                 break;
@@ -874,8 +903,9 @@ fn centred_twist(
     sightings: &[Sighting],
     id: Option<u64>,
     forward_m_s: f64,
+    rise_m_s: f64,
 ) -> Result<Vec<f64>, MissionError> {
-    let turn = if forward_m_s == 0.0 {
+    let turn = if forward_m_s == 0.0 && rise_m_s == 0.0 {
         1.0
     } else {
         cfg.step_turn_weight
@@ -892,10 +922,30 @@ fn centred_twist(
         ),
         None => (0.0, 0.0),
     };
-    let twist = CameraTwist {
-        forward_m_s,
-        tilt_rad_s: tilt,
-        pan_rad_s: pan,
+    // Rising: straight up in the base frame (the camera frame's velocity from frame 8's
+    // pose, the task frame's rotation being frame 8's composed with the mount), with the
+    // lateral rows at full weight so the arm carries it out rather than sliding sideways.
+    let (twist, lateral) = if rise_m_s != 0.0 {
+        let cam = data
+            .frame(camera_frame)
+            .map_err(|e| MissionError::Control {
+                message: e.to_string(),
+            })?
+            * mount;
+        (
+            CameraTwist::moving(&cam, Vector3::z() * rise_m_s, tilt, pan),
+            1.0,
+        )
+    } else {
+        (
+            CameraTwist {
+                forward_m_s,
+                tilt_rad_s: tilt,
+                pan_rad_s: pan,
+                lateral_m_s: [0.0, 0.0],
+            },
+            cfg.lateral_weight,
+        )
     };
     camera_twist_to_joint_velocities(
         model,
@@ -903,10 +953,7 @@ fn centred_twist(
         camera_frame,
         mount,
         &twist,
-        TwistWeights {
-            lateral: cfg.lateral_weight,
-            turn,
-        },
+        TwistWeights { lateral, turn },
         cfg.damping,
     )
     .map_err(|e| MissionError::Control {

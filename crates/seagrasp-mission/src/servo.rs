@@ -21,12 +21,37 @@ pub struct CameraTwist {
     pub tilt_rad_s: f64,
     /// Rotation rate about frame 8's z axis, rad/s (positive turns the view right).
     pub pan_rad_s: f64,
+    /// Speeds across the optical axis `(v_y, v_z)` along frame 8's y and z, m/s: zero for the
+    /// paper's approach along the axis; non-zero to move the camera in any other direction
+    /// (rising straight up, say), given in the camera frame.
+    pub lateral_m_s: [f64; 2],
+}
+
+impl CameraTwist {
+    /// The twist moving the camera with velocity `v_base_m_s` (in the frame `base_from_camera`
+    /// is expressed in: the arm's base frame) while turning at `tilt` and `pan`.
+    pub fn moving(
+        base_from_camera: &Pose,
+        v_base_m_s: nalgebra::Vector3<f64>,
+        tilt_rad_s: f64,
+        pan_rad_s: f64,
+    ) -> Self {
+        let v = base_from_camera
+            .rotation
+            .inverse_transform_vector(&v_base_m_s);
+        Self {
+            forward_m_s: v.x,
+            tilt_rad_s,
+            pan_rad_s,
+            lateral_m_s: [v.y, v.z],
+        }
+    }
 }
 
 /// Weights of the camera task's rows in the damped least-squares solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwistWeights {
-    /// Weight of the zero-lateral-speed rows (`v_y = v_z = 0`).
+    /// Weight of the lateral-speed rows (`v_y`, `v_z` as the twist asks: zero for the approach).
     pub lateral: f64,
     /// Weight of the pan and tilt rows. A 4-DoF arm cannot move its camera along the optical
     /// axis and hold its pitch at once in every configuration (folded against the shoulder,
@@ -92,8 +117,8 @@ pub fn camera_twist_to_joint_velocities(
         twist.forward_m_s,
         weights.turn * twist.tilt_rad_s,
         weights.turn * twist.pan_rad_s,
-        0.0,
-        0.0,
+        weights.lateral * twist.lateral_m_s[0],
+        weights.lateral * twist.lateral_m_s[1],
     ]);
     let pinv = dls_pseudo_inverse(&a, lambda)?;
     let mut qdot: Vec<f64> = (pinv * b).iter().copied().collect();
@@ -122,6 +147,27 @@ mod tests {
         assert!((tilt + 0.2f64.atan()).abs() < 1e-12);
     }
 
+    #[test]
+    fn moving_expresses_a_base_velocity_in_the_camera_frame() {
+        // A camera looking straight down (x8 = −z_base, y8 = +y_base, z8 = x8 × y8 = +x_base):
+        // rising (+z_base) is backwards along the optical axis.
+        let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+            -nalgebra::Vector3::z(),
+            nalgebra::Vector3::y(),
+            nalgebra::Vector3::x(),
+        ]));
+        let pose = Pose::from_parts(
+            nalgebra::Translation3::new(0.3, 0.0, 0.2),
+            nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+        );
+        let t = CameraTwist::moving(&pose, nalgebra::Vector3::new(0.0, 0.0, 0.02), 0.1, 0.0);
+        assert!((t.forward_m_s + 0.02).abs() < 1e-12);
+        assert!(t.lateral_m_s[0].abs() < 1e-12 && t.lateral_m_s[1].abs() < 1e-12);
+        // Moving along +x_base is along +z8 (down the image).
+        let t = CameraTwist::moving(&pose, nalgebra::Vector3::new(0.01, 0.0, 0.0), 0.0, 0.0);
+        assert!(t.forward_m_s.abs() < 1e-12 && (t.lateral_m_s[1] - 0.01).abs() < 1e-12);
+    }
+
     /// Integrates the command on the kinematic model and checks the camera does what was asked.
     #[test]
     fn camera_twist_moves_the_camera_forward_and_turns_it() {
@@ -135,6 +181,7 @@ mod tests {
             forward_m_s: 0.02,
             tilt_rad_s: 0.0,
             pan_rad_s: 0.1,
+            lateral_m_s: [0.0, 0.0],
         };
         let dt = 0.01;
         for _ in 0..100 {

@@ -108,6 +108,58 @@ pub struct CameraConfig {
     /// Gaussian blur σ in pixels (0 = off): defocus, forward scattering.
     #[serde(default)]
     pub blur_sigma_px: f64,
+    /// Automatic exposure (`None`: fixed at `exposure`). With it, `exposure` is the most the
+    /// camera gives (its gain limit), and it turns exposure down when the lamp close to an
+    /// object saturates the frame.
+    #[serde(default = "default_auto_exposure")]
+    pub auto_exposure: Option<AutoExposure>,
+}
+
+/// A highlight-metering automatic exposure, as machine-vision cameras have: after every frame
+/// the upper `highlight_fraction` quantile of the pixels' brightest channel is metered and the
+/// next frame's exposure is moved towards bringing it to `target`, never above the camera's
+/// `exposure` (its gain limit) nor below `min_ratio` of it. Like a real camera's loop it lags:
+/// frame *n*'s metering sets frame *n* + 1's exposure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutoExposure {
+    /// Fraction of pixels allowed above `target` (the metered quantile is `1 − this`).
+    pub highlight_fraction: f64,
+    /// Level the quantile is driven to, fraction of full scale.
+    pub target: f64,
+    /// Smallest exposure, as a fraction of the camera's `exposure`.
+    pub min_ratio: f64,
+    /// Fraction of the (logarithmic) exposure error corrected per frame: 1 corrects it in one
+    /// frame, smaller values converge over several.
+    pub gain: f64,
+}
+
+impl Default for AutoExposure {
+    fn default() -> Self {
+        Self {
+            highlight_fraction: 0.02,
+            target: 0.9,
+            min_ratio: 0.05,
+            gain: 0.7,
+        }
+    }
+}
+
+impl AutoExposure {
+    /// The exposure of the next frame, given this frame's `exposure`, its metered quantile
+    /// `level` (fraction of full scale, taken at that exposure) and the camera's maximum
+    /// `max_exposure`. A frame with no light (`level` ≤ 0) opens up to the maximum.
+    pub fn next_exposure(&self, exposure: f64, level: f64, max_exposure: f64) -> f64 {
+        let lo = self.min_ratio * max_exposure;
+        if !(level.is_finite() && level > 0.0) {
+            return max_exposure;
+        }
+        (exposure * (self.target / level).powf(self.gain)).clamp(lo, max_exposure)
+    }
+}
+
+fn default_auto_exposure() -> Option<AutoExposure> {
+    Some(AutoExposure::default())
 }
 
 fn default_exposure() -> f64 {
@@ -146,6 +198,7 @@ impl Default for CameraConfig {
             read_noise: default_read_noise(),
             shot_noise: default_shot_noise(),
             blur_sigma_px: 0.0,
+            auto_exposure: default_auto_exposure(),
         }
     }
 }
@@ -180,6 +233,35 @@ impl CameraConfig {
         for (name, v, ok) in checks {
             if !(v.is_finite() && ok) {
                 return Some((name.to_string(), v.to_string(), "out of range".into()));
+            }
+        }
+        if let Some(ae) = &self.auto_exposure {
+            let checks: [(&str, f64, bool); 4] = [
+                (
+                    "auto_exposure.highlight_fraction",
+                    ae.highlight_fraction,
+                    ae.highlight_fraction > 0.0 && ae.highlight_fraction < 0.5,
+                ),
+                (
+                    "auto_exposure.target",
+                    ae.target,
+                    ae.target > 0.0 && ae.target <= 1.0,
+                ),
+                (
+                    "auto_exposure.min_ratio",
+                    ae.min_ratio,
+                    ae.min_ratio > 0.0 && ae.min_ratio <= 1.0,
+                ),
+                (
+                    "auto_exposure.gain",
+                    ae.gain,
+                    ae.gain > 0.0 && ae.gain <= 1.0,
+                ),
+            ];
+            for (name, v, ok) in checks {
+                if !(v.is_finite() && ok) {
+                    return Some((name.to_string(), v.to_string(), "out of range".into()));
+                }
             }
         }
         let all = self

@@ -36,7 +36,7 @@ pub mod scene;
 pub mod water;
 pub mod world;
 
-pub use camera::CameraConfig;
+pub use camera::{AutoExposure, CameraConfig};
 pub use mesh::TriMesh;
 pub use render::Renderer;
 pub use scene::{ObjectClass, Scene, SceneObject};

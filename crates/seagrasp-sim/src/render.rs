@@ -527,6 +527,33 @@ impl Renderer {
         self.parallel = parallel;
     }
 
+    /// Sets the exposure of the next renders (the camera's automatic exposure drives it).
+    /// Non-finite or non-positive values are ignored.
+    pub fn set_exposure(&mut self, exposure: f64) {
+        if exposure.is_finite() && exposure > 0.0 {
+            self.config.exposure = exposure;
+        }
+    }
+
+    /// The `q` quantile (`0 ≤ q ≤ 1`) of the brightest channel over the pixels of the last
+    /// linear render (exposure applied, before noise; 1 = full scale), from every fifth pixel:
+    /// what an automatic exposure meters. `None` before the first render.
+    pub fn brightness_quantile(&self, q: f64) -> Option<f64> {
+        let mut v: Vec<f32> = self
+            .output
+            .data
+            .iter()
+            .step_by(5)
+            .map(|p| p[0].max(p[1]).max(p[2]))
+            .collect();
+        if v.is_empty() || !(0.0..=1.0).contains(&q) {
+            return None;
+        }
+        let k = ((v.len() - 1) as f64 * q).round() as usize;
+        let (_, x, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+        Some(f64::from(*x))
+    }
+
     /// Renders the noise-free linear radiance image seen from `world_from_optical`.
     pub fn render_linear(&mut self, scene: &Scene, world_from_optical: &Pose) -> &LinearImage {
         self.rasterize(scene, world_from_optical);

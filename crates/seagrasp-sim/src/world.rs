@@ -118,6 +118,8 @@ pub struct SimWorld {
     physics_dt_s: f64,
     seed: u64,
     frame_sequence: u64,
+    /// Exposure of the next frame (the automatic exposure's state).
+    exposure: f64,
     jaws: JawGeometry,
     /// The held object's index and `gripper_from_object`.
     held: Option<(usize, Pose)>,
@@ -160,6 +162,7 @@ impl SimWorld {
             .as_ref()
             .map(|g| SimGripper::new(g.clone(), config.initial_gripper_rad));
         let data = ArmData::new(&model);
+        let scene_exposure = scene.camera.exposure;
         Ok(Self {
             scene,
             model,
@@ -173,6 +176,7 @@ impl SimWorld {
             physics_dt_s: config.physics_dt_s,
             seed: config.seed,
             frame_sequence: 0,
+            exposure: scene_exposure,
             jaws: config.jaws,
             held: None,
             contact: None,
@@ -423,7 +427,23 @@ impl SimWorld {
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
             .wrapping_add(self.frame_sequence);
         self.frame_sequence += 1;
-        self.renderer.render(&self.scene, &pose, seed)
+        let camera = self.scene.camera;
+        self.renderer.set_exposure(self.exposure);
+        let image = self.renderer.render(&self.scene, &pose, seed);
+        if let Some(ae) = camera.auto_exposure {
+            let level = self
+                .renderer
+                .brightness_quantile(1.0 - ae.highlight_fraction)
+                .unwrap_or(0.0);
+            self.exposure = ae.next_exposure(self.exposure, level, camera.exposure);
+        }
+        image
+    }
+
+    /// The exposure the next camera frame will be taken with (the camera's `exposure` unless
+    /// its automatic exposure turned it down).
+    pub fn exposure(&self) -> f64 {
+        self.exposure
     }
 
     /// The renderer (for noise-free linear renders in measurements).

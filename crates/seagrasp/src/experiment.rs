@@ -51,6 +51,10 @@ pub struct CaseArgs {
     /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
     #[arg(long)]
     faults: bool,
+    /// Run only these trial indices (comma-separated, each below --trials): reproduces chosen
+    /// trials of a larger run exactly, since trial k depends only on the seed and k.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<usize>,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
@@ -115,17 +119,25 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
             args.turbidity_max
         );
     }
+    if let Some(k) = args.only.iter().find(|&&k| k >= args.trials) {
+        bail!("--only: trial {k} is not below --trials {}", args.trials);
+    }
+    let indices: Vec<usize> = if args.only.is_empty() {
+        (0..args.trials).collect()
+    } else {
+        args.only.clone()
+    };
     let bar = if args.json {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(args.trials as u64)
+        ProgressBar::new(indices.len() as u64)
     };
     bar.set_style(
         ProgressStyle::with_template("{spinner} trials [{bar:40}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let wall = Instant::now();
-    let records: Vec<TrialRecord> = (0..args.trials)
+    let records: Vec<TrialRecord> = indices
         .into_par_iter()
         .map(|k| {
             let r = trial(&args, grasp, k);
@@ -159,7 +171,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
     let sim_s: f64 = records.iter().map(|r| r.sim_time_s).sum();
     let report = json!({
         "experiment": if grasp { "grasp" } else { "distance" },
-        "trials": args.trials,
+        "trials": records.len(),
         "seed": args.seed,
         "faults": args.faults,
         "successes": if grasp { Some(successes) } else { None },
@@ -179,12 +191,12 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         };
         println!(
             "{} trials (seed {}){}",
-            args.trials,
+            records.len(),
             args.seed,
             if args.faults { ", faults on" } else { "" }
         );
         if grasp {
-            println!("  grasped and retrieved: {successes}/{}", args.trials);
+            println!("  grasped and retrieved: {successes}/{}", records.len());
         }
         println!("  distance RMSE       fish        skeleton    total");
         for (name, key) in [("paper (Eqs. 1–9)", "paper"), ("seagrasp", "seagrasp")] {
@@ -220,6 +232,7 @@ pub(crate) fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool)>
         seed,
         turbidity_max: 0.2,
         faults: false,
+        only: Vec::new(),
         json: true,
     };
     let r = trial(&args, true, k)?;
@@ -231,7 +244,14 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let skeleton = k % 2 == 1;
     let length = rng.random_range(0.15..0.22);
-    let radius = rng.random_range(0.29..0.37);
+    // Case study 2 places objects within grasping reach; case study 1 (estimation only) also
+    // farther out in the pool, where the paper's detector merged the fish's marker into the box
+    // from afar and not close up.
+    let radius = if grasp {
+        rng.random_range(0.29..0.37)
+    } else {
+        rng.random_range(0.29..0.5)
+    };
     let bearing: f64 = rng.random_range(-0.35..0.35);
     let yaw = rng.random_range(0.0..std::f64::consts::PI);
     let turbidity = rng.random_range(0.0..=args.turbidity_max);

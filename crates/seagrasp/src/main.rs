@@ -38,9 +38,9 @@ enum Command {
     /// The simulator: list scenes, render camera frames.
     #[command(subcommand)]
     Sim(sim_cmd::SimCommand),
-    /// The main job on built-in defaults: the simulated SeaArm-2 goes to its base position and
-    /// searches (sweeps joint 1) under velocity control, writing frames, telemetry, a plot and
-    /// a report to an output folder.
+    /// The main job on built-in defaults: paper 1's whole mission (Base → Search → Distance →
+    /// Grasp → Retrieve) on the simulated SeaArm-2, writing an MCAP log, labelled frames,
+    /// telemetry, plots and a JSON report to an output folder.
     Demo(demo::DemoArgs),
     /// Object size, distance and position from logged samples (camera poses + boxes), with the
     /// paper's estimator (Eqs. 1–13) and seagrasp's robust one side by side.
@@ -56,7 +56,8 @@ enum Command {
     /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
     #[command(subcommand)]
     Map(map_cmd::MapCommand),
-    /// Benchmarks against peer libraries: `map` (occupancy-map insertion vs OctoMap).
+    /// Benchmarks: `map` (occupancy-map insertion vs OctoMap), `plan` (RRT-Connect vs OMPL +
+    /// FCL), `grasp` (whole grasp trials: simulated time over CPU time).
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
     /// A simulated scan with paper 2's underwater laser scanner, written as a PLY/PCD cloud.

@@ -337,7 +337,7 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
     for est in ["paper", "seagrasp"] {
         assert!(v["rmse_m"][est].get("total").is_some(), "{v}");
     }
-    // Same seed, same result.
+    // Same seed, same result: trial 1 re-run alone with --only is the same trial.
     let w = json(&[
         "experiment",
         "grasp",
@@ -345,8 +345,15 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
         "2",
         "--seed",
         "3",
+        "--only",
+        "1",
         "--json",
     ]);
-    assert_eq!(v["per_trial"], w["per_trial"]);
+    assert_eq!(w["trials"], 1);
+    assert_eq!(v["per_trial"][1], w["per_trial"][0]);
     fails_cleanly(&["experiment", "grasp", "--trials", "0"], &["trials"]);
+    fails_cleanly(
+        &["experiment", "grasp", "--trials", "2", "--only", "0,5"],
+        &["--only", "5"],
+    );
 }
