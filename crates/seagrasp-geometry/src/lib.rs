@@ -8,7 +8,9 @@
 //!   internal reflection is an error value, never a NaN,
 //! * camera models ([`camera`]): pinhole intrinsics with Brown–Conrady distortion (k1, k2, k3,
 //!   p1, p2, OpenCV's convention), `project` and an iterative `unproject` that reports
-//!   non-convergence.
+//!   non-convergence,
+//! * ray casting primitives ([`raycast`]): the ray–box slab test and Möller–Trumbore
+//!   ray–triangle intersection.
 //!
 //! All lengths are metres, all angles radians.
 
@@ -17,11 +19,13 @@ pub mod frames;
 pub mod image_box;
 pub mod optics;
 pub mod ray;
+pub mod raycast;
 
 pub use camera::{BrownConrady, CameraModel, PinholeIntrinsics};
 pub use image_box::BoxPx;
 pub use optics::{reflect, refract, FlatInterface};
 pub use ray::{Plane, Ray};
+pub use raycast::{ray_hits_aabb, ray_triangle, TriangleHit};
 
 pub use nalgebra;
 

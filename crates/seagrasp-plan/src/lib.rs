@@ -18,7 +18,9 @@
 //!   parameterisation within joint velocity and acceleration limits.
 //! - [`execute`]: stepping the arm along the trajectory while scans ([`ScanSource`]) update the
 //!   map, stopping and replanning when the rest of the path becomes invalid (paper 2, Fig. 14);
-//!   [`sensor`] is a simulated depth sensor that ray-casts the scene's true meshes.
+//!   [`laser`] is paper 2's laser scanner on a pan-tilt head (simulated frames, extracted
+//!   peaks, cone triangulation); [`sensor`] a simpler depth sensor that ray-casts the scene's
+//!   true meshes.
 //! - [`waypoints`]: the §5.2 experiment (8-DoF gantry + arm, tank, box / cup / sphere);
 //!   [`problems`]: the benchmark problems shared with the OMPL + FCL peer.
 
@@ -26,6 +28,7 @@
 
 pub mod collision;
 pub mod execute;
+pub mod laser;
 pub mod path;
 pub mod planner;
 pub mod problems;

@@ -7,7 +7,7 @@
 //! it does not model the laser's refraction, noise or sweep timing.
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use seagrasp_geometry::Pose;
+use seagrasp_geometry::{ray_hits_aabb, ray_triangle, Pose};
 use seagrasp_sim::TriMesh;
 
 use crate::execute::{Scan, ScanSource};
@@ -124,8 +124,8 @@ impl MeshDepthSensor {
             }
             for t in &m.mesh.triangles {
                 let [a, b, c] = t.map(|k| m.mesh.positions[k as usize]);
-                if let Some(d) = ray_triangle(origin, dir, &a, &b, &c) {
-                    if d < best {
+                if let Some(d) = ray_triangle(origin, dir, &a, &b, &c).map(|h| h.t) {
+                    if d > 1e-9 && d < best {
                         best = d;
                         hit = true;
                     }
@@ -134,66 +134,6 @@ impl MeshDepthSensor {
         }
         hit.then_some(best)
     }
-}
-
-/// Slab test: does the ray reach the box within `t_max`?
-fn ray_hits_aabb(
-    o: &Point3<f64>,
-    d: &Vector3<f64>,
-    min: &Point3<f64>,
-    max: &Point3<f64>,
-    t_max: f64,
-) -> bool {
-    let (mut t0, mut t1) = (0.0f64, t_max);
-    for i in 0..3 {
-        if d[i].abs() < 1e-15 {
-            if o[i] < min[i] || o[i] > max[i] {
-                return false;
-            }
-            continue;
-        }
-        let inv = 1.0 / d[i];
-        let (mut a, mut b) = ((min[i] - o[i]) * inv, (max[i] - o[i]) * inv);
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        t0 = t0.max(a);
-        t1 = t1.min(b);
-        if t0 > t1 {
-            return false;
-        }
-    }
-    true
-}
-
-/// Möller–Trumbore ray–triangle intersection: distance along the unit ray, if it hits in front.
-fn ray_triangle(
-    o: &Point3<f64>,
-    d: &Vector3<f64>,
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    c: &Point3<f64>,
-) -> Option<f64> {
-    let e1 = b - a;
-    let e2 = c - a;
-    let p = d.cross(&e2);
-    let det = e1.dot(&p);
-    if det.abs() < 1e-14 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = o - a;
-    let u = s.dot(&p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qv = s.cross(&e1);
-    let v = d.dot(&qv) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(&qv) * inv;
-    (t > 1e-9).then_some(t)
 }
 
 impl ScanSource for MeshDepthSensor {

@@ -1,7 +1,7 @@
 //! The experiment of paper 2, §5.2, in the simulator: an 8-DoF fixed-base system (a 2-axis
 //! Cartesian gantry carrying a 6-DoF arm) cycling its end effector through three way-points in a
-//! tank with a box, a cup and a sphere it does not know about at the start; a depth sensor on the
-//! gantry head scans while the arm moves; the executor replans when the rest of a path becomes
+//! tank with a box, a cup and a sphere it does not know about at the start; the laser scanner on
+//! the gantry head's pan-tilt unit scans while the arm moves; the executor replans when the rest of a path becomes
 //! invalid. Collisions are judged against the true shapes, never the map.
 //!
 //! Numbers (seagrasp's, where the paper gives none):
@@ -17,8 +17,17 @@
 //!   (closed cylinder r 0.07 m, h 0.2 m) and a 0.12 m-radius sphere between the way-points,
 //!   unknown at the start. The planner's map is a 2 cm octree; unknown space counts as free
 //!   (as the paper's empty map at the start).
-//! - **Sensor**: a depth sensor on the head looking down, 1.1 × 0.9 rad field of view, 32 × 24
-//!   rays, 2.5 m range, panning ±0.6 rad every 2 s; a scan every 0.1 s.
+//! - **Sensor** ([`SensorKind`]): by default the laser scanner of paper 2 ([`crate::laser`]) on
+//!   a pan-tilt head 0.15 m ahead of the arm's base and 0.08 m above it: the reference scanner
+//!   (`ScannerModel::default`: 0.15 m baseline, 18° toe-in, ±9° mechanical mirror range) with
+//!   its camera reduced 4× to 320 × 256 pixels (same field of view, ≈ 37° × 30° in water) and
+//!   [`LASER_LINES`] mirror steps per scan (281 galvo steps = 2.25° mechanical, 4.5° optical
+//!   apart; Fig. 2's frame-rate model gives such a scan 55 ms, 18 Hz), noise on, Gaussian peak
+//!   extraction, cone triangulation, points nearer than 0.4 m dropped; the
+//!   head pans ±180° over 8 s and tilts 25° ± 15° from straight down over 1.7 s; a scan every
+//!   [`LASER_SCAN_PERIOD_S`], 3 m range. The alternative is a depth sensor that ray-casts the
+//!   meshes directly (1.1 × 0.9 rad field of view, 32 × 24 rays, 2.5 m range, panning ±0.6 rad
+//!   every 2 s; a scan every 0.1 s). Neither sees the robot itself.
 //! - **Way-points**: joint configurations (the same arm posture, end effector pointing down, at
 //!   three gantry positions); no IK is involved.
 
@@ -30,10 +39,12 @@ use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_arm::{ArmModel, DhRow, JointSpec};
 use seagrasp_geometry::Pose;
 use seagrasp_map::OccupancyOcTree;
-use seagrasp_sim::TriMesh;
+use seagrasp_sim::scene::{Material, ObjectClass, SceneObject};
+use seagrasp_sim::{Scene, TriMesh};
 
 use crate::collision::{Capsule, Obb, VoxelGridOptions};
-use crate::execute::{ExecutionConfig, ExecutionReport, Executor, PlanRecord};
+use crate::execute::{ExecutionConfig, ExecutionReport, Executor, PlanRecord, Scan, ScanSource};
+use crate::laser::{LaserScanSource, LaserScannerConfig, PanTiltHead};
 use crate::robot::{PlanningRobot, PrismaticAxis, RobotData};
 use crate::sensor::MeshDepthSensor;
 use crate::PlanError;
@@ -254,6 +265,99 @@ pub fn head_sensor(scene: &TankScene) -> Result<MeshDepthSensor, PlanError> {
     Ok(s)
 }
 
+impl TankScene {
+    /// The scene as the simulator's [`Scene`] (for the laser scanner): every mesh a matte
+    /// object (floor and walls albedo 0.45, obstacles 0.6) in clear pool water, inside a pool
+    /// larger than the tank (its own walls are never seen).
+    pub fn sim_scene(&self) -> Scene {
+        let mut scene = Scene::empty("paper2-tank");
+        scene.pool.length_m = TANK_M.0 + 2.0;
+        scene.pool.width_m = 2.0 * TANK_M.1 + 2.0;
+        scene.pool.depth_m = 1.6;
+        scene.pool.centre_x_m = TANK_M.0 / 2.0;
+        let n_static = self.static_boxes.len();
+        for (k, m) in self.meshes.iter().enumerate() {
+            let albedo = if k < n_static { 0.45 } else { 0.6 };
+            scene.objects.push(SceneObject {
+                name: format!("mesh-{k}"),
+                class: ObjectClass::Other,
+                mesh: Arc::new(m.clone()),
+                material: Material::matte([albedo; 3]),
+                pose: Pose::identity(),
+                markers: vec![],
+                length_m: None,
+            });
+        }
+        scene
+    }
+}
+
+/// Mirror steps (lines) per laser scan in the experiment.
+pub const LASER_LINES: u32 = 9;
+/// Time between laser scans in the experiment, s.
+pub const LASER_SCAN_PERIOD_S: f64 = 0.2;
+
+/// The laser scanner of the module docs on its pan-tilt head, seeing `scene`.
+pub fn head_laser(scene: &TankScene, seed: u64) -> Result<LaserScanSource, PlanError> {
+    let head = PanTiltHead {
+        // Pan axis up (the arm frame's z points down), 0.15 m ahead of and 0.08 m above the
+        // arm's base.
+        arm_from_pan: Pose::from_parts(
+            Translation3::new(0.15, 0.0, -0.08),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI),
+        ),
+        pan_amplitude_rad: PI,
+        pan_period_s: 8.0,
+        tilt_mean_rad: 25f64.to_radians(),
+        tilt_amplitude_rad: 15f64.to_radians(),
+        tilt_period_s: 1.7,
+    };
+    let config = LaserScannerConfig::reduced(4, LASER_LINES, 3.0, seed)?;
+    LaserScanSource::new(&scene.sim_scene(), head, config)
+}
+
+/// Which sensor fills the map in the way-point experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SensorKind {
+    /// Paper 2's laser scanner on the pan-tilt head ([`head_laser`]).
+    #[default]
+    Laser,
+    /// The mesh ray-casting depth sensor ([`head_sensor`]).
+    Depth,
+}
+
+/// What the sensor did during a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SensorReport {
+    /// Scans taken.
+    pub scans: usize,
+    /// Points over all scans.
+    pub points: usize,
+    /// Wall time inside the sensor over all scans, s.
+    pub wall_s: f64,
+    /// Largest wall time of one scan, s.
+    pub max_scan_s: f64,
+}
+
+/// Counts and times the scans of another source.
+struct Counted<'a> {
+    inner: &'a mut dyn ScanSource,
+    report: SensorReport,
+}
+
+impl ScanSource for Counted<'_> {
+    fn scan(&mut self, robot: &PlanningRobot, q: &[f64], t_s: f64) -> Result<Scan, PlanError> {
+        let t0 = std::time::Instant::now();
+        let scan = self.inner.scan(robot, q, t_s)?;
+        let dt = t0.elapsed().as_secs_f64();
+        self.report.scans += 1;
+        self.report.points += scan.points.len();
+        self.report.wall_s += dt;
+        self.report.max_scan_s = self.report.max_scan_s.max(dt);
+        Ok(scan)
+    }
+}
+
 /// A map of the whole tank from scans taken by `sensor` with the robot at `posture`, the gantry
 /// on a grid of positions `step_m` apart, at eight pan phases each (for benchmarks and tests of
 /// planning on a known map).
@@ -364,22 +468,47 @@ pub struct LegRecord {
     pub failure: Option<String>,
 }
 
-/// Runs `cycles` cycles WP1 → WP2 → WP3 → WP1 from an empty map, calling `progress` after each
-/// leg. Returns the legs and the final map.
+/// The result of [`run_waypoints`].
+#[derive(Debug, Clone)]
+pub struct WaypointsRun {
+    /// The legs, in order (the run stops after the first leg that fails).
+    pub legs: Vec<LegRecord>,
+    /// The final map.
+    pub map: OccupancyOcTree,
+    /// The sensor's totals.
+    pub sensor: SensorReport,
+}
+
+/// Runs `cycles` cycles WP1 → WP2 → WP3 → WP1 from an empty map with `sensor` filling it,
+/// calling `progress` after each leg.
 pub fn run_waypoints(
     cycles: usize,
     seed: u64,
+    sensor: SensorKind,
     mut progress: impl FnMut(&LegRecord),
-) -> Result<(Vec<LegRecord>, OccupancyOcTree), PlanError> {
+) -> Result<WaypointsRun, PlanError> {
     let robot = Arc::new(gantry_arm());
     let scene = TankScene::paper2()?;
-    let mut sensor = head_sensor(&scene)?;
+    let mut config = execution_config(seed);
+    let mut laser;
+    let mut depth;
+    let inner: &mut dyn ScanSource = match sensor {
+        SensorKind::Laser => {
+            config.scan_period_s = LASER_SCAN_PERIOD_S;
+            laser = head_laser(&scene, seed)?;
+            &mut laser
+        }
+        SensorKind::Depth => {
+            depth = head_sensor(&scene)?;
+            &mut depth
+        }
+    };
+    let mut sensor = Counted {
+        inner,
+        report: SensorReport::default(),
+    };
     let mut map = OccupancyOcTree::with_resolution(0.02)?;
-    let mut exec = Executor::new(
-        robot.clone(),
-        scene.static_boxes.clone(),
-        execution_config(seed),
-    )?;
+    let mut exec = Executor::new(robot.clone(), scene.static_boxes.clone(), config)?;
     let wps = waypoints();
     let mut data = robot.data();
     {
@@ -438,11 +567,18 @@ pub fn run_waypoints(
             let failed = !leg.reached;
             legs.push(leg);
             if failed {
-                return Ok((legs, map));
+                break;
             }
         }
+        if legs.last().is_some_and(|l| !l.reached) {
+            break;
+        }
     }
-    Ok((legs, map))
+    Ok(WaypointsRun {
+        legs,
+        map,
+        sensor: sensor.report,
+    })
 }
 
 #[cfg(test)]

@@ -1,10 +1,11 @@
 //! End to end: one cycle of paper 2's §5.2 experiment in the simulator, map empty at the start.
 
-use seagrasp_plan::waypoints::run_waypoints;
+use seagrasp_plan::waypoints::{run_waypoints, SensorKind};
 
 #[test]
 fn one_cycle_reaches_every_waypoint_replans_and_never_touches_the_true_scene() {
-    let (legs, map) = run_waypoints(1, 1, |_| {}).unwrap();
+    let run = run_waypoints(1, 1, SensorKind::Laser, |_| {}).unwrap();
+    let (legs, map) = (run.legs, run.map);
     assert_eq!(legs.len(), 3);
     for l in &legs {
         assert!(l.reached, "leg to WP{}: {:?}", l.to + 1, l.failure);

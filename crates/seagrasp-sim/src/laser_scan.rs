@@ -202,6 +202,17 @@ impl ScanSimulator {
         &self.world_from_camera
     }
 
+    /// Moves the scanner to `world_from_camera` (a scanner on a moving head: the scene's ray
+    /// caster is kept, only the pose changes).
+    pub fn set_world_from_camera(&mut self, world_from_camera: Pose) {
+        self.world_from_camera = world_from_camera;
+    }
+
+    /// Replaces the noise seed (so that successive scans from a moving head draw new noise).
+    pub fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+
     fn beta_d(&self) -> f64 {
         self.water.beta_d_per_m[1]
     }

@@ -2,14 +2,15 @@
 //!
 //! The rasteriser ([`crate::render`]) answers "what does each pixel see"; the scanner needs
 //! "where does this one ray land" for a few thousand arbitrary rays per frame. Objects are
-//! world-space triangle lists behind an axis-aligned box test (Möller–Trumbore per triangle),
-//! markers are exact spheres and the pool is the inside of its box. Hand-written: the scenes
-//! have at most a few thousand triangles, and a BVH crate (parry) would be the heaviest
-//! dependency of the simulator for no measurable gain here.
+//! world-space triangle lists behind an axis-aligned box test (Möller–Trumbore per triangle;
+//! both primitives are `seagrasp_geometry::raycast`), markers are exact spheres and the pool
+//! is the inside of its box. No BVH: the scenes have at most a few thousand triangles, and a
+//! BVH crate (parry) would be the heaviest dependency of the simulator for no measurable gain
+//! here.
 
 use crate::scene::{Material, Scene};
 use nalgebra::{Point3, Vector3};
-use seagrasp_geometry::Ray;
+use seagrasp_geometry::{ray_hits_aabb, ray_triangle, Ray};
 
 /// Where a ray lands.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,20 +117,24 @@ impl SceneRaycaster {
         let d = ray.direction.into_inner();
         let inv = Vector3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
         let mut best_t = f64::INFINITY;
-        let mut best: Option<(Vector3<f64>, Material)> = None;
+        let mut best_tri: Option<(&[Point3<f64>; 3], Material)> = None;
         for b in &self.bodies {
-            if !slab(&o, &inv, &b.min, &b.max, best_t) {
+            if !ray_hits_aabb(&o, &d, &b.min, &b.max, best_t) {
                 continue;
             }
             for tri in &b.tris {
-                if let Some((t, n)) = moller_trumbore(&o, &d, tri) {
-                    if t > t_min_m && t < best_t {
-                        best_t = t;
-                        best = Some((n, b.material));
+                if let Some(h) = ray_triangle(&o, &d, &tri[0], &tri[1], &tri[2]) {
+                    if h.t > t_min_m && h.t < best_t {
+                        best_t = h.t;
+                        best_tri = Some((tri, b.material));
                     }
                 }
             }
         }
+        let mut best: Option<(Vector3<f64>, Material)> = best_tri.map(|(tri, m)| {
+            let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
+            (n, m)
+        });
         for (c, r, m) in &self.spheres {
             let oc = o - c;
             let bq = oc.dot(&d);
@@ -190,57 +195,6 @@ impl SceneRaycaster {
             albedo: albedo_at(&m, &point),
         })
     }
-}
-
-/// Ray–box slab test: does the ray meet the box before `t_max`?
-fn slab(
-    o: &Point3<f64>,
-    inv: &Vector3<f64>,
-    min: &Point3<f64>,
-    max: &Point3<f64>,
-    t_max: f64,
-) -> bool {
-    let mut t0 = 0.0f64;
-    let mut t1 = t_max;
-    for a in 0..3 {
-        let ta = (min[a] - o[a]) * inv[a];
-        let tb = (max[a] - o[a]) * inv[a];
-        let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
-        t0 = t0.max(lo);
-        t1 = t1.min(hi);
-        if t0 > t1 {
-            return false;
-        }
-    }
-    true
-}
-
-/// Möller–Trumbore ray–triangle intersection: `(t, unnormalised-then-unit face normal)`.
-fn moller_trumbore(
-    o: &Point3<f64>,
-    d: &Vector3<f64>,
-    tri: &[Point3<f64>; 3],
-) -> Option<(f64, Vector3<f64>)> {
-    let e1 = tri[1] - tri[0];
-    let e2 = tri[2] - tri[0];
-    let p = d.cross(&e2);
-    let det = e1.dot(&p);
-    if det.abs() < 1e-15 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = o - tri[0];
-    let u = s.dot(&p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(&e1);
-    let v = d.dot(&q) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(&q) * inv;
-    Some((t, e1.cross(&e2).normalize()))
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 //! `seagrasp experiment waypoints`: paper 2, §5.2 — the 8-DoF gantry + arm cycling three
-//! way-points among obstacles the depth sensor discovers while it moves (replanning as in
+//! way-points among obstacles the laser scanner (or the depth sensor) discovers while it moves (replanning as in
 //! Fig. 14), collisions judged against the true shapes. Writes a Fig. 13-like plot and the map.
 
 use anyhow::{anyhow, bail, Result};
@@ -7,7 +7,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use seagrasp_map::render::render_top_view;
-use seagrasp_plan::waypoints::{gantry_arm, run_waypoints, waypoints, LegRecord};
+use seagrasp_plan::waypoints::{
+    gantry_arm, run_waypoints, waypoints, LegRecord, SensorKind, WaypointsRun,
+};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -19,12 +21,22 @@ pub struct WaypointsArgs {
     /// Seed of the planner and the shortcutter.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// What fills the map: `laser` (paper 2's scanner on the pan-tilt head: rendered stripe
+    /// frames, extracted peaks, cone triangulation) or `depth` (rays against the true meshes).
+    #[arg(long, value_enum, default_value_t = Sensor::Laser)]
+    sensor: Sensor,
     /// Directory for the plot (ee.png), the map (map.bt) and its top view (map.png).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Sensor {
+    Laser,
+    Depth,
 }
 
 fn stats(mut v: Vec<f64>) -> serde_json::Value {
@@ -53,7 +65,16 @@ pub fn run(a: WaypointsArgs) -> Result<()> {
                 .map_err(|e| anyhow!("progress style: {e}"))?,
         )
     };
-    let (legs, map) = run_waypoints(a.cycles, a.seed, |leg| {
+    let kind = match a.sensor {
+        Sensor::Laser => SensorKind::Laser,
+        Sensor::Depth => SensorKind::Depth,
+    };
+    let wall = std::time::Instant::now();
+    let WaypointsRun {
+        legs,
+        map,
+        sensor: scans,
+    } = run_waypoints(a.cycles, a.seed, kind, |leg| {
         bar.set_message(format!(
             "cycle {} → WP{}: {} replans",
             leg.cycle + 1,
@@ -101,6 +122,15 @@ pub fn run(a: WaypointsArgs) -> Result<()> {
         "path_length_rad": stats(arm_rad),
         "gantry_path_m": stats(gantry_m),
         "map_leaves": map.num_leaf_nodes(),
+        "sensor": match a.sensor { Sensor::Laser => "laser", Sensor::Depth => "depth" },
+        "scans": scans.scans,
+        "points_per_scan": scans.points as f64 / scans.scans.max(1) as f64,
+        "scan_ms": {
+            "mean": 1e3 * scans.wall_s / scans.scans.max(1) as f64,
+            "max": 1e3 * scans.max_scan_s,
+        },
+        "scan_s_total": scans.wall_s,
+        "wall_s": wall.elapsed().as_secs_f64(),
         "failure": failure,
         "seed": a.seed,
     });
@@ -112,6 +142,14 @@ pub fn run(a: WaypointsArgs) -> Result<()> {
             cycles_done, a.cycles, reached, replans, collisions
         );
         println!("plan ms: {}", out["plan_ms"]);
+        println!(
+            "{} scans ({}), {:.0} points per scan, {:.1} ms per scan, {:.1} s in all",
+            scans.scans,
+            out["sensor"],
+            out["points_per_scan"],
+            out["scan_ms"]["mean"],
+            out["wall_s"]
+        );
         println!("arm path per leg, rad: {}", out["path_length_rad"]);
         println!("gantry path per leg, m: {}", out["gantry_path_m"]);
         if let Some(f) = failure {
