@@ -57,6 +57,14 @@ impl Capsule {
         segment_aabb_distance_sq(&self.a, &self.b, min, max) <= self.radius_m * self.radius_m
     }
 
+    /// Whether two capsules overlap (touch or penetrate): their axes are within the sum of the
+    /// radii ([`segment_segment_distance_sq`]).
+    #[inline]
+    pub fn intersects_capsule(&self, other: &Capsule) -> bool {
+        let r = self.radius_m + other.radius_m;
+        segment_segment_distance_sq(&self.a, &self.b, &other.a, &other.b) <= r * r
+    }
+
     /// Whether the capsule overlaps the oriented box `obb`.
     pub fn intersects_obb(&self, obb: &Obb) -> bool {
         let inv = obb.world_from_box.inverse();
@@ -96,6 +104,49 @@ impl Obb {
             half_extents_m: size_m * 0.5,
         })
     }
+}
+
+/// Squared distance between the segments `p1`–`q1` and `p2`–`q2` (Ericson, *Real-Time
+/// Collision Detection*, §5.1.9): the closest points `p1 + s d1`, `p2 + t d2` minimise
+/// `|r + s d1 − t d2|²` over `s, t ∈ [0, 1]`; the unconstrained `s` is clamped, `t` follows from
+/// it and, when clamped, `s` is recomputed. Parallel segments (`a e − b² = 0`) start from
+/// `s = 0`; zero-length segments are points. Hand-written: one small closed form, no GJK.
+pub fn segment_segment_distance_sq(
+    p1: &Point3<f64>,
+    q1: &Point3<f64>,
+    p2: &Point3<f64>,
+    q2: &Point3<f64>,
+) -> f64 {
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
+    const EPS: f64 = 1e-18;
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let s = if denom > EPS * a * e {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t = (b * s + f) / e;
+            if t < 0.0 {
+                ((-c / a).clamp(0.0, 1.0), 0.0)
+            } else if t > 1.0 {
+                (((b - c) / a).clamp(0.0, 1.0), 1.0)
+            } else {
+                (s, t)
+            }
+        }
+    };
+    ((p1 + d1 * s) - (p2 + d2 * t)).norm_squared()
 }
 
 /// Squared distance between the segment `a`–`b` and the axis-aligned box `[min, max]` (0 when
@@ -452,13 +503,17 @@ impl VoxelGrid {
 }
 
 /// The arm's validity checker: a state is valid when no link capsule overlaps a blocked voxel of
-/// the map snapshot or a static box. Self-collision is not checked (see the crate docs).
+/// the map snapshot or a static box, and no pair of
+/// [`PlanningRobot::self_collision_pairs`] overlaps (self-collision; on by default, see
+/// [`ArmCollisionChecker::set_self_collision`]).
 #[derive(Debug, Clone)]
 pub struct ArmCollisionChecker {
     robot: Arc<PlanningRobot>,
     data: RobotData,
     grid: Option<Arc<VoxelGrid>>,
     boxes: Vec<Obb>,
+    self_pairs: Vec<(usize, usize)>,
+    check_self: bool,
     /// States checked so far.
     pub states_checked: u64,
 }
@@ -473,11 +528,31 @@ impl ArmCollisionChecker {
         robot.validate()?;
         Ok(Self {
             data: robot.data(),
+            self_pairs: robot.self_collision_pairs(),
+            check_self: true,
             robot,
             grid,
             boxes,
             states_checked: 0,
         })
+    }
+
+    /// Turns the self-collision check of [`StateValidityChecker::is_valid`] on or off.
+    pub fn set_self_collision(&mut self, on: bool) {
+        self.check_self = on;
+    }
+
+    /// The first pair of the robot's capsules (indices into [`RobotData::capsules`], lower
+    /// first) that overlap at state `q`, among [`PlanningRobot::self_collision_pairs`];
+    /// `Ok(None)` when there is none. Error for a malformed state.
+    pub fn self_collision(&mut self, q: &[f64]) -> Result<Option<(usize, usize)>, PlanError> {
+        self.robot.capsules(&mut self.data, q)?;
+        let caps = &self.data.capsules;
+        Ok(self
+            .self_pairs
+            .iter()
+            .copied()
+            .find(|&(i, j)| caps[i].intersects_capsule(&caps[j])))
     }
 
     /// Replaces the map snapshot (after a scan was inserted).
@@ -504,9 +579,10 @@ impl ArmCollisionChecker {
         &self.robot
     }
 
-    /// The first collision of state `q`: `(capsule index, Some(box index))` for a static box,
-    /// `(capsule index, None)` for the map. `Ok(None)` when the state is free. Error for a state
-    /// of the wrong length or with non-finite values.
+    /// The first collision of state `q` with its surroundings: `(capsule index, Some(box
+    /// index))` for a static box, `(capsule index, None)` for the map. `Ok(None)` when the state
+    /// is free of them (self-collision is [`Self::self_collision`]). Error for a state of the
+    /// wrong length or with non-finite values.
     pub fn first_collision(
         &mut self,
         q: &[f64],
@@ -530,9 +606,19 @@ impl ArmCollisionChecker {
 }
 
 impl StateValidityChecker for ArmCollisionChecker {
-    /// Valid when collision-free; a malformed state is invalid.
+    /// Valid when free of the surroundings and (unless turned off) of self-collision; a
+    /// malformed state is invalid.
     fn is_valid(&mut self, q: &[f64]) -> bool {
-        matches!(self.first_collision(q), Ok(None))
+        if !matches!(self.first_collision(q), Ok(None)) {
+            return false;
+        }
+        // `first_collision` left this state's capsules in `data`.
+        let caps = &self.data.capsules;
+        !(self.check_self
+            && self
+                .self_pairs
+                .iter()
+                .any(|&(i, j)| caps[i].intersects_capsule(&caps[j])))
     }
 }
 
@@ -589,6 +675,88 @@ mod tests {
             let step = (b - a).norm() / n as f64;
             prop_assert!(exact <= sampled + 1e-9);
             prop_assert!(sampled - exact <= step + 1e-9);
+        }
+    }
+
+    #[test]
+    fn segment_segment_distance_by_hand() {
+        let d = |a: Point3<f64>, b: Point3<f64>, c: Point3<f64>, e: Point3<f64>| {
+            segment_segment_distance_sq(&a, &b, &c, &e).sqrt()
+        };
+        // Crossing at right angles 0.3 apart in z.
+        let x = d(
+            p(-1.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(0.0, -1.0, 0.3),
+            p(0.0, 1.0, 0.3),
+        );
+        assert!((x - 0.3).abs() < 1e-15);
+        // Parallel, overlapping in x, 0.2 apart.
+        let x = d(
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(0.5, 0.2, 0.0),
+            p(2.0, 0.2, 0.0),
+        );
+        assert!((x - 0.2).abs() < 1e-15);
+        // Collinear, a gap of 0.5 between the ends.
+        let x = d(
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(1.5, 0.0, 0.0),
+            p(3.0, 0.0, 0.0),
+        );
+        assert!((x - 0.5).abs() < 1e-15);
+        // End to end beyond the lines' closest points: (1, 0, 0) to (2, 1, 0), √2.
+        let x = d(
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(2.0, 1.0, 0.0),
+            p(2.0, 3.0, 0.0),
+        );
+        assert!((x - 2f64.sqrt()).abs() < 1e-15);
+        // A point against a segment, and two points (3-4-5).
+        let x = d(
+            p(0.5, 0.7, 0.0),
+            p(0.5, 0.7, 0.0),
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+        );
+        assert!((x - 0.7).abs() < 1e-15);
+        let x = d(
+            p(0.0, 0.0, 0.0),
+            p(0.0, 0.0, 0.0),
+            p(3.0, 4.0, 0.0),
+            p(3.0, 4.0, 0.0),
+        );
+        assert!((x - 5.0).abs() < 1e-15);
+    }
+
+    proptest! {
+        /// The closed form against dense sampling of both segments.
+        #[test]
+        fn segment_segment_distance_matches_sampling(
+            a in prop::array::uniform3(-1.0f64..1.0),
+            b in prop::array::uniform3(-1.0f64..1.0),
+            c in prop::array::uniform3(-1.0f64..1.0),
+            e in prop::array::uniform3(-1.0f64..1.0),
+        ) {
+            let (a, b) = (p(a[0], a[1], a[2]), p(b[0], b[1], b[2]));
+            let (c, e) = (p(c[0], c[1], c[2]), p(e[0], e[1], e[2]));
+            let exact = segment_segment_distance_sq(&a, &b, &c, &e).sqrt();
+            // For each sample of the first segment, the exact point–segment distance.
+            let n = 2000;
+            let mut sampled = f64::INFINITY;
+            for j in 0..=n {
+                let x = a + (b - a) * (j as f64 / n as f64);
+                sampled = sampled.min(segment_segment_distance_sq(&x, &x, &c, &e).sqrt());
+            }
+            let step = (b - a).norm() / n as f64;
+            prop_assert!(exact <= sampled + 1e-9);
+            prop_assert!(sampled - exact <= step + 1e-9);
+            // Symmetric.
+            let swapped = segment_segment_distance_sq(&c, &e, &a, &b).sqrt();
+            prop_assert!((swapped - exact).abs() < 1e-9);
         }
     }
 

@@ -219,6 +219,56 @@ impl PlanningRobot {
         Ok(())
     }
 
+    /// The pairs of capsules (indices into [`RobotData::capsules`], lower first) checked for
+    /// self-collision: every pair except those that touch whatever the joints do — MoveIt's
+    /// "adjacent" and "always in collision" entries of its allowed-collision matrix, found here
+    /// from the DH table instead of by sampling.
+    ///
+    /// A link capsule sits at chain position `k` (DH row `k`), a head capsule at position −1
+    /// (fixed to frame 0), at distance `g` from frame 0's origin (0 for links). Link `k`'s
+    /// length `√(a_k² + d_k²)` does not depend on the joints, so between capsules at positions
+    /// `i < j` the chain is `L = Σ_{i<k<j} √(a_k² + d_k²)` long whatever the joints, and the
+    /// pair is skipped when `L + g_i + g_j ≤ r_i + r_j` (they always overlap where they join).
+    /// Two head capsules never move against each other and are skipped too.
+    pub fn self_collision_pairs(&self) -> Vec<(usize, usize)> {
+        // (chain position, radius, gap) per capsule, in `RobotData::capsules` order.
+        let mut caps: Vec<(i64, f64, f64)> = Vec::new();
+        for (k, r) in self.link_radii_m.iter().enumerate() {
+            if *r > 0.0 {
+                caps.push((k as i64, *r, 0.0));
+            }
+        }
+        for c in &self.extra_capsules {
+            let g = crate::collision::segment_segment_distance_sq(
+                &c.a,
+                &c.b,
+                &nalgebra::Point3::origin(),
+                &nalgebra::Point3::origin(),
+            )
+            .sqrt();
+            caps.push((-1, c.radius_m, g));
+        }
+        let len: Vec<f64> = self.arm.rows.iter().map(|r| r.a_m.hypot(r.d_m)).collect();
+        let mut pairs = Vec::new();
+        for i in 0..caps.len() {
+            for j in i + 1..caps.len() {
+                let (a, b) = if caps[i].0 <= caps[j].0 {
+                    (caps[i], caps[j])
+                } else {
+                    (caps[j], caps[i])
+                };
+                if a.0 == -1 && b.0 == -1 {
+                    continue;
+                }
+                let between: f64 = len[(a.0 + 1) as usize..b.0 as usize].iter().sum();
+                if between + a.2 + b.2 > a.1 + b.1 {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        pairs
+    }
+
     /// World pose of DH frame `frame` of the arm for state `q` (e.g. the end effector).
     pub fn frame_pose(
         &self,
