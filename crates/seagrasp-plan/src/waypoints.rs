@@ -312,7 +312,10 @@ pub fn head_laser(scene: &TankScene, seed: u64) -> Result<LaserScanSource, PlanE
         tilt_amplitude_rad: 15f64.to_radians(),
         tilt_period_s: 1.7,
     };
-    let config = LaserScannerConfig::reduced(4, LASER_LINES, 3.0, seed)?;
+    let mut config = LaserScannerConfig::reduced(4, LASER_LINES, 3.0, seed)?;
+    // Two laser samples per image row of the fan (the default is three): the splats still
+    // join into a continuous stripe, for two thirds of the ray casts.
+    config.stripe.samples_per_row = 2.0;
     LaserScanSource::new(&scene.sim_scene(), head, config)
 }
 

@@ -350,3 +350,29 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
     assert_eq!(v["per_trial"], w["per_trial"]);
     fails_cleanly(&["experiment", "grasp", "--trials", "0"], &["trials"]);
 }
+
+#[test]
+fn waypoints_runs_with_either_sensor_and_rejects_an_unknown_one() {
+    for sensor in ["laser", "depth"] {
+        let v = json(&[
+            "experiment",
+            "waypoints",
+            "--cycles",
+            "1",
+            "--seed",
+            "1",
+            "--sensor",
+            sensor,
+            "--json",
+        ]);
+        assert_eq!(v["sensor"], sensor);
+        assert_eq!(v["legs_reached"], 3, "{v}");
+        assert_eq!(v["collisions"], 0, "{v}");
+        assert!(v["scans"].as_u64().unwrap() > 10, "{v}");
+        assert!(v["points_per_scan"].as_f64().unwrap() > 100.0, "{v}");
+    }
+    fails_cleanly(
+        &["experiment", "waypoints", "--sensor", "sonar"],
+        &["sonar"],
+    );
+}
