@@ -29,8 +29,9 @@ pub struct Scan {
     pub max_range_m: Option<f64>,
 }
 
-/// Anything that produces scans as the robot moves: the simulated depth sensor
-/// ([`crate::sensor::MeshDepthSensor`]) now, the laser scanner of paper 2 later.
+/// Anything that produces scans as the robot moves: paper 2's laser scanner on a pan-tilt head
+/// ([`crate::laser::LaserScanSource`]), the simulated depth sensor
+/// ([`crate::sensor::MeshDepthSensor`]), a hardware driver.
 pub trait ScanSource {
     /// A scan taken with the robot at state `q` at time `t_s` (seconds since the start).
     fn scan(&mut self, robot: &PlanningRobot, q: &[f64], t_s: f64) -> Result<Scan, PlanError>;

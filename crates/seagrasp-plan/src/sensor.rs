@@ -1,10 +1,10 @@
 //! A simulated depth sensor: rays from a pinhole grid cast against the scene's true triangle
 //! meshes — what the map is built from in the simulator (never the meshes themselves).
 //!
-//! A stand-in for the laser scanner of paper 2 (another crate), behind the
-//! [`ScanSource`](crate::ScanSource) trait so the real scanner plugs in later. It models what a
-//! range sensor sees (first surface along each ray, nothing behind it, nothing beyond its range);
-//! it does not model the laser's refraction, noise or sweep timing.
+//! A simpler alternative to the laser scanner ([`crate::laser`]) behind the same
+//! [`ScanSource`](crate::ScanSource) trait. It models what a range sensor sees (first surface
+//! along each ray, nothing behind it, nothing beyond its range); it does not model the laser's
+//! refraction, noise or sweep timing.
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{ray_hits_aabb, ray_triangle, Pose};

@@ -22,8 +22,8 @@
 //!   (`ScannerModel::default`: 0.15 m baseline, 18° toe-in, ±9° mechanical mirror range) with
 //!   its camera reduced 4× to 320 × 256 pixels (same field of view, ≈ 37° × 30° in water) and
 //!   [`LASER_LINES`] mirror steps per scan (281 galvo steps = 2.25° mechanical, 4.5° optical
-//!   apart; Fig. 2's frame-rate model gives such a scan 55 ms, 18 Hz), noise on, Gaussian peak
-//!   extraction, cone triangulation, points nearer than 0.4 m dropped; the
+//!   apart; Fig. 2's frame-rate model gives such a scan 55 ms, 18 Hz), noise on, two laser
+//!   samples per image row of the fan, Gaussian peak extraction, cone triangulation, points nearer than 0.4 m dropped; the
 //!   head pans ±180° over 8 s and tilts 25° ± 15° from straight down over 1.7 s; a scan every
 //!   [`LASER_SCAN_PERIOD_S`], 3 m range. The alternative is a depth sensor that ray-casts the
 //!   meshes directly (1.1 × 0.9 rad field of view, 32 × 24 rays, 2.5 m range, panning ±0.6 rad

@@ -190,6 +190,9 @@ fn bench_problem(a: &PlanBenchArgs, p: PlanningProblem) -> Result<(String, serde
         mut checker,
         queries,
     } = p;
+    // The OMPL + FCL peer checks the capsules against the map and the boxes only: compare the
+    // same validity (seagrasp's self-collision check off here).
+    checker.set_self_collision(false);
     let space = robot.joint_space()?;
     let resolution = 0.02;
     let range = 0.2 * space.maximum_extent();

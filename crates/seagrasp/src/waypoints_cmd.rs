@@ -1,6 +1,6 @@
 //! `seagrasp experiment waypoints`: paper 2, §5.2 — the 8-DoF gantry + arm cycling three
-//! way-points among obstacles the laser scanner (or the depth sensor) discovers while it moves (replanning as in
-//! Fig. 14), collisions judged against the true shapes. Writes a Fig. 13-like plot and the map.
+//! way-points among obstacles the laser scanner (or the depth sensor) discovers while it moves
+//! (replanning as in Fig. 14), collisions judged against the true shapes. Writes a Fig. 13-like plot and the map.
 
 use anyhow::{anyhow, bail, Result};
 use clap::Args;

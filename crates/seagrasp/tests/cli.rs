@@ -353,18 +353,19 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
 
 #[test]
 fn waypoints_runs_with_either_sensor_and_rejects_an_unknown_one() {
-    for sensor in ["laser", "depth"] {
-        let v = json(&[
+    // The laser scanner is the default.
+    for (sensor, flags) in [("laser", &[][..]), ("depth", &["--sensor", "depth"][..])] {
+        let mut args = vec![
             "experiment",
             "waypoints",
             "--cycles",
             "1",
             "--seed",
             "1",
-            "--sensor",
-            sensor,
             "--json",
-        ]);
+        ];
+        args.extend_from_slice(flags);
+        let v = json(&args);
         assert_eq!(v["sensor"], sensor);
         assert_eq!(v["legs_reached"], 3, "{v}");
         assert_eq!(v["collisions"], 0, "{v}");
