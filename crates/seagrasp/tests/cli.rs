@@ -357,3 +357,30 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
         &["--only", "5"],
     );
 }
+
+#[test]
+fn waypoints_runs_with_either_sensor_and_rejects_an_unknown_one() {
+    // The laser scanner is the default.
+    for (sensor, flags) in [("laser", &[][..]), ("depth", &["--sensor", "depth"][..])] {
+        let mut args = vec![
+            "experiment",
+            "waypoints",
+            "--cycles",
+            "1",
+            "--seed",
+            "1",
+            "--json",
+        ];
+        args.extend_from_slice(flags);
+        let v = json(&args);
+        assert_eq!(v["sensor"], sensor);
+        assert_eq!(v["legs_reached"], 3, "{v}");
+        assert_eq!(v["collisions"], 0, "{v}");
+        assert!(v["scans"].as_u64().unwrap() > 10, "{v}");
+        assert!(v["points_per_scan"].as_f64().unwrap() > 100.0, "{v}");
+    }
+    fails_cleanly(
+        &["experiment", "waypoints", "--sensor", "sonar"],
+        &["sonar"],
+    );
+}
