@@ -16,8 +16,9 @@
 //!   for a camera fixed to the arm base and for a camera on a pan-tilt head, started from a
 //!   closed-form (Park–Martin) hand-eye solution.
 //!
-//! The scanner's own four-step calibration (§4.1.2–4.1.5) builds on this crate and arrives with
-//! the scanner model.
+//! * [`scanner`]: the laser scanner's four steps (§4.1.1–4.1.4) and its cones (§4.1.5): in-air
+//!   camera, in-air laser (per-step planes, galvanometer axis, ρ, laser plane, refinement),
+//!   camera viewport and laser viewport from underwater views, one elliptic cone per step.
 
 // `!(x > y)` is used on purpose: it is also true for NaN, which must be rejected too.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -27,6 +28,7 @@ pub mod camera;
 pub mod chessboard;
 pub mod handeye;
 pub mod pose;
+pub mod scanner;
 pub mod zhang;
 
 pub use camera::{calibrate_camera, CalibrationOptions, CameraCalibration, View};
@@ -90,6 +92,32 @@ pub enum CalibError {
     /// Geometry failure (distortion not invertible, point behind the camera, …).
     #[error(transparent)]
     Geometry(#[from] seagrasp_geometry::GeometryError),
+    /// Too few galvanometer steps could be used (§4.1.2).
+    #[error(
+        "{what}: {usable} usable galvanometer step(s), need at least {required}{}",
+        rejected_list(rejected)
+    )]
+    TooFewSteps {
+        /// What was being estimated.
+        what: &'static str,
+        /// Steps that could be used.
+        usable: usize,
+        /// Steps needed.
+        required: usize,
+        /// Steps left out, with the reason.
+        rejected: Vec<(String, String)>,
+    },
+    /// No laser stripe in any frame of a data set.
+    #[error("{what}: no laser stripe found in any of the {frames} stripe frame(s)")]
+    NoStripe {
+        /// What was being estimated.
+        what: &'static str,
+        /// Frames looked at.
+        frames: usize,
+    },
+    /// The scanner model rejected a parameter or a ray could not be traced.
+    #[error(transparent)]
+    Scanner(#[from] seagrasp_scanner::ScannerError),
     /// The arm model rejected a joint vector.
     #[error(transparent)]
     Arm(#[from] seagrasp_arm::ArmError),

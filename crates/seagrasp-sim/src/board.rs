@@ -21,6 +21,7 @@ use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 use seagrasp_geometry::{CameraModel, Point2, Point3, Pose};
+use seagrasp_scanner::Scanner;
 use serde::{Deserialize, Serialize};
 
 /// A printed chessboard.
@@ -175,7 +176,12 @@ impl BoardRenderer {
     /// The pixel rectangle `(u0, v0, u1, v1)` (inclusive) outside which the board cannot
     /// appear: its outline sampled densely and projected, padded for blur; the whole image if
     /// any outline point is behind the camera.
-    fn board_bounds(&self, board: &ChessboardTarget, pose: &Pose) -> (usize, usize, usize, usize) {
+    fn board_bounds(
+        &self,
+        board: &ChessboardTarget,
+        pose: &Pose,
+        port: Option<&Scanner>,
+    ) -> (usize, usize, usize, usize) {
         let (w, h) = (
             self.camera.intrinsics.width_px as usize,
             self.camera.intrinsics.height_px as usize,
@@ -201,8 +207,12 @@ impl BoardRenderer {
                 Point3::new(x0, y0 + f * (y1 - y0), 0.0),
                 Point3::new(x1, y0 + f * (y1 - y0), 0.0),
             ] {
-                match self.camera.project(&(pose * p)) {
-                    Ok(px) if px.x.is_finite() && px.y.is_finite() => {
+                let projected = match port {
+                    Some(sc) => sc.project_water_point(&(pose * p)).ok(),
+                    None => self.camera.project(&(pose * p)).ok(),
+                };
+                match projected {
+                    Some(px) if px.x.is_finite() && px.y.is_finite() => {
                         umin = umin.min(px.x);
                         umax = umax.max(px.x);
                         vmin = vmin.min(px.y);
@@ -243,6 +253,31 @@ impl BoardRenderer {
         camera_from_board: &Pose,
         seed: u64,
     ) -> GrayImage {
+        self.render_impl(board, camera_from_board, seed, None)
+    }
+
+    /// As [`Self::render`] for a board **under water**, seen through the scanner's flat camera
+    /// port (paper 2, §3.1 and §4.1.3): every sub-sample's ray is refracted on both port
+    /// interfaces ([`Scanner::trace_camera_direction`]) before it meets the board.
+    /// `camera_from_board` is in the scanner's optical frame `{C}`; the renderer's camera
+    /// should be the scanner's.
+    pub fn render_through_port(
+        &self,
+        board: &ChessboardTarget,
+        camera_from_board: &Pose,
+        seed: u64,
+        scanner: &Scanner,
+    ) -> GrayImage {
+        self.render_impl(board, camera_from_board, seed, Some(scanner))
+    }
+
+    fn render_impl(
+        &self,
+        board: &ChessboardTarget,
+        camera_from_board: &Pose,
+        seed: u64,
+        port: Option<&Scanner>,
+    ) -> GrayImage {
         let (w, h) = (
             self.camera.intrinsics.width_px as usize,
             self.camera.intrinsics.height_px as usize,
@@ -253,7 +288,7 @@ impl BoardRenderer {
         let r = rot.matrix();
         let o = inv.translation.vector;
         let bg = self.imaging.background;
-        let (u0, v0, u1, v1) = self.board_bounds(board, camera_from_board);
+        let (u0, v0, u1, v1) = self.board_bounds(board, camera_from_board, port);
         let cam = &self.camera;
         let mut radiance = vec![bg; w * h];
         radiance
@@ -283,8 +318,22 @@ impl BoardRenderer {
                             let dv = ((sv as f64 + 0.5) / s as f64 - 0.5) / cam.intrinsics.fy_px;
                             let x = xc + ia * du + ib * dv;
                             let y = yc + ic * du + id * dv;
-                            // Ray direction (x, y, 1) into the board frame.
-                            let d = r * nalgebra::Vector3::new(x, y, 1.0);
+                            // Ray (x, y, 1) from the centre, or its refracted part in
+                            // water, into the board frame.
+                            let (o, d) = match port {
+                                None => (o, r * nalgebra::Vector3::new(x, y, 1.0)),
+                                Some(sc) => {
+                                    let dir = nalgebra::Unit::new_normalize(
+                                        nalgebra::Vector3::new(x, y, 1.0),
+                                    );
+                                    let Ok(path) = sc.trace_camera_direction(dir) else {
+                                        acc += bg;
+                                        continue;
+                                    };
+                                    let w = path.in_water();
+                                    ((inv * w.origin).coords, r * w.direction.into_inner())
+                                }
+                            };
                             let lambda = if d.z.abs() > 1e-12 { -o.z / d.z } else { -1.0 };
                             acc += if lambda > 0.0 {
                                 board

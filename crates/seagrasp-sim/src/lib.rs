@@ -32,6 +32,7 @@ pub mod mesh;
 pub mod prism;
 pub mod raycast;
 pub mod render;
+pub mod scanner_calibration;
 pub mod scene;
 pub mod water;
 pub mod world;
