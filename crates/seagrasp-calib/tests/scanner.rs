@@ -2,8 +2,8 @@
 //! and stripe frames with noise, a scanner "as built" that differs from its design.
 
 use seagrasp_calib::scanner::{
-    calibrate_scanner, detect_board_views, laser_view, LaserView, ScannerCalibOptions, ScannerData,
-    StepReport,
+    calibrate_scanner, camera_port, detect_board_views, in_air_laser, laser_port, laser_view,
+    LaserView, ScannerCalibOptions, ScannerData, StepReport,
 };
 use seagrasp_calib::{BoardSpec, CalibError, DetectorConfig};
 use seagrasp_scanner::peaks::ExtractConfig;
@@ -11,6 +11,7 @@ use seagrasp_scanner::{ScannerModel, StepRange};
 use seagrasp_sim::scanner_calibration::{
     as_built, scanner_calibration_data, LaserTargetView, ScannerDataConfig,
 };
+use std::sync::OnceLock;
 
 /// The reference scanner at half resolution (640 × 512, fx = 700 px): the same fields of view,
 /// a quarter of the pixels, so the test stays fast.
@@ -91,63 +92,165 @@ fn err(report: &StepReport, name: &str) -> f64 {
         .error
 }
 
-#[test]
-fn four_steps_recover_the_as_built_scanner() {
-    let truth = as_built(&design(), 11);
-    let d = data(&ScannerDataConfig::default(), &truth, 21);
-    use seagrasp_calib::scanner::*;
-    let o = options();
-    let t = Some(&truth);
-    let (camera, r1) = in_air_camera(&d, &o, t).unwrap();
-    let (air, r2) = in_air_laser(
-        if std::env::var("TRUECAM").is_ok() {
-            &truth.camera
-        } else {
-            &camera
-        },
-        &d,
-        &design(),
-        &o,
-        t,
-    )
-    .unwrap();
-    let (cport, r3) = camera_port(&air.model, &d, &o, t).unwrap();
-    let mut m = air.model;
-    m.camera_port = cport;
-    let (lport, r4) = laser_port(&m, &d, &o, t).unwrap();
-    m.laser_port = lport;
-    eprintln!("est {}", m.to_toml_string().unwrap());
+/// The data set shared by the tests (rendering it takes a few seconds): the half-resolution
+/// scanner as built with seed 11, 10 + 10 boards, 6 + 6 targets × 9 steps, noise on.
+fn shared() -> &'static (ScannerModel, ScannerData) {
+    static DATA: OnceLock<(ScannerModel, ScannerData)> = OnceLock::new();
+    DATA.get_or_init(|| {
+        let truth = as_built(&design(), 11);
+        let d = data(&ScannerDataConfig::default(), &truth, 21);
+        (truth, d)
+    })
+}
+
+fn print(r: &StepReport) {
     eprintln!(
-        "truth gauge {}",
-        gauge_fixed(&truth).to_toml_string().unwrap()
+        "§{} {}: {} = {:.4} (start {:?}), {} obs, {} views, {:.2} s",
+        r.section,
+        r.name,
+        r.residual_name,
+        r.residual,
+        r.initial_residual,
+        r.observations,
+        r.views_used,
+        r.time_s
     );
-    let steps = vec![r1, r2, r3, r4];
-    for r in &steps {
+    for e in &r.errors {
         eprintln!(
-            "§{} {}: {} = {:.4} (start {:?}), {} obs, {} views, {:.2} s",
-            r.section,
-            r.name,
-            r.residual_name,
-            r.residual,
-            r.initial_residual,
-            r.observations,
-            r.views_used,
-            r.time_s
+            "    {:55} est {:12.6} truth {:12.6} err {:.6}",
+            e.name, e.estimate, e.truth, e.error
         );
-        for e in &r.errors {
-            eprintln!(
-                "    {:50} est {:12.6} truth {:12.6} err {:.6}",
-                e.name, e.estimate, e.truth, e.error
-            );
-        }
     }
-    let _ = err;
 }
 
 #[test]
-fn empty_and_degenerate_inputs_are_typed_errors() {
-    let _ = CalibError::NoStripe {
-        what: "x",
-        frames: 0,
+fn four_steps_recover_the_as_built_scanner() {
+    let (truth, d) = shared();
+    let cal = calibrate_scanner(d, &design(), &options(), Some(truth)).unwrap();
+    cal.steps.iter().for_each(print);
+    let [r1, r2, r3, r4, r5] = &cal.steps[..] else {
+        panic!("five reports");
     };
+    // §4.1.1 — at half resolution and 10 views (the full-size camera does better, see the CLI).
+    assert!(r1.residual < 0.15, "rms {} px", r1.residual);
+    assert!(err(r1, "fx_px") < 0.001 * 700.0 && err(r1, "fy_px") < 0.001 * 700.0);
+    assert!(err(r1, "cx_px") < 1.0 && err(r1, "cy_px") < 1.0);
+    // §4.1.2 — the step planes and what they determine well; the axis position along the
+    // mirror normal is weakly determined (it trades with δ), the focal point's distance is the
+    // design's (module docs), neither is asserted tightly.
+    assert!(r2.residual < r2.initial_residual.unwrap() + 1e-9);
+    assert!(err(r2, "rho_udeg") / 7987.0 < 2e-3, "rho");
+    assert!(err(r2, "mirror_axis_deg") < 0.1);
+    assert!(err(r2, "mirror_normal_step0_deg") < 0.1);
+    assert!(err(r2, "laser_plane_normal_deg") < 0.1);
+    assert!(err(r2, "mirror_axis_position_mm") < 4.0);
+    assert!(err(r2, "outgoing_light_plane_rms_mm") < 0.5);
+    // §4.1.3 and §4.1.4: the viewports' normals and offsets (thicknesses are the design's).
+    assert!(err(r3, "camera_port_normal_deg") < 0.3);
+    assert!(err(r3, "camera_port_offset_mm") < 1.5);
+    assert!(r3.residual < 0.1, "ray-to-corner {} mm", r3.residual);
+    assert!(err(r4, "laser_port_normal_deg") < 0.5);
+    assert!(err(r4, "laser_port_offset_mm") < 1.0);
+    assert!(r4.residual < r4.initial_residual.unwrap());
+    // §4.1.5: the cones of the calibrated model against the true light in water.
+    assert_eq!(r5.views_used, 12);
+    assert!(r5.residual < 0.05, "cone fit {} mm", r5.residual);
+    assert!(err(r5, "true_light_to_cone_rms_mm") < 0.6);
+}
+
+#[test]
+fn no_views_too_few_views_and_too_few_steps_are_named() {
+    let (truth, d) = shared();
+    let o = options();
+    // No usable views at all (an empty folder).
+    let empty = ScannerData {
+        air_camera: Vec::new(),
+        air_laser: Vec::new(),
+        water_camera: Vec::new(),
+        water_laser: Vec::new(),
+        ..d.clone()
+    };
+    let e = calibrate_scanner(&empty, &design(), &o, None).unwrap_err();
+    assert!(
+        matches!(e, CalibError::TooFewViews { usable: 0, .. }),
+        "{e}"
+    );
+    // One target pose only.
+    let one = ScannerData {
+        air_laser: d.air_laser[..1].to_vec(),
+        ..d.clone()
+    };
+    let e = in_air_laser(&truth.camera, &one, &design(), &o, None).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CalibError::TooFewViews {
+                usable: 1,
+                required: 2,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("§4.1.2"), "{e}");
+    // Stripes at two galvanometer steps only.
+    let mut two = d.clone();
+    for v in &mut two.air_laser {
+        v.frames.retain(|f| f.step == 0 || f.step == 250);
+    }
+    let e = in_air_laser(&truth.camera, &two, &design(), &o, None).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CalibError::TooFewSteps {
+                usable: 2,
+                required: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // No stripe anywhere (laser off).
+    let mut dark = d.clone();
+    for v in dark.air_laser.iter_mut().chain(dark.water_laser.iter_mut()) {
+        for f in &mut v.frames {
+            f.pixels.clear();
+        }
+    }
+    let e = in_air_laser(&truth.camera, &dark, &design(), &o, None).unwrap_err();
+    assert!(matches!(e, CalibError::NoStripe { frames: 54, .. }), "{e}");
+    let e = laser_port(truth, &dark, &o, None).unwrap_err();
+    assert!(matches!(e, CalibError::NoStripe { .. }), "{e}");
+}
+
+#[test]
+fn parallel_targets_are_a_degenerate_pose_set() {
+    let (truth, d) = shared();
+    let o = options();
+    // The same target pose three times: every target plane parallel.
+    let same = ScannerData {
+        air_laser: vec![d.air_laser[0].clone(); 3],
+        water_laser: vec![d.water_laser[0].clone(); 3],
+        water_camera: vec![d.water_camera[0].clone(); 4],
+        ..d.clone()
+    };
+    let e = in_air_laser(&truth.camera, &same, &design(), &o, None).unwrap_err();
+    assert!(matches!(e, CalibError::DegenerateViews { .. }), "{e}");
+    assert!(e.to_string().contains("parallel"), "{e}");
+    let e = laser_port(truth, &same, &o, None).unwrap_err();
+    assert!(matches!(e, CalibError::DegenerateViews { .. }), "{e}");
+    let e = camera_port(truth, &same, &o, None).unwrap_err();
+    assert!(matches!(e, CalibError::DegenerateViews { .. }), "{e}");
+}
+
+#[test]
+fn calibration_is_deterministic() {
+    let (truth, d) = shared();
+    let o = ScannerCalibOptions {
+        cone_steps: StepRange::centred(1000, 3).unwrap(),
+        ..options()
+    };
+    let a = calibrate_scanner(d, &design(), &o, Some(truth)).unwrap();
+    let b = calibrate_scanner(d, &design(), &o, Some(truth)).unwrap();
+    assert_eq!(a.model, b.model);
 }

@@ -425,6 +425,20 @@ impl ScanSimulator {
         method: &Triangulation,
         on_frame: &(dyn Fn(i32, &GrayImage) + Sync),
     ) -> Scan {
+        self.scan_measured(steps, extract, method, &self.scanner, on_frame)
+    }
+
+    /// As [`Self::scan`], but the frames (rendered with the simulator's true scanner) are
+    /// measured with `measure` — a calibrated model, whose camera rays and laser light are what
+    /// the triangulation believes (paper 2, §4.1, then §5.1).
+    pub fn scan_measured(
+        &self,
+        steps: &StepRange,
+        extract: &ExtractConfig,
+        method: &Triangulation,
+        measure: &Scanner,
+        on_frame: &(dyn Fn(i32, &GrayImage) + Sync),
+    ) -> Scan {
         let all: Vec<i32> = steps.steps().collect();
         let w = self.scanner.camera().intrinsics.width_px as usize;
         let per_step: Vec<(Vec<CloudPoint>, usize)> = all
@@ -437,13 +451,13 @@ impl ScanSimulator {
                 let mut failed = 0;
                 for d in dets {
                     let px = Point2::new(d.column_px, f64::from(d.row));
-                    let Ok(path) = self.scanner.trace_pixel(&px) else {
+                    let Ok(path) = measure.trace_pixel(&px) else {
                         failed += 1;
                         continue;
                     };
                     let ray = path.in_water();
                     let r = match method {
-                        Triangulation::RayRay => triangulate_ray_ray(&self.scanner, step, ray),
+                        Triangulation::RayRay => triangulate_ray_ray(measure, step, ray),
                         Triangulation::Cones(t) => t.triangulate(step, ray),
                     };
                     match r {

@@ -242,6 +242,28 @@ pub fn run_prism_pose(
     extract: &ExtractConfig,
     method: &Triangulation,
 ) -> Result<PrismPoseResult, SimError> {
+    run_prism_pose_measured(
+        scanner, scanner, index, seed, steps, stripe, extract, method,
+    )
+}
+
+/// As [`run_prism_pose`], the scene rendered with the `truth` scanner and the cloud measured
+/// with `measure` (a calibrated model; `method`'s cones should be fitted on it).
+///
+/// # Errors
+/// As [`run_prism_pose`].
+#[allow(clippy::too_many_arguments)]
+pub fn run_prism_pose_measured(
+    truth: &Scanner,
+    measure: &Scanner,
+    index: usize,
+    seed: u64,
+    steps: &StepRange,
+    stripe: &StripeConfig,
+    extract: &ExtractConfig,
+    method: &Triangulation,
+) -> Result<PrismPoseResult, SimError> {
+    let scanner = truth;
     let setup = prism_setup(index, seed);
     let sim = ScanSimulator::new(
         scanner.clone(),
@@ -250,7 +272,7 @@ pub fn run_prism_pose(
         *stripe,
         seed ^ index as u64,
     )?;
-    let scan = sim.scan(steps, extract, method, &|_, _| {});
+    let scan = sim.scan_measured(steps, extract, method, measure, &|_, _| {});
     let pts: Vec<Point3<f64>> = scan
         .cloud
         .points

@@ -15,6 +15,7 @@
 //!   setup.json                 mount, arm, marker frame, marker board, camera data set
 //!   arm.toml, pan_tilt.toml    the kinematic models (seagrasp arm TOML)
 //!   truth.json                 true transforms (scoring only)
+//! DIR/scanner/                 the laser scanner's four data sets (§4.1), see scanner_calib_cmd
 //! ```
 
 use crate::camera_file;
@@ -47,6 +48,9 @@ pub enum CalibrateCommand {
     /// Scanner(camera)-to-arm calibration from marker images and joint readings (paper 2 §4.2,
     /// Eqs. 3–4), fixed or pan-tilt mount, as written by `sim calibration-data`.
     Arm(ArmArgs),
+    /// The laser scanner's four-step calibration (paper 2 §4.1.1–4.1.4) and its cones (§4.1.5)
+    /// from a data set of `sim calibration-data` (or real images in its layout).
+    Scanner(crate::scanner_calib_cmd::ScannerArgs),
 }
 
 #[derive(Debug, Args)]
@@ -95,6 +99,21 @@ pub struct CalibrationDataArgs {
     /// configuration, six configurations).
     #[arg(long, default_value_t = 40)]
     marker_poses: usize,
+    /// Chessboard views of each scanner camera set (in air, under water).
+    #[arg(long, default_value_t = 12)]
+    scanner_views: usize,
+    /// Target poses of each scanner laser set (in air, under water).
+    #[arg(long, default_value_t = 6)]
+    scanner_poses: usize,
+    /// Galvanometer steps per target pose (evenly from −1000 to 1000).
+    #[arg(long, default_value_t = 9)]
+    scanner_steps: usize,
+    /// The scanner's design model (ScannerModel TOML); the built-in reference scanner otherwise.
+    #[arg(long)]
+    scanner_model: Option<PathBuf>,
+    /// Only the scanner data set (no camera and arm sets).
+    #[arg(long)]
+    scanner_only: bool,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -107,6 +126,7 @@ pub fn run(cmd: CalibrateCommand) -> Result<()> {
     match cmd {
         CalibrateCommand::Camera(a) => run_camera(a),
         CalibrateCommand::Arm(a) => run_arm(a),
+        CalibrateCommand::Scanner(a) => crate::scanner_calib_cmd::run(a),
     }
 }
 
@@ -638,6 +658,55 @@ pub fn run_calibration_data(a: CalibrationDataArgs) -> Result<()> {
     if a.views == 0 || a.marker_poses == 0 {
         bail!("--views and --marker-poses must be at least 1");
     }
+    if a.scanner_views < 3 || a.scanner_poses < 2 || a.scanner_steps < 3 {
+        bail!(
+            "--scanner-views must be at least 3, --scanner-poses at least 2 and --scanner-steps at least 3 (got {}, {}, {})",
+            a.scanner_views,
+            a.scanner_poses,
+            a.scanner_steps
+        );
+    }
+    let scanner_spec = crate::scanner_calib_cmd::ScannerDataSpec {
+        views: a.scanner_views,
+        poses: a.scanner_poses,
+        steps: a.scanner_steps,
+        design: match &a.scanner_model {
+            Some(p) => seagrasp_scanner::ScannerModel::from_toml_file(p)?,
+            None => seagrasp_scanner::ScannerModel::default(),
+        },
+    };
+    if a.scanner_only {
+        let pb = spinner(a.json, "rendering the scanner data set");
+        let n = crate::scanner_calib_cmd::write_scanner_data(
+            &a.out.join("scanner"),
+            &scanner_spec,
+            a.seed + 3,
+        )?;
+        pb.finish_and_clear();
+        let manifest = json!({
+            "seed": a.seed,
+            "datasets": {
+                "scanner": {"kind": "laser scanner, four steps (§4.1.1–4.1.4)", "images": n},
+            }
+        });
+        camera_file::write(
+            &a.out.join("manifest.json"),
+            &serde_json::to_string_pretty(&manifest)?,
+        )?;
+        if a.json {
+            println!("{manifest}");
+        } else {
+            println!(
+                "wrote {n} scanner calibration images to {}",
+                a.out.join("scanner").display()
+            );
+            println!(
+                "  try: seagrasp calibrate scanner --data {}",
+                a.out.display()
+            );
+        }
+        return Ok(());
+    }
     let camera = calibration_camera();
     let board = calibration_board();
     let cam_dir = a.out.join("camera");
@@ -686,6 +755,12 @@ pub fn run_calibration_data(a: CalibrationDataArgs) -> Result<()> {
         &camera,
         a.seed + 2,
     )?;
+    pb.set_message("rendering the scanner data set");
+    let n_scanner = crate::scanner_calib_cmd::write_scanner_data(
+        &a.out.join("scanner"),
+        &scanner_spec,
+        a.seed + 3,
+    )?;
     pb.finish_and_clear();
     let manifest = json!({
         "seed": a.seed,
@@ -693,6 +768,7 @@ pub fn run_calibration_data(a: CalibrationDataArgs) -> Result<()> {
             "camera": {"kind": "chessboard views (paper 2 §4.1.1)", "images": views.len()},
             "arm-fixed": {"kind": "hand-eye, camera fixed to the arm base (§4.2)", "images": n_fixed},
             "arm-pantilt": {"kind": "hand-eye, camera on a pan-tilt head (§4.2)", "images": n_pt},
+            "scanner": {"kind": "laser scanner, four steps (§4.1.1–4.1.4)", "images": n_scanner},
         }
     });
     camera_file::write(
@@ -717,6 +793,10 @@ pub fn run_calibration_data(a: CalibrationDataArgs) -> Result<()> {
         println!(
             "       seagrasp calibrate arm --data {}",
             a.out.join("arm-fixed").display()
+        );
+        println!(
+            "       seagrasp calibrate scanner --data {}",
+            a.out.display()
         );
     }
     Ok(())

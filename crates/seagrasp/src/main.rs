@@ -16,6 +16,7 @@ mod map_cmd;
 mod plot;
 mod prism_cmd;
 mod scan_cmd;
+mod scanner_calib_cmd;
 mod sim_cmd;
 mod waypoints_cmd;
 

@@ -5,18 +5,19 @@ use anyhow::{bail, Result};
 use clap::Args;
 use seagrasp_scanner::peaks::{measure_estimators, ExtractConfig};
 use seagrasp_scanner::timing::FrameRateModel;
+use seagrasp_scanner::Scanner;
 use seagrasp_scanner::StepRange;
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig, Triangulation};
-use seagrasp_sim::prism::{prism_setup, run_prism_pose, PrismPoseResult};
+use seagrasp_sim::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Debug, Args)]
 pub struct PrismArgs {
-    /// Prism poses (the paper uses 10).
-    #[arg(long, default_value_t = 10)]
-    poses: usize,
+    /// Prism poses (the paper uses 10; default 10, or 4 with --calibrated).
+    #[arg(long)]
+    poses: Option<usize>,
     /// Lines per scan.
     #[arg(long, default_value_t = 226)]
     steps: u32,
@@ -38,9 +39,67 @@ pub struct PrismArgs {
     /// A picture of pose 0's cloud coloured by distance to the floor (paper 2, Fig. 12).
     #[arg(long)]
     png: Option<PathBuf>,
+    /// Calibrate first (paper 2 §4.1): simulated calibration data (12 + 12 chessboard views,
+    /// 6 + 6 target poses × 9 galvanometer steps, noise on, seeded) of the scanner "as built"
+    /// (the design model with seeded manufacturing errors), the four steps and the cones; the
+    /// prism is then rendered with the as-built scanner and measured with the calibrated model.
+    #[arg(long)]
+    calibrated: bool,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
+}
+
+/// The calibrated measuring model of `--calibrated`: (true scanner, calibrated scanner, its
+/// cones, the calibration report as JSON).
+fn calibrate_for_prism(
+    design: &seagrasp_scanner::ScannerModel,
+    steps: &StepRange,
+    seed: u64,
+    json_out: bool,
+) -> Result<(
+    Scanner,
+    Scanner,
+    seagrasp_scanner::ConeTable,
+    serde_json::Value,
+)> {
+    use crate::scanner_calib_cmd::{data_config, data_from_sim, reports_json, ScannerDataSpec};
+    use seagrasp_calib::scanner::{calibrate_scanner, ScannerCalibOptions};
+    use seagrasp_sim::scanner_calibration::{as_built, scanner_calibration_data};
+    let t0 = Instant::now();
+    let truth = as_built(design, seed);
+    let spec = ScannerDataSpec {
+        views: 12,
+        poses: 6,
+        steps: 9,
+        design: *design,
+    };
+    let pb = crate::scan_cmd::bar(1, json_out, "rendering the calibration data");
+    let d = scanner_calibration_data(&truth, &data_config(&spec), seed)?;
+    let t_render = t0.elapsed().as_secs_f64();
+    pb.set_message("calibrating (§4.1.1–4.1.5)");
+    let (data, rejected) = data_from_sim(&d);
+    let options = ScannerCalibOptions {
+        cone_steps: *steps,
+        ..ScannerCalibOptions::default()
+    };
+    let cal = calibrate_scanner(&data, design, &options, Some(&truth))
+        .map_err(|e| anyhow::anyhow!("scanner calibration: {e}"))?;
+    pb.finish_and_clear();
+    let report = json!({
+        "as_built_seed": seed,
+        "data": {"air_camera_views": data.air_camera.len(), "water_camera_views": data.water_camera.len(),
+                 "air_laser_poses": data.air_laser.len(), "water_laser_poses": data.water_laser.len(),
+                 "steps_per_pose": spec.steps, "images_rejected": rejected.len()},
+        "steps": reports_json(&cal.steps),
+        "time_s": {"render": t_render, "detect_and_calibrate": t0.elapsed().as_secs_f64() - t_render},
+    });
+    Ok((
+        Scanner::new(truth)?,
+        Scanner::new(cal.model)?,
+        cal.cones,
+        report,
+    ))
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -51,8 +110,9 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 pub fn run_prism(args: PrismArgs) -> Result<()> {
-    if args.poses == 0 || args.poses > 100 {
-        bail!("--poses must be in 1..=100, got {}", args.poses);
+    let poses = args.poses.unwrap_or(if args.calibrated { 4 } else { 10 });
+    if poses == 0 || poses > 100 {
+        bail!("--poses must be in 1..=100, got {poses}");
     }
     if args.steps < 20 || args.steps > 2251 {
         bail!("--steps must be in 20..=2251, got {}", args.steps);
@@ -60,10 +120,22 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
     let scanner = load_scanner(&args.model)?;
     let steps = StepRange::centred(1125, args.steps)?;
     let wall = Instant::now();
-    let method = match args.method {
-        Method::Cone => Triangulation::Cones(fit_cones(&scanner, &steps)?),
-        Method::RayRay => Triangulation::RayRay,
+    let (truth, measure, method, calibration) = if args.calibrated {
+        let (truth, measure, cones, report) =
+            calibrate_for_prism(scanner.model(), &steps, args.seed, args.json)?;
+        let method = match args.method {
+            Method::Cone => Triangulation::Cones(cones),
+            Method::RayRay => Triangulation::RayRay,
+        };
+        (truth, measure, method, Some(report))
+    } else {
+        let method = match args.method {
+            Method::Cone => Triangulation::Cones(fit_cones(&scanner, &steps)?),
+            Method::RayRay => Triangulation::RayRay,
+        };
+        (scanner.clone(), scanner.clone(), method, None)
     };
+    let scanner = truth;
     let stripe = if args.noiseless {
         StripeConfig::noiseless()
     } else {
@@ -73,11 +145,11 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         estimator: args.estimator.peak(),
         ..ExtractConfig::default()
     };
-    let pb = bar(args.poses as u64, args.json, "prism poses");
-    let mut results: Vec<PrismPoseResult> = Vec::with_capacity(args.poses);
-    for k in 0..args.poses {
-        results.push(run_prism_pose(
-            &scanner, k, args.seed, &steps, &stripe, &extract, &method,
+    let pb = bar(poses as u64, args.json, "prism poses");
+    let mut results: Vec<PrismPoseResult> = Vec::with_capacity(poses);
+    for k in 0..poses {
+        results.push(run_prism_pose_measured(
+            &scanner, &measure, k, args.seed, &steps, &stripe, &extract, &method,
         )?);
         pb.inc(1);
     }
@@ -91,7 +163,7 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
             stripe,
             args.seed,
         )?;
-        let scan = sim.scan(&steps, &extract, &method, &|_, _| {});
+        let scan = sim.scan_measured(&steps, &extract, &method, &measure, &|_, _| {});
         cloud_png(
             &scan.cloud,
             &scanner,
@@ -123,10 +195,12 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         steps: u32,
         noise: bool,
         wall_time_s: f64,
+        calibrated: bool,
+        calibration: Option<serde_json::Value>,
         per_pose: &'a [PrismPoseResult],
     }
     let report = Report {
-        poses: args.poses,
+        poses,
         edge_error_mm: MeanSd { mean: em, sd: es },
         angle_error_deg: MeanSd { mean: am, sd: asd },
         paper: json!({"edge_error_mm": {"mean": 0.53, "sd": 0.27}, "angle_error_deg": {"mean": 0.072, "sd": 0.015}}),
@@ -135,14 +209,41 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         steps: args.steps,
         noise: !args.noiseless,
         wall_time_s: wall.elapsed().as_secs_f64(),
+        calibrated: args.calibrated,
+        calibration,
         per_pose: &results,
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
+        if let Some(c) = &report.calibration {
+            println!("scanner calibrated first (paper 2 §4.1) on simulated data of the as-built scanner:");
+            for st in c["steps"].as_array().into_iter().flatten() {
+                println!(
+                    "  §{} {}",
+                    st["section"].as_str().unwrap_or(""),
+                    st["name"].as_str().unwrap_or("")
+                );
+                if let Some(errs) = st["errors"].as_object() {
+                    for (n, e) in errs {
+                        println!(
+                            "      {n:55} error {:.5}",
+                            e["error"].as_f64().unwrap_or(f64::NAN)
+                        );
+                    }
+                }
+            }
+        }
         println!(
-            "prism test (paper 2, §5.1), {} poses, {} lines per scan, {:?} triangulation:",
-            args.poses, args.steps, args.method
+            "prism test (paper 2, §5.1), {} poses, {} lines per scan, {:?} triangulation{}:",
+            poses,
+            args.steps,
+            args.method,
+            if args.calibrated {
+                ", calibrated model"
+            } else {
+                ""
+            }
         );
         for r in &results {
             println!(
