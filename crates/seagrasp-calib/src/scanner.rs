@@ -435,7 +435,8 @@ fn rms(r: &DVector<f64>) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // §4.1.1
 
-/// §4.1.1: the in-air camera from chessboard views ([`calibrate_camera`]).
+/// §4.1.1: the in-air camera from chessboard views ([`calibrate_camera`]): the camera views and
+/// the boards of the in-air laser targets.
 ///
 /// # Errors
 /// As [`calibrate_camera`] (too few views, all boards parallel, …).
@@ -445,11 +446,27 @@ pub fn in_air_camera(
     truth: Option<&ScannerModel>,
 ) -> Result<(CameraModel, StepReport), CalibError> {
     let t0 = Instant::now();
+    // Every in-air chessboard view serves: the camera views and the laser targets' boards.
+    let n_targets = data.board.object_points().len();
+    let views: Vec<View> = data
+        .air_camera
+        .iter()
+        .cloned()
+        .chain(
+            data.air_laser
+                .iter()
+                .filter(|v| v.board_corners.len() == n_targets)
+                .map(|v| View {
+                    name: format!("{} (laser target)", v.name),
+                    corners: v.board_corners.clone(),
+                }),
+        )
+        .collect();
     let cal = calibrate_camera(
         data.width_px,
         data.height_px,
         &data.board,
-        &data.air_camera,
+        &views,
         &options.camera,
     )?;
     let mut errors = Vec::new();

@@ -54,24 +54,28 @@ pub struct ScannerDataConfig {
     pub board_imaging: BoardImaging,
     /// Stripe image formation (noise on by default).
     pub stripe: StripeConfig,
-    /// Camera-to-target distances, metres.
+    /// Camera-to-target distances of the laser targets, metres.
     pub range_m: (f64, f64),
+    /// Camera-to-board distances of the camera views (closer, so the board covers more of the
+    /// image and the distortion is seen), metres.
+    pub camera_range_m: (f64, f64),
 }
 
 impl Default for ScannerDataConfig {
-    /// 10 + 10 chessboard views, 6 + 6 target poses, 9 steps from −1000 to 1000 (±8°
-    /// mechanical), the 9 × 6 board of 25 mm squares at 0.4–0.8 m, noise on.
+    /// 12 + 12 chessboard views at 0.33–0.6 m, 6 + 6 target poses at 0.4–0.8 m, 9 steps from
+    /// −1000 to 1000 (±8° mechanical), the 9 × 6 board of 25 mm squares, noise on.
     fn default() -> Self {
         Self {
-            air_camera_views: 10,
+            air_camera_views: 12,
             air_laser_poses: 6,
-            water_camera_views: 10,
+            water_camera_views: 12,
             water_laser_poses: 6,
             steps: (-4..=4).map(|k| 250 * k).collect(),
             board: calibration_board(),
             board_imaging: BoardImaging::default(),
             stripe: StripeConfig::default(),
             range_m: (0.4, 0.8),
+            camera_range_m: (0.33, 0.6),
         }
     }
 }
@@ -226,8 +230,8 @@ fn board_pose(
     ))
 }
 
-/// Renders `n` chessboard views, in air through `scanner` (its ports removed, see [`in_air`]) or
-/// under water through its camera port.
+/// Renders `n` chessboard views at `range_m`, in air through `scanner` (its ports removed, see
+/// [`in_air`]) or under water through its camera port.
 ///
 /// # Errors
 /// [`SimError::InvalidParameter`] for a bad board, camera or range.
@@ -236,13 +240,14 @@ pub fn board_views(
     config: &ScannerDataConfig,
     n: usize,
     underwater: bool,
+    range_m: (f64, f64),
     seed: u64,
 ) -> Result<Vec<BoardView>, SimError> {
     config.board.validate()?;
     let renderer = BoardRenderer::new(*scanner.camera(), config.board_imaging)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let poses = (0..n)
-        .map(|_| board_pose(scanner, &config.board, config.range_m, underwater, &mut rng))
+        .map(|_| board_pose(scanner, &config.board, range_m, underwater, &mut rng))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(poses
         .par_iter()
@@ -319,7 +324,7 @@ pub fn laser_views(
     underwater: bool,
     seed: u64,
 ) -> Result<Vec<LaserTargetView>, SimError> {
-    let boards = board_views(scanner, config, n, underwater, seed)?;
+    let boards = board_views(scanner, config, n, underwater, config.range_m, seed)?;
     let water = if underwater {
         WaterOptics::pool()
     } else {
@@ -375,9 +380,23 @@ pub fn scanner_calibration_data(
     Ok(ScannerCalibrationData {
         truth: *truth,
         board: config.board,
-        air_camera: board_views(&air, config, config.air_camera_views, false, seed)?,
+        air_camera: board_views(
+            &air,
+            config,
+            config.air_camera_views,
+            false,
+            config.camera_range_m,
+            seed,
+        )?,
         air_laser: laser_views(&air, config, config.air_laser_poses, false, seed + 1)?,
-        water_camera: board_views(&water, config, config.water_camera_views, true, seed + 2)?,
+        water_camera: board_views(
+            &water,
+            config,
+            config.water_camera_views,
+            true,
+            config.camera_range_m,
+            seed + 2,
+        )?,
         water_laser: laser_views(&water, config, config.water_laser_poses, true, seed + 3)?,
     })
 }

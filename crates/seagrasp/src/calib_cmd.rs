@@ -112,8 +112,11 @@ pub struct CalibrationDataArgs {
     #[arg(long)]
     scanner_model: Option<PathBuf>,
     /// Only the scanner data set (no camera and arm sets).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "skip_scanner")]
     scanner_only: bool,
+    /// No scanner data set (only the camera and arm sets).
+    #[arg(long)]
+    skip_scanner: bool,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -756,11 +759,15 @@ pub fn run_calibration_data(a: CalibrationDataArgs) -> Result<()> {
         a.seed + 2,
     )?;
     pb.set_message("rendering the scanner data set");
-    let n_scanner = crate::scanner_calib_cmd::write_scanner_data(
-        &a.out.join("scanner"),
-        &scanner_spec,
-        a.seed + 3,
-    )?;
+    let n_scanner = if a.skip_scanner {
+        0
+    } else {
+        crate::scanner_calib_cmd::write_scanner_data(
+            &a.out.join("scanner"),
+            &scanner_spec,
+            a.seed + 3,
+        )?
+    };
     pb.finish_and_clear();
     let manifest = json!({
         "seed": a.seed,

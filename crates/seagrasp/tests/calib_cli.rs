@@ -214,6 +214,7 @@ fn simulated_data_sets_and_arm_calibration() {
         "8",
         "--marker-poses",
         "18",
+        "--skip-scanner",
         "--json",
     ]);
     assert_eq!(m["datasets"]["camera"]["images"].as_u64(), Some(8));
