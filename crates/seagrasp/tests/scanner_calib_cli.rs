@@ -162,3 +162,33 @@ fn bad_scanner_folders_name_what_is_missing() {
         &["board.json", "1x6"],
     );
 }
+
+#[test]
+fn prism_with_the_calibrated_model() {
+    // The half-resolution design keeps this quick; the prism is measured with the model
+    // calibrated on simulated data of the scanner as built, the scene rendered with the truth.
+    let work = tmp("prism");
+    let design = small_design(&work);
+    let v = json(&[
+        "experiment",
+        "prism",
+        "--calibrated",
+        "--model",
+        s(&design),
+        "--poses",
+        "1",
+        "--steps",
+        "60",
+        "--json",
+    ]);
+    assert_eq!(v["calibrated"], true);
+    let steps = v["calibration"]["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 5);
+    assert_eq!(
+        steps[4]["views_used"].as_u64(),
+        Some(60),
+        "one cone per scan line"
+    );
+    assert!(v["edge_error_mm"]["mean"].as_f64().unwrap() < 1.0, "{v}");
+    assert!(v["angle_error_deg"]["mean"].as_f64().unwrap() < 0.2, "{v}");
+}
