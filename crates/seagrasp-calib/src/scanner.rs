@@ -14,7 +14,9 @@
 //!    by Levenberg–Marquardt on the paper's error — the distance along each pixel's ray between
 //!    its target point and its intersection with `π̂_l` reflected on the mirror at its step.
 //!    Finally the laser frame `{C}t{L}` is placed on `π̂_l` with the paper's axes (`z_L` the
-//!    plane's normal, `y_L ⊥ z_L` and the normal of `π̂_{s_0}`).
+//!    plane's normal, `y_L ⊥ z_L` and the normal of `π̂_{s_0}`). (The axis point is the
+//!    least-squares meeting point of all the step planes rather than the mean of consecutive
+//!    pairs' intersections: planes 2–4° apart meet in badly conditioned lines.)
 //! 3. [`camera_port`] (§4.1.3): underwater chessboard views; the camera viewport
 //!    `Ω_C = {π_C, t_C}` and every board pose by Levenberg–Marquardt on the distance between each
 //!    corner and the ray of its pixel refracted on both interfaces (Fig. 7).
@@ -22,7 +24,7 @@
 //!    same minimisation with `Ω_C` fixed, each stripe pixel's refracted ray meets the target in
 //!    the "star" point; the laser viewport `Ω_L` by Levenberg–Marquardt on the distance between
 //!    the star and the "pentagon" — the ray–ray triangulation of the pixel with the laser rays of
-//!    its step (Fig. 8).
+//!    its step (Fig. 8); the laser's distance from the mirror is refined with it.
 //! 5. [`fit_cones`] (§4.1.5): one elliptic cone per operating step from the calibrated model.
 //!
 //! Each step returns a [`StepReport`]: its residual (RMS, unit in the name), and, when the true
@@ -35,11 +37,14 @@
 //! only by `2δβ`, hundredths of a millimetre). The split is a gauge, not a measurement: it is
 //! fixed by taking the laser plane to contain the camera's `x` axis (the projector shoots along
 //! the baseline, as in the paper's Fig. 3), and the truth is brought to the same gauge before it
-//! is compared ([`gauge_fixed`]). The laser's focal point along its central ray is seen only
-//! through the ends of the projected lines (§4.1.2); when the line overfills the image, as with
-//! the reference scanner (a 45° fan, a 40° camera), no end is seen and the design distance
-//! between laser and mirror (the `nominal` model) is kept — an error there moves the virtual
-//! source along the beam, to which the in-water light is nearly insensitive.
+//! is compared ([`gauge_fixed`]). The laser's focal point along its central ray is seen in air
+//! only through the ends of the projected lines (§4.1.2); when the line overfills the image, as
+//! with the reference scanner (a 45° fan, a 40° camera), no end is seen: the design distance
+//! between laser and mirror (the `nominal` model) is the starting value and §4.1.4 refines it
+//! with the laser viewport, where refraction makes it (weakly) visible. Two more quantities are
+//! not separable from the data and come from the design: the mirror's offset `δ` (it trades
+//! with the axis position along the mirror normal; they differ only in the second order of the
+//! ±8° sweep) and each viewport's thickness (to first order only `offset + 0.17 t` shows).
 //!
 //! The in-air steps are meant for the scanner with its viewports off (camera, galvanometer and
 //! laser on the bench); the viewports are the only thing the underwater steps add.
@@ -1472,6 +1477,10 @@ fn laser_residuals(scanner: &Scanner, pts: &[WaterPoint]) -> DVector<f64> {
 
 /// §4.1.4: the laser viewport `Ω_L` from underwater stripes on target planes, with everything
 /// else fixed (module docs, Fig. 8). The viewport starts from `model.laser_port` (the design).
+/// The laser's distance from the mirror along its central ray, which the in-air data could not
+/// give (no line ends in view, see the module docs), is refined with it: under water the
+/// refraction of each ray depends on its direction in the sheet, so the virtual source becomes
+/// (weakly) visible. Returns `model` with the new viewport and laser position.
 ///
 /// # Errors
 /// [`CalibError::TooFewViews`], [`CalibError::NoStripe`], [`CalibError::DegenerateViews`] as for
@@ -1481,7 +1490,7 @@ pub fn laser_port(
     data: &ScannerData,
     options: &ScannerCalibOptions,
     truth: Option<&ScannerModel>,
-) -> Result<(Viewport, StepReport), CalibError> {
+) -> Result<(ScannerModel, StepReport), CalibError> {
     let t0 = Instant::now();
     let object = data.board.object_points();
     let scanner = Scanner::new(*model)?;
@@ -1563,26 +1572,37 @@ pub fn laser_port(
         "laser viewport (§4.1.4)",
     )?;
     let base = model.laser_port;
-    let residual = |x: &[f64]| -> DVector<f64> {
+    let laser0 = model.camera_from_laser.to_pose();
+    let x_l = laser0.rotation * Vector3::x();
+    let with = |x: &[f64]| -> ScannerModel {
         let mut m = *model;
-        m.laser_port = port_from(&base, x);
-        match Scanner::new(m) {
+        m.laser_port = port_from(&base, &x[..3]);
+        if x.len() > 3 {
+            let mut p = laser0;
+            p.translation.vector -= x_l * x[3];
+            m.camera_from_laser = PoseRpy::from_pose(&p);
+        }
+        m
+    };
+    let residual = |x: &[f64]| -> DVector<f64> {
+        match Scanner::new(with(x)) {
             Ok(sc) => laser_residuals(&sc, &pts),
             Err(_) => DVector::from_element(pts.len(), 0.05),
         }
     };
-    let x0 = [0.0, 0.0, base.offset_m];
+    let x0 = [0.0, 0.0, base.offset_m, 0.0];
     let initial = rms(&residual(&x0));
     let (x, r) = least_squares(
         "laser viewport (§4.1.4)",
         &residual,
         &x0,
-        &[1e-2, 1e-2, 1e-3],
+        &[1e-2, 1e-2, 1e-3, 1e-3],
     )?;
-    let port = port_from(&base, &x);
+    let port = port_from(&base, &x[..3]);
+    let refined = with(&x);
     let report = StepReport {
         section: "4.1.4",
-        name: "laser viewport: normal and offset; thickness from the design",
+        name: "laser viewport: normal and offset (thickness from the design); laser focal distance",
         residual_name: "rms_star_to_pentagon_mm",
         residual: r * 1e3,
         initial_residual: Some(initial * 1e3),
@@ -1590,11 +1610,28 @@ pub fn laser_port(
         views_used: normals.len(),
         rejected,
         errors: truth
-            .map(|t| port_errors("laser_port", &port, &t.laser_port))
+            .map(|t| {
+                let mut e = port_errors("laser_port", &port, &t.laser_port);
+                let g = gauge_fixed(t)
+                    .camera_from_laser
+                    .to_pose()
+                    .translation
+                    .vector;
+                let f = |m: &ScannerModel| {
+                    (m.camera_from_laser.to_pose().translation.vector - g).norm() * 1e3
+                };
+                e.push(ParameterError {
+                    name: "laser_focal_point_mm (gauge-fixed, after §4.1.4)".to_owned(),
+                    estimate: 0.0,
+                    truth: 0.0,
+                    error: f(&refined),
+                });
+                e
+            })
             .unwrap_or_default(),
         time_s: t0.elapsed().as_secs_f64(),
     };
-    Ok((port, report))
+    Ok((refined, report))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1696,8 +1733,7 @@ pub fn calibrate_scanner(
     let (cport, r3) = camera_port(&air.model, data, options, truth)?;
     let mut m = air.model;
     m.camera_port = cport;
-    let (lport, r4) = laser_port(&m, data, options, truth)?;
-    m.laser_port = lport;
+    let (m, r4) = laser_port(&m, data, options, truth)?;
     let (cones, r5) = fit_cones(&m, &options.cone_steps, &options.cone_fit, truth)?;
     Ok(ScannerCalibration {
         model: m,
