@@ -45,6 +45,10 @@ pub struct PrismArgs {
     /// prism is then rendered with the as-built scanner and measured with the calibrated model.
     #[arg(long)]
     calibrated: bool,
+    /// With --calibrated: also measure every pose with the uncalibrated design model, to show
+    /// what the calibration is worth (doubles the run time).
+    #[arg(long, requires = "calibrated")]
+    compare_design: bool,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
@@ -154,6 +158,26 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         pb.inc(1);
     }
     pb.finish_and_clear();
+    // The same frames measured with the design model (uncalibrated), for comparison.
+    let design_results: Option<Vec<PrismPoseResult>> = if args.compare_design {
+        let design = load_scanner(&args.model)?;
+        let method = match args.method {
+            Method::Cone => Triangulation::Cones(fit_cones(&design, &steps)?),
+            Method::RayRay => Triangulation::RayRay,
+        };
+        let pb = bar(poses as u64, args.json, "prism poses, design model");
+        let mut out = Vec::with_capacity(poses);
+        for k in 0..poses {
+            out.push(run_prism_pose_measured(
+                &scanner, &design, k, args.seed, &steps, &stripe, &extract, &method,
+            )?);
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        Some(out)
+    } else {
+        None
+    };
     if let Some(p) = &args.png {
         let setup = prism_setup(0, args.seed);
         let sim = ScanSimulator::new(
@@ -197,6 +221,7 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         wall_time_s: f64,
         calibrated: bool,
         calibration: Option<serde_json::Value>,
+        design_model: Option<serde_json::Value>,
         per_pose: &'a [PrismPoseResult],
     }
     let report = Report {
@@ -211,6 +236,12 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
         wall_time_s: wall.elapsed().as_secs_f64(),
         calibrated: args.calibrated,
         calibration,
+        design_model: design_results.as_ref().map(|r| {
+            let e: Vec<f64> = r.iter().map(|r| r.edge_error_m * 1e3).collect();
+            let a: Vec<f64> = r.iter().map(|r| r.angle_error_rad.to_degrees()).collect();
+            let ((em, es), (am, asd)) = (mean_sd(&e), mean_sd(&a));
+            json!({"edge_error_mm": {"mean": em, "sd": es}, "angle_error_deg": {"mean": am, "sd": asd}})
+        }),
         per_pose: &results,
     };
     if args.json {
@@ -258,6 +289,13 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
             );
         }
         println!("edge error  {em:.3} ± {es:.3} mm   (paper: 0.53 ± 0.27 mm)");
+        if let Some(d) = &report.design_model {
+            println!(
+                "with the uncalibrated design model instead: edge error {:.3} mm, angle error {:.4}° (mean)",
+                d["edge_error_mm"]["mean"].as_f64().unwrap_or(f64::NAN),
+                d["angle_error_deg"]["mean"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
         println!("angle error {am:.4} ± {asd:.4}°  (paper: 0.072 ± 0.015°)");
     }
     Ok(())
