@@ -384,18 +384,26 @@ pub fn run(a: ScannerArgs) -> Result<()> {
     let pb = spinner(a.json, "loading images, detecting boards and stripes");
     let det = DetectorConfig::default();
     let mut rejected = Vec::new();
-    let (air_camera, r) = detect_board_views(&load_folder(&dir.join("air-camera"))?, &board, &det);
+    let air_images = load_folder(&dir.join("air-camera"))?;
+    // The image size is the images', the design's only when there are none.
+    let (width_px, height_px) = air_images.first().map_or(
+        (
+            nominal.camera.intrinsics.width_px,
+            nominal.camera.intrinsics.height_px,
+        ),
+        |(_, i)| i.dimensions(),
+    );
+    let (air_camera, r) = detect_board_views(&air_images, &board, &det);
     rejected.extend(r);
     let (water_camera, r) =
         detect_board_views(&load_folder(&dir.join("water-camera"))?, &board, &det);
     rejected.extend(r);
     let air_laser = load_laser(&dir.join("air-laser"), &board, &mut rejected)?;
     let water_laser = load_laser(&dir.join("water-laser"), &board, &mut rejected)?;
-    let k = nominal.camera.intrinsics;
     let data = ScannerData {
         board,
-        width_px: k.width_px,
-        height_px: k.height_px,
+        width_px,
+        height_px,
         air_camera,
         air_laser,
         water_camera,
