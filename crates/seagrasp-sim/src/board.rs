@@ -553,4 +553,48 @@ mod tests {
         assert!(at(0.06, 0.02) > 180, "white square");
         assert!(at(0.14, 0.06) < 40, "black square (3, 1)");
     }
+
+    #[test]
+    fn board_through_the_port_lands_where_the_refracted_projection_says() {
+        // Under water the board appears where the flat-port forward projection puts it, not
+        // where the in-air pinhole would (the squares are ~1/3 larger).
+        let mut m = seagrasp_scanner::ScannerModel::default();
+        m.camera = camera();
+        let sc = Scanner::new(m).unwrap();
+        let b = ChessboardTarget {
+            cols: 5,
+            rows: 4,
+            square_m: 0.03,
+            margin_m: 0.02,
+        };
+        let r = BoardRenderer::new(
+            camera(),
+            BoardImaging {
+                read_noise: 0.0,
+                shot_noise: 0.0,
+                light_variation: 0.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let pose = Pose::translation(-0.06, -0.045, 0.6);
+        let img = r.render_through_port(&b, &pose, 1, &sc);
+        let at = |x: f64, y: f64| {
+            let p = sc
+                .project_water_point(&(pose * Point3::new(x, y, 0.0)))
+                .unwrap();
+            img.get_pixel(p.x.round() as u32, p.y.round() as u32).0[0]
+        };
+        assert!(at(0.015, 0.015) < 40, "black square");
+        assert!(at(0.045, 0.015) > 180, "white square");
+        assert!(at(0.105, 0.045) < 40, "black square (3, 1)");
+        // The in-air projection of the far corner square's centre misses it: refraction matters.
+        let p = camera()
+            .project(&(pose * Point3::new(0.135, 0.105, 0.0)))
+            .unwrap();
+        let q = sc
+            .project_water_point(&(pose * Point3::new(0.135, 0.105, 0.0)))
+            .unwrap();
+        assert!((p - q).norm() > 5.0, "{p} vs {q}");
+    }
 }
