@@ -558,9 +558,11 @@ mod tests {
     fn board_through_the_port_lands_where_the_refracted_projection_says() {
         // Under water the board appears where the flat-port forward projection puts it, not
         // where the in-air pinhole would (the squares are ~1/3 larger).
-        let mut m = seagrasp_scanner::ScannerModel::default();
-        m.camera = camera();
-        let sc = Scanner::new(m).unwrap();
+        let sc = Scanner::new(seagrasp_scanner::ScannerModel {
+            camera: camera(),
+            ..Default::default()
+        })
+        .unwrap();
         let b = ChessboardTarget {
             cols: 5,
             rows: 4,
