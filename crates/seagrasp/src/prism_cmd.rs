@@ -289,6 +289,7 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
             );
         }
         println!("edge error  {em:.3} ± {es:.3} mm   (paper: 0.53 ± 0.27 mm)");
+        println!("angle error {am:.4} ± {asd:.4}°  (paper: 0.072 ± 0.015°)");
         if let Some(d) = &report.design_model {
             println!(
                 "with the uncalibrated design model instead: edge error {:.3} mm, angle error {:.4}° (mean)",
@@ -296,7 +297,6 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
                 d["angle_error_deg"]["mean"].as_f64().unwrap_or(f64::NAN)
             );
         }
-        println!("angle error {am:.4} ± {asd:.4}°  (paper: 0.072 ± 0.015°)");
     }
     Ok(())
 }
