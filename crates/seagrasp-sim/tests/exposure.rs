@@ -40,10 +40,7 @@ fn world(auto: bool) -> SimWorld {
 }
 
 fn saturated_fraction(img: &image::RgbImage) -> f64 {
-    let n = img
-        .pixels()
-        .filter(|p| p.0.contains(&255))
-        .count();
+    let n = img.pixels().filter(|p| p.0.contains(&255)).count();
     n as f64 / f64::from(img.width() * img.height())
 }
 
