@@ -33,6 +33,11 @@ pub struct SeagraspConfig {
     pub min_relative_size_change: f64,
     /// Levenberg–Marquardt iterations per fit. Default 100.
     pub max_iterations: usize,
+    /// With fewer samples than this, no sample can be singled out as the outlier (every
+    /// two-sample hypothesis explains its own pair exactly): if outlier rejection would leave
+    /// fewer than two inliers, all samples are fitted instead and the scaled covariance
+    /// (see `scale_covariance`) carries the misfit. 0 always rejects. Default 4.
+    pub min_samples_to_reject: usize,
     /// Two-sample hypotheses tried by the robust initialisation: all pairs if there are at most
     /// this many, otherwise this many pairs drawn with `seed`. 0 disables the robust start (the
     /// linear least-squares start is always tried). Default 128.
@@ -56,6 +61,7 @@ impl Default for SeagraspConfig {
             min_ray_angle_rad: 1e-6,
             min_relative_size_change: 1e-6,
             max_iterations: 100,
+            min_samples_to_reject: 4,
             max_hypotheses: 128,
             seed: 0,
             scale_covariance: true,
@@ -672,9 +678,13 @@ fn fit(
         inliers: count(inl),
         required: 2,
     };
+    let keep_all = n < cfg.min_samples_to_reject;
     let mut inliers = classify(&theta0, 4.0 * thr);
     if count(&inliers) < 2 {
-        return Err(too_few(&inliers));
+        if !keep_all {
+            return Err(too_few(&inliers));
+        }
+        inliers = vec![true; n];
     }
     let mut theta = theta0;
     let mut result = None;
@@ -689,7 +699,16 @@ fn fit(
             break;
         }
         if count(&next) < 2 {
-            return Err(too_few(&next));
+            if !keep_all {
+                return Err(too_few(&next));
+            }
+            // Too few samples to tell which is wrong: fit them all (stable by definition).
+            if inliers.iter().all(|&b| b) {
+                break;
+            }
+            inliers = vec![true; n];
+            result = None;
+            continue;
         }
         inliers = next;
         result = None;

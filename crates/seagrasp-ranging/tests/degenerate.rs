@@ -492,3 +492,32 @@ fn object_behind_the_latest_camera() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn too_few_samples_to_single_out_an_outlier_are_all_fitted() {
+    // Two views of a 0.25 × 0.1 m object 0.9 m ahead, 0.1 m apart along the axis; the second
+    // box 30 % too wide (a view the box model cannot explain): no box fits both.
+    let c = cam();
+    let object = Point3::new(0.9, 0.0, 0.0);
+    let poses = [
+        pose([0.0, 0.0, 0.0], [0.0; 3]),
+        pose([0.1, 0.0, 0.0], [0.0; 3]),
+    ];
+    let mut samples = samples_for(&c, &poses, &object, 0.25, 0.1);
+    samples[1].box_px.w_px *= 1.3;
+    let strict = SeagraspConfig {
+        min_samples_to_reject: 0,
+        ..SeagraspConfig::default()
+    };
+    assert!(matches!(
+        seagrasp_estimate(&c, &strict, &samples),
+        Err(RangingError::TooFewInliers { required: 2, .. })
+    ));
+    // By default two samples cannot tell which one is wrong: both are fitted, and the
+    // misfit shows in the variance factor and the (scaled) uncertainties.
+    let e = ours(&samples).unwrap();
+    assert_eq!(e.n_inliers, 2);
+    assert!(e.variance_factor > 10.0, "{}", e.variance_factor);
+    let exact = ours(&samples_for(&c, &poses, &object, 0.25, 0.1)).unwrap();
+    assert!(e.distance_m.std > 10.0 * exact.distance_m.std.max(1e-6));
+}
