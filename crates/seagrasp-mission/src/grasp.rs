@@ -589,6 +589,8 @@ where
     let mut blocked_back = false;
     let mut blocked_fwd = false;
     let mut last_pose: Option<Pose> = None;
+    // Length of the next step along the axis (shorter after a step that cut the object).
+    let mut step_len = cfg.step_m;
     for step in 0..cfg.max_steps {
         // Centre (pan/tilt only), then stand still and sample.
         let t0 = r.platform.now_s();
@@ -647,7 +649,23 @@ where
                     blocked_fwd = true;
                 }
                 direction = -1.0;
-                (r.platform.now_s(), p, false)
+                // Back up half way along the step that cut it, from where the camera is now
+                // (not from the last stop, behind which the arm may be blocked): a view between
+                // the two, whole, and with a baseline to the last sample.
+                let js = r.platform.read_joints()?;
+                let here = r.model.fk(&js.position_rad, 0.0, cam_frame).map_err(|e| {
+                    MissionError::Control {
+                        message: e.to_string(),
+                    }
+                })? * mount;
+                let forward = (here.translation.vector - p.translation.vector)
+                    .dot(&(p.rotation * Vector3::x()));
+                if forward > 0.3 * cfg.step_m {
+                    step_len = 0.5 * forward;
+                    (r.platform.now_s(), here, false)
+                } else {
+                    (r.platform.now_s(), p, false)
+                }
             }
             // Not detected at all from here (too close for the detector, say): with enough
             // samples stop approaching; otherwise back away one step and look again.
@@ -667,6 +685,7 @@ where
         };
         last_pose = Some(base_from_camera);
         if whole_view {
+            step_len = cfg.step_m;
             let median = |f: fn(&BoxPx) -> f64| {
                 let mut v: Vec<f64> = boxes.iter().map(f).collect();
                 v.sort_by(f64::total_cmp);
@@ -767,7 +786,7 @@ where
                 direction * (p.translation.vector - start_pos).dot(&axis)
             };
             if (filling && direction > 0.0)
-                || travelled >= cfg.step_m
+                || travelled >= step_len
                 || r.platform.now_s() - t2 > 3.0 * cfg.step_m / cfg.approach_speed_m_s
             {
                 break;
