@@ -104,10 +104,31 @@ pub fn calibrate_from_images(
         });
     };
     let (w, h) = first.dimensions();
+    let (views, rejected) = detect_views(images, board, detector, Some((w, h)));
+    if views.len() < options.min_views {
+        return Err(CalibError::TooFewViews {
+            what: "camera calibration",
+            usable: views.len(),
+            required: options.min_views,
+            rejected,
+        });
+    }
+    let cal = calibrate_camera(w, h, board, &views, options)?;
+    Ok((cal, rejected))
+}
+
+/// Detects the chessboard in each image (in parallel): the usable views and, in image order,
+/// the rejected ones with the reason. With `size`, images of another size are rejected too.
+pub(crate) fn detect_views(
+    images: &[(String, GrayImage)],
+    board: &BoardSpec,
+    detector: &DetectorConfig,
+    size: Option<(u32, u32)>,
+) -> (Vec<View>, Vec<(String, String)>) {
     let results: Vec<Result<View, (String, String)>> = images
         .par_iter()
         .map(|(name, img)| {
-            if img.dimensions() != (w, h) {
+            if let Some((w, h)) = size.filter(|&s| img.dimensions() != s) {
                 return Err((
                     name.clone(),
                     format!(
@@ -133,16 +154,7 @@ pub fn calibrate_from_images(
             Err(e) => rejected.push(e),
         }
     }
-    if views.len() < options.min_views {
-        return Err(CalibError::TooFewViews {
-            what: "camera calibration",
-            usable: views.len(),
-            required: options.min_views,
-            rejected,
-        });
-    }
-    let cal = calibrate_camera(w, h, board, &views, options)?;
-    Ok((cal, rejected))
+    (views, rejected)
 }
 
 struct BundleProblem<'a> {

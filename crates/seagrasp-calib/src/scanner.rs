@@ -215,26 +215,7 @@ pub fn detect_board_views(
     board: &BoardSpec,
     detector: &DetectorConfig,
 ) -> (Vec<View>, Vec<(String, String)>) {
-    let found: Vec<Result<View, (String, String)>> = images
-        .par_iter()
-        .map(|(name, img)| {
-            detect_chessboard(img, board, detector)
-                .map(|corners| View {
-                    name: name.clone(),
-                    corners,
-                })
-                .map_err(|e| (name.clone(), e.to_string()))
-        })
-        .collect();
-    let mut views = Vec::new();
-    let mut rejected = Vec::new();
-    for r in found {
-        match r {
-            Ok(v) => views.push(v),
-            Err(e) => rejected.push(e),
-        }
-    }
-    (views, rejected)
+    crate::camera::detect_views(images, board, detector, None)
 }
 
 /// A laser view from its chessboard image and its stripe frames `(name, step, image)`.
@@ -617,6 +598,66 @@ pub struct InAirLaser {
     pub step_planes: Vec<(i32, Vector3, f64)>,
 }
 
+/// Stripe frames seen, and those with enough stripe pixels to use.
+#[derive(Debug, Default)]
+struct StripeCount {
+    frames: usize,
+    with_stripe: usize,
+}
+
+/// The frames of `v` with at least `min_stripe_pixels` stripe pixels; the others are recorded
+/// in `rejected` with the reason, and all are counted in `count`.
+fn stripe_frames<'a>(
+    v: &'a LaserView,
+    options: &ScannerCalibOptions,
+    count: &mut StripeCount,
+    rejected: &mut Vec<(String, String)>,
+) -> Vec<&'a StripeFrame> {
+    let mut usable = Vec::with_capacity(v.frames.len());
+    for f in &v.frames {
+        count.frames += 1;
+        if f.pixels.len() < options.min_stripe_pixels {
+            rejected.push((
+                format!("{}/{}", v.name, f.name),
+                format!(
+                    "{} stripe pixels, need {}",
+                    f.pixels.len(),
+                    options.min_stripe_pixels
+                ),
+            ));
+        } else {
+            count.with_stripe += 1;
+            usable.push(f);
+        }
+    }
+    usable
+}
+
+/// The laser steps' shared checks: enough target views with a pose, and some stripe at all.
+fn check_laser_views(
+    what: &'static str,
+    views: usize,
+    stripes: &StripeCount,
+    options: &ScannerCalibOptions,
+    rejected: &[(String, String)],
+) -> Result<(), CalibError> {
+    if views < options.min_laser_views {
+        return Err(CalibError::TooFewViews {
+            what,
+            usable: views,
+            required: options.min_laser_views,
+            rejected: rejected.to_vec(),
+        });
+    }
+    if stripes.with_stripe == 0 {
+        return Err(CalibError::NoStripe {
+            what,
+            frames: stripes.frames,
+        });
+    }
+    Ok(())
+}
+
 /// §4.1.2: the mirror–galvanometer `Π = {ρ, δ, {C}t{M}}` and the laser pose `{C}t{L}` from
 /// in-air stripes on target planes (module docs). `nominal` gives the specifications (laser
 /// aperture, mirror size, media) and the design laser–mirror distance.
@@ -638,9 +679,7 @@ pub fn in_air_laser(
     let mut rejected = Vec::new();
     let mut normals = Vec::new();
     let mut points: Vec<AirPoint> = Vec::new();
-    let mut frames_total = 0;
-    let mut frames_with_stripe = 0;
-    let mut views_used = 0;
+    let mut stripes = StripeCount::default();
     for v in &data.air_laser {
         let pose = match estimate_planar_pose(camera, &object, &v.board_corners) {
             Ok(p) => p.camera_from_target,
@@ -652,21 +691,7 @@ pub fn in_air_laser(
         let n = pose.rotation * Vector3::z();
         let d = n.dot(&pose.translation.vector);
         normals.push(n);
-        views_used += 1;
-        for f in &v.frames {
-            frames_total += 1;
-            if f.pixels.len() < options.min_stripe_pixels {
-                rejected.push((
-                    format!("{}/{}", v.name, f.name),
-                    format!(
-                        "{} stripe pixels, need {}",
-                        f.pixels.len(),
-                        options.min_stripe_pixels
-                    ),
-                ));
-                continue;
-            }
-            frames_with_stripe += 1;
+        for f in stripe_frames(v, options, &mut stripes, &mut rejected) {
             for px in spread(&f.pixels, options.points_per_frame) {
                 let Ok(dir) = camera.unproject(&px) else {
                     continue;
@@ -683,20 +708,13 @@ pub fn in_air_laser(
             }
         }
     }
-    if views_used < options.min_laser_views {
-        return Err(CalibError::TooFewViews {
-            what: "in-air laser calibration (§4.1.2)",
-            usable: views_used,
-            required: options.min_laser_views,
-            rejected,
-        });
-    }
-    if frames_with_stripe == 0 {
-        return Err(CalibError::NoStripe {
-            what: "in-air laser calibration (§4.1.2)",
-            frames: frames_total,
-        });
-    }
+    check_laser_views(
+        "in-air laser calibration (§4.1.2)",
+        normals.len(),
+        &stripes,
+        options,
+        &rejected,
+    )?;
     check_target_spread(
         &normals,
         options.min_target_spread_deg,
@@ -974,7 +992,7 @@ pub fn in_air_laser(
         residual: refined_rms * 1e3,
         initial_residual: Some(initial_rms * 1e3),
         observations: points.len(),
-        views_used,
+        views_used: normals.len(),
         rejected,
         errors,
         time_s: t0.elapsed().as_secs_f64(),
@@ -1497,8 +1515,7 @@ pub fn laser_port(
     let mut rejected = Vec::new();
     let mut normals = Vec::new();
     let mut pts: Vec<WaterPoint> = Vec::new();
-    let mut frames_total = 0;
-    let mut frames_with_stripe = 0;
+    let mut stripes = StripeCount::default();
     for v in &data.water_laser {
         if v.board_corners.len() != object.len() {
             rejected.push((
@@ -1518,20 +1535,7 @@ pub fn laser_port(
         let n = pose.rotation * Vector3::z();
         let d = n.dot(&pose.translation.vector);
         normals.push(n);
-        for f in &v.frames {
-            frames_total += 1;
-            if f.pixels.len() < options.min_stripe_pixels {
-                rejected.push((
-                    format!("{}/{}", v.name, f.name),
-                    format!(
-                        "{} stripe pixels, need {}",
-                        f.pixels.len(),
-                        options.min_stripe_pixels
-                    ),
-                ));
-                continue;
-            }
-            frames_with_stripe += 1;
+        for f in stripe_frames(v, options, &mut stripes, &mut rejected) {
             for px in spread(&f.pixels, options.points_per_frame) {
                 let Ok(path) = scanner.trace_pixel(&px) else {
                     continue;
@@ -1552,20 +1556,13 @@ pub fn laser_port(
             }
         }
     }
-    if normals.len() < options.min_laser_views {
-        return Err(CalibError::TooFewViews {
-            what: "laser viewport calibration (§4.1.4)",
-            usable: normals.len(),
-            required: options.min_laser_views,
-            rejected,
-        });
-    }
-    if frames_with_stripe == 0 {
-        return Err(CalibError::NoStripe {
-            what: "laser viewport calibration (§4.1.4)",
-            frames: frames_total,
-        });
-    }
+    check_laser_views(
+        "laser viewport calibration (§4.1.4)",
+        normals.len(),
+        &stripes,
+        options,
+        &rejected,
+    )?;
     check_target_spread(
         &normals,
         options.min_target_spread_deg,
