@@ -6,7 +6,7 @@ use seagrasp_arm::ArmModel;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
 use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, NoObserver, Perception, Sighting};
-use seagrasp_ranging::{undistort_box, BoxPx, SeagraspConfig, SeagraspEstimator};
+use seagrasp_ranging::{undistort_box, BoxPx, ObjectModel, SeagraspConfig, SeagraspEstimator};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
 use std::sync::Arc;
 
@@ -87,6 +87,7 @@ fn run_with<V: Perception>(
     // error as 4 px.
     let est_cfg = SeagraspConfig {
         noise: seagrasp_ranging::NoiseModel::isotropic(4.0),
+        object_model: ObjectModel::on_base_floor(),
         ..SeagraspConfig::default()
     };
     let mut est = SeagraspEstimator::new(&camera, est_cfg).unwrap();

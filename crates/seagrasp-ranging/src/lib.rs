@@ -100,9 +100,26 @@
 //! model, rejects inflated boxes and reports calibrated uncertainties that approach the
 //! Cramér–Rao bound (see the Monte Carlo test).
 //!
-//! Model limits (both estimators): the object is fixed and its apparent width and height are
-//! `fx·W/X`, `fy·H/X` in every view, i.e. it is seen roughly face-on with the camera's roll kept;
-//! a strongly oblique view of a long object changes its box more than the model says.
+//! Model limits (both estimators, facing-camera model): the object is fixed and its apparent
+//! width and height are `fx·W/X`, `fy·H/X` in every view, i.e. it is seen roughly face-on with
+//! the camera's roll kept; a strongly oblique view of a long object changes its box more than
+//! the model says.
+//!
+//! ### Objects lying on the floor: [`ObjectModel::OnPlane`]
+//!
+//! A fish on the seabed seen from above at an angle is not a rectangle facing the camera: its
+//! near end is closer than its far end, so its box grows faster than 1/X as the camera
+//! approaches, and the box centre sits on the near side of the object's centre. Fitted with the
+//! facing-camera model such boxes give distances biased short (by 10 mm on average in case study
+//! 1, up to 40 mm in single trials). With [`SeagraspConfig::object_model`] =
+//! [`ObjectModel::OnPlane`] the estimator fits, after the facing-camera steps above, a flat
+//! ellipse on a plane of known normal: centre, both axis lengths and heading (six unknowns),
+//! with every box predicted *exactly* as the bounding box of the ellipse's image, from its dual
+//! conic (the module docs of `plane.rs`; [`predict_box_on_plane`]). Several starting headings
+//! avoid the local minima in the heading; outliers are re-classified under the plane model.
+//! Its [`Footprint`] (length, width, long axis) comes with the estimate, and
+//! [`cramer_rao_bound_on_plane`] is its bound. The grasp mission uses it with the base's z axis
+//! as the normal.
 //!
 //! This crate never prints; degenerate input gives a [`RangingError`], never a NaN.
 //!
@@ -141,17 +158,21 @@ mod crb;
 mod error;
 mod model;
 mod paper;
+mod plane;
 mod seagrasp;
 mod types;
 
-pub use crb::{cramer_rao_bound, Bounds};
+pub use crb::{
+    cramer_rao_bound, cramer_rao_bound_on_plane, predict_box_on_plane, Bounds, PlaneObject,
+};
 pub use error::RangingError;
 pub use model::{predict_box, NoiseModel, ObjectParams};
 pub use paper::{
     paper_estimate, paper_estimate_for_sample, PaperConfig, PaperEstimate, PaperEstimator,
 };
 pub use seagrasp::{
-    seagrasp_estimate, Measured, SeagraspConfig, SeagraspEstimate, SeagraspEstimator, CHI2_4DOF_999,
+    seagrasp_estimate, Footprint, Measured, ObjectModel, SeagraspConfig, SeagraspEstimate,
+    SeagraspEstimator, CHI2_4DOF_999,
 };
 pub use types::{undistort_box, BoxCheck, BoxPx, Sample};
 

@@ -198,6 +198,12 @@ impl Pre {
         self.axis().dot(&(pc - self.p))
     }
 
+    /// Depth of the centre (the first three components of `theta`) along this camera's axis.
+    pub fn centre_depth<const N: usize>(&self, theta: &nalgebra::SVector<f64, N>) -> f64 {
+        let pc = Vector3::new(theta[0], theta[1], theta[2]);
+        self.axis().dot(&(pc - self.p))
+    }
+
     pub fn from_sample(s: &crate::Sample) -> Self {
         Self::new(&s.base_from_camera, &s.box_px)
     }

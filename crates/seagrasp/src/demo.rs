@@ -12,7 +12,7 @@ use seagrasp_hal::{CameraSource, Frame};
 use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, GraspObserver, Sighting};
 use seagrasp_mission::perception::VisionPerception;
 use seagrasp_mission::{FrameAction, Mode, Telemetry};
-use seagrasp_ranging::{NoiseModel, SeagraspConfig, SeagraspEstimator};
+use seagrasp_ranging::{NoiseModel, ObjectModel, SeagraspConfig, SeagraspEstimator};
 use seagrasp_ranging::{ObjectEstimate, Sample};
 use seagrasp_record::{BoxAnnotation, EstimateRecord, McapRecorder};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
@@ -83,6 +83,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     };
     let est_cfg = SeagraspConfig {
         noise: NoiseModel::isotropic(4.0),
+        object_model: ObjectModel::on_base_floor(),
         ..SeagraspConfig::default()
     };
     let mut estimator = SeagraspEstimator::new(&camera, est_cfg)?;

@@ -5,7 +5,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use seagrasp_ranging::{
-    paper_estimate, seagrasp_estimate, BoxPx, NoiseModel, PaperConfig, Sample, SeagraspConfig,
+    paper_estimate, seagrasp_estimate, BoxPx, NoiseModel, ObjectModel, PaperConfig, Sample,
+    SeagraspConfig,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -28,6 +29,17 @@ pub struct EstimateArgs {
     /// Box noise standard deviation for seagrasp's estimator, pixels.
     #[arg(long, default_value_t = 1.0)]
     sigma_px: f64,
+    /// The object lies flat on a plane with this normal (base frame, e.g. `0,0,1` for a floor
+    /// perpendicular to the base's z axis): seagrasp's estimator fits a flat elliptical
+    /// footprint on it instead of a rectangle facing the camera (the right model for objects on
+    /// the seabed seen obliquely; it also reports the footprint's length, width and heading).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "NX,NY,NZ",
+        allow_hyphen_values = true
+    )]
+    on_plane: Option<Vec<f64>>,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
@@ -119,8 +131,24 @@ pub fn run(a: EstimateArgs) -> Result<()> {
     let camera = camera_file::load(&a.camera)?;
     let samples = read_samples(&a, &camera)?;
     let paper = paper_estimate(&camera, &PaperConfig::default(), &samples);
+    let object_model = match &a.on_plane {
+        None => ObjectModel::FacingCamera,
+        Some(n) => {
+            let &[x, y, z] = n.as_slice() else {
+                bail!(
+                    "--on-plane: expected three numbers NX,NY,NZ, got {}",
+                    n.len()
+                );
+            };
+            if !(x.is_finite() && y.is_finite() && z.is_finite()) || x * x + y * y + z * z == 0.0 {
+                bail!("--on-plane: the plane normal {x},{y},{z} must be finite and non-zero");
+            }
+            ObjectModel::OnPlane { up_base: [x, y, z] }
+        }
+    };
     let config = SeagraspConfig {
         noise: NoiseModel::isotropic(a.sigma_px),
+        object_model,
         ..SeagraspConfig::default()
     };
     let ours = seagrasp_estimate(&camera, &config, &samples);
@@ -147,6 +175,16 @@ pub fn run(a: EstimateArgs) -> Result<()> {
             "position_sd_m": [e.position_base_std_m.x, e.position_base_std_m.y, e.position_base_std_m.z],
             "inliers": e.n_inliers,
             "rms_residual_px": e.rms_residual_px,
+            "model": match e.object_model {
+                ObjectModel::FacingCamera => "facing_camera",
+                ObjectModel::OnPlane { .. } => "on_plane",
+            },
+            "footprint": e.footprint.map(|f| json!({
+                "length_m": f.length_m.value, "length_sd_m": f.length_m.std,
+                "width_m": f.width_m.value, "width_sd_m": f.width_m.std,
+                "long_axis": [f.long_axis_base.x, f.long_axis_base.y, f.long_axis_base.z],
+                "heading_sd_rad": f.heading_std_rad,
+            })),
         }),
         Err(e) => json!({ "error": e.to_string() }),
     };
@@ -171,6 +209,17 @@ pub fn run(a: EstimateArgs) -> Result<()> {
                 e.position_base_m.x, e.position_base_m.y, e.position_base_m.z, e.n_inliers, samples.len(), e.rms_residual_px
             ),
             Err(e) => println!("  seagrasp: no estimate: {e}"),
+        }
+        if let Ok(e) = &ours {
+            if let Some(f) = e.footprint {
+                println!(
+                    "    footprint on the plane: {:.4} ± {:.4} m long, {:.4} ± {:.4} m wide, long axis [{:.3}, {:.3}, {:.3}] ± {:.2}°",
+                    f.length_m.value, f.length_m.std, f.width_m.value, f.width_m.std,
+                    f.long_axis_base.x, f.long_axis_base.y, f.long_axis_base.z, f.heading_std_rad.to_degrees()
+                );
+            } else if a.on_plane.is_some() {
+                println!("    (the plane fit could not be made; this is the facing-camera fit)");
+            }
         }
     }
     Ok(())

@@ -10,7 +10,8 @@ use seagrasp_arm::ArmModel;
 use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, NoObserver};
 use seagrasp_mission::perception::VisionPerception;
 use seagrasp_ranging::{
-    paper_estimate, seagrasp_estimate, NoiseModel, PaperConfig, SeagraspConfig, SeagraspEstimator,
+    paper_estimate, seagrasp_estimate, NoiseModel, ObjectModel, PaperConfig, SeagraspConfig,
+    SeagraspEstimator,
 };
 use seagrasp_sim::{ObjectClass, Scene, SimConfig, SimWorld, WaterOptics};
 use seagrasp_vision::{
@@ -287,6 +288,7 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
     let camera = world.scene().camera.model;
     let est_cfg = SeagraspConfig {
         noise: NoiseModel::isotropic(4.0),
+        object_model: ObjectModel::on_base_floor(),
         ..SeagraspConfig::default()
     };
     let mut est = SeagraspEstimator::new(&camera, est_cfg)?;

@@ -321,6 +321,81 @@ fn estimate_recovers_size_and_distance_from_exact_boxes() {
 }
 
 #[test]
+fn estimate_on_plane_fits_a_footprint() {
+    // A camera looking straight down (frame 8: x = −z_base, y = −y_base, z = −x_base; the
+    // rotation by π about (1, 0, −1)/√2, quaternion (0, 1/√2, 0, −1/√2)) descends over a flat
+    // ellipse on the floor: semi-axes 0.09 m along heading 0.5 rad and 0.025 m across, centre
+    // (0.4, 0.1, 0.01). Seen straight down every outline point is at the same depth X, so the
+    // box is the ellipse's base-frame extent scaled by 500/X: along base y (image u)
+    // 2·√(a²sin²ψ + b²cos²ψ), along base x (image v) 2·√(a²cos²ψ + b²sin²ψ).
+    let dir = tmp("estimate_plane");
+    let cam = dir.join("cam.toml");
+    std::fs::write(
+        &cam,
+        "[intrinsics]\nwidth_px = 640\nheight_px = 480\nfx_px = 500.0\nfy_px = 500.0\ncx_px = 320.0\ncy_px = 240.0\n",
+    )
+    .unwrap();
+    let (a, b, psi, p) = (0.09f64, 0.025f64, 0.5f64, [0.4, 0.1, 0.01]);
+    let ext_y = 2.0 * ((a * psi.sin()).powi(2) + (b * psi.cos()).powi(2)).sqrt();
+    let ext_x = 2.0 * ((a * psi.cos()).powi(2) + (b * psi.sin()).powi(2)).sqrt();
+    let r = std::f64::consts::FRAC_1_SQRT_2;
+    let mut csv = String::from("x,y,z,qw,qx,qy,qz,u,v,w,h\n");
+    for k in 0..5 {
+        let c = [0.39 + 0.004 * f64::from(k), 0.1, 0.5 - 0.05 * f64::from(k)];
+        let (x, y, z) = (c[2] - p[2], -(p[1] - c[1]), -(p[0] - c[0]));
+        let (u, v) = (320.0 + 500.0 * y / x, 240.0 + 500.0 * z / x);
+        csv += &format!(
+            "{},{},{},0,{r},0,{},{u},{v},{},{}\n",
+            c[0],
+            c[1],
+            c[2],
+            -r,
+            500.0 * ext_y / x,
+            500.0 * ext_x / x
+        );
+    }
+    let samples = dir.join("samples.csv");
+    std::fs::write(&samples, csv).unwrap();
+    let args = |plane: &str| {
+        vec![
+            "estimate".to_string(),
+            "--samples".into(),
+            samples.display().to_string(),
+            "--camera".into(),
+            cam.display().to_string(),
+            "--on-plane".into(),
+            plane.into(),
+        ]
+    };
+    let mut with_json = args("0,0,1");
+    with_json.push("--json".into());
+    let refs: Vec<&str> = with_json.iter().map(String::as_str).collect();
+    let v = json(&refs);
+    let e = &v["seagrasp"];
+    assert_eq!(e["model"], "on_plane", "{e}");
+    // Latest camera 0.3 m above the floor, 0.29 m above the centre.
+    assert!(
+        (e["distance_m"].as_f64().unwrap() - 0.29).abs() < 1e-6,
+        "{e}"
+    );
+    let pos = vec3(&e["position_m"]);
+    for (x, y) in pos.iter().zip(p) {
+        assert!((x - y).abs() < 1e-6, "{pos:?}");
+    }
+    assert!((e["width_m"].as_f64().unwrap() - ext_y).abs() < 1e-6, "{e}");
+    assert!(
+        (e["height_m"].as_f64().unwrap() - ext_x).abs() < 1e-6,
+        "{e}"
+    );
+    assert!(e["footprint"]["length_m"].as_f64().is_some(), "{e}");
+    // A zero normal is refused, naming the option.
+    let bad = args("0,0,0");
+    let refs: Vec<&str> = bad.iter().map(String::as_str).collect();
+    fails_cleanly(&refs, &["--on-plane", "non-zero"]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn grasp_experiment_reports_successes_and_both_estimators() {
     let v = json(&[
         "experiment",
