@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use seagrasp_geometry::{CameraModel, Point3, Pose, Vector3};
 use seagrasp_ranging::{
-    paper_estimate, predict_box, predict_box_on_plane, seagrasp_estimate, ObjectModel,
+    paper_estimate, predict_box, predict_box_on_plane, seagrasp_estimate, BoxPx, ObjectModel,
     ObjectParams, PaperConfig, PaperEstimator, PlaneObject, Sample, SeagraspConfig,
 };
 
@@ -23,6 +23,16 @@ fn camera() -> CameraModel {
     cam.intrinsics.fx_px = 508.0;
     cam.intrinsics.fy_px = 508.0;
     cam
+}
+
+/// `b` with σ = 1 px noise on each component.
+fn noisy(mut b: BoxPx, rng: &mut ChaCha8Rng) -> BoxPx {
+    let mut noise = || -> f64 { StandardNormal.sample(rng) };
+    b.u_px += noise();
+    b.v_px += noise();
+    b.w_px += noise();
+    b.h_px += noise();
+    b
 }
 
 /// An approach from 0.9 m to 0.42 m in `n` stops with small centring turns, σ = 1 px noise.
@@ -41,13 +51,8 @@ fn samples(n: usize) -> Vec<Sample> {
             let q = Vector3::new(0.9 - 0.48 * f, 0.05 * (1.0 - f), -0.04 * (1.0 - f));
             let p = object.center_base_m.coords - rot * q;
             let pose = Pose::from_parts(Translation3::from(p), rot);
-            let mut b = predict_box(&cam, &pose, &object).unwrap_or_else(|e| panic!("{e}"));
-            let mut noise = || -> f64 { StandardNormal.sample(&mut rng) };
-            b.u_px += noise();
-            b.v_px += noise();
-            b.w_px += noise();
-            b.h_px += noise();
-            Sample::new(k as f64, pose, b)
+            let b = predict_box(&cam, &pose, &object).unwrap_or_else(|e| panic!("{e}"));
+            Sample::new(k as f64, pose, noisy(b, &mut rng))
         })
         .collect()
 }
@@ -111,14 +116,8 @@ fn floor_samples(n: usize) -> Vec<Sample> {
             let range = 0.42 - 0.2 * k as f64 / (n - 1) as f64;
             let p = object.center_base_m.coords - x * range;
             let pose = Pose::from_parts(Translation3::from(p), rot);
-            let mut b =
-                predict_box_on_plane(&cam, &pose, &object).unwrap_or_else(|e| panic!("{e}"));
-            let mut noise = || -> f64 { StandardNormal.sample(&mut rng) };
-            b.u_px += noise();
-            b.v_px += noise();
-            b.w_px += noise();
-            b.h_px += noise();
-            Sample::new(k as f64, pose, b)
+            let b = predict_box_on_plane(&cam, &pose, &object).unwrap_or_else(|e| panic!("{e}"));
+            Sample::new(k as f64, pose, noisy(b, &mut rng))
         })
         .collect()
 }
