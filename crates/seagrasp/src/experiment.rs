@@ -88,6 +88,20 @@ pub struct TrialRecord {
     /// what lay in the jaws when they started closing.
     #[serde(skip_serializing_if = "Option::is_none")]
     referee: Option<Referee>,
+    /// seagrasp's final footprint of the object (the on-the-floor model) against the truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    footprint: Option<FootprintRecord>,
+}
+
+/// The fitted footprint against the object's true length and heading.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootprintRecord {
+    length_m: f64,
+    width_m: f64,
+    /// Estimated minus true length (the mesh's extent along its axis), metres.
+    length_error_m: f64,
+    /// Angle between the fitted long axis and the object's true axis (mod π), radians.
+    heading_error_rad: f64,
 }
 
 /// The referee's view of one grasp (ground truth; the mission never sees it).
@@ -178,6 +192,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         "successes": if grasp { Some(successes) } else { None },
         "completed": records.iter().filter(|r| r.ok).count(),
         "rmse_m": { "paper": table(|d| d.1), "seagrasp": table(|d| d.2) },
+        "footprint": footprint_summary(&records),
         "wall_time_s": wall_s,
         "sim_time_s": sim_s,
         "realtime_factor": sim_s / wall_s.max(1e-9),
@@ -209,6 +224,17 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
                 f(&t["total"])
             );
         }
+        let fp = &report["footprint"];
+        if let (Some(l), Some(h)) = (
+            fp["length_rmse_m"].as_f64(),
+            fp["heading_median_error_rad"].as_f64(),
+        ) {
+            println!(
+                "  seagrasp footprint: length RMSE {:.1} mm, median heading error {:.1}°",
+                1e3 * l,
+                h.to_degrees()
+            );
+        }
         println!(
             "  simulated {sim_s:.0} s in {wall_s:.1} s wall ({:.1}× real time over all cores)",
             sim_s / wall_s.max(1e-9)
@@ -223,6 +249,26 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Over the trials with a fitted footprint: the RMSE of its length and the median heading
+/// error.
+fn footprint_summary(records: &[TrialRecord]) -> serde_json::Value {
+    let fp: Vec<&FootprintRecord> = records
+        .iter()
+        .filter_map(|r| r.footprint.as_ref())
+        .collect();
+    if fp.is_empty() {
+        return serde_json::Value::Null;
+    }
+    let rmse = (fp.iter().map(|f| f.length_error_m.powi(2)).sum::<f64>() / fp.len() as f64).sqrt();
+    let mut heading: Vec<f64> = fp.iter().map(|f| f.heading_error_rad).collect();
+    heading.sort_by(f64::total_cmp);
+    json!({
+        "trials": fp.len(),
+        "length_rmse_m": rmse,
+        "heading_median_error_rad": heading[heading.len() / 2],
+    })
 }
 
 /// One case-study-2 trial (grasp, no faults, default turbidity range) of experiment seed `seed`,
@@ -348,6 +394,16 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
             held: attempt.is_some_and(|a| a.held),
         }
     });
+    let footprint = est.estimate().ok().and_then(|e| e.footprint).map(|f| {
+        let axis = gt.world_from_base.rotation * f.long_axis_base;
+        let e = (axis.y.atan2(axis.x) - yaw).rem_euclid(std::f64::consts::PI);
+        FootprintRecord {
+            length_m: f.length_m.value,
+            width_m: f.width_m.value,
+            length_error_m: f.length_m.value - length,
+            heading_error_rad: e.min(std::f64::consts::PI - e),
+        }
+    });
     let moved = {
         let p = obj.pose.translation.vector;
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
@@ -382,6 +438,7 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
         sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
         frames: log.frames_captured,
         referee,
+        footprint,
     })
 }
 

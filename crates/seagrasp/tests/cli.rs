@@ -412,6 +412,14 @@ fn grasp_experiment_reports_successes_and_both_estimators() {
     for est in ["paper", "seagrasp"] {
         assert!(v["rmse_m"][est].get("total").is_some(), "{v}");
     }
+    // The footprint (on-the-floor model) of every completed trial, against the true length
+    // (0.15–0.22 m objects): within a few centimetres, its heading within a few degrees.
+    let fp = &v["footprint"];
+    assert!(fp["length_rmse_m"].as_f64().unwrap() < 0.04, "{fp}");
+    assert!(
+        fp["heading_median_error_rad"].as_f64().unwrap() < 0.15,
+        "{fp}"
+    );
     // Same seed, same result: trial 1 re-run alone with --only is the same trial.
     let w = json(&[
         "experiment",
