@@ -297,3 +297,16 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_object_model_reads_and_writes_as_tagged_json() {
+    let m = ObjectModel::on_base_floor();
+    let text = serde_json::to_string(&m).unwrap();
+    assert_eq!(text, r#"{"kind":"on_plane","up_base":[0.0,0.0,1.0]}"#);
+    assert_eq!(serde_json::from_str::<ObjectModel>(&text).unwrap(), m);
+    assert_eq!(
+        serde_json::from_str::<ObjectModel>(r#"{"kind":"facing_camera"}"#).unwrap(),
+        ObjectModel::FacingCamera
+    );
+    assert!(serde_json::from_str::<ObjectModel>(r#"{"kind":"sphere"}"#).is_err());
+}
