@@ -154,6 +154,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#![warn(missing_docs)]
+
 mod crb;
 mod error;
 mod model;
