@@ -52,25 +52,13 @@ pub fn cramer_rao_bound(
     let pin = Pinhole::from_camera(camera)?;
     noise.validate()?;
     truth.validate()?;
-    if poses.len() < 2 {
-        return Err(RangingError::TooFewSamples {
-            got: poses.len(),
-            required: 2,
-        });
-    }
+    let pres = checked_poses(poses)?;
     let sig = noise.as_array();
     let theta: Vector5<f64> = truth.to_theta();
     let mut fisher = Matrix5::<f64>::zeros();
     let mut last_rt = Matrix3::<f64>::identity();
-    for (index, pose) in poses.iter().enumerate() {
-        check_pose(pose).map_err(|(field, value, reason)| RangingError::InvalidSample {
-            index,
-            field,
-            value,
-            reason,
-        })?;
-        let pre = Pre::new(pose, &BoxPx::new(0.0, 0.0, 1.0, 1.0));
-        let e = eval(&pin, &pre, &theta).ok_or(RangingError::ObjectBehindCamera {
+    for (index, pre) in pres.iter().enumerate() {
+        let e = eval(&pin, pre, &theta).ok_or(RangingError::ObjectBehindCamera {
             index,
             depth_m: pre.depth(&theta),
         })?;
@@ -81,6 +69,29 @@ pub fn cramer_rao_bound(
         last_rt = pre.rt;
     }
     Ok(bounds_from(invert_fisher(fisher)?, &last_rt))
+}
+
+/// The poses of a bound, checked (at least two, all finite) and prepared for evaluation.
+fn checked_poses(poses: &[Pose]) -> Result<Vec<Pre>, RangingError> {
+    if poses.len() < 2 {
+        return Err(RangingError::TooFewSamples {
+            got: poses.len(),
+            required: 2,
+        });
+    }
+    poses
+        .iter()
+        .enumerate()
+        .map(|(index, pose)| {
+            check_pose(pose).map_err(|(field, value, reason)| RangingError::InvalidSample {
+                index,
+                field,
+                value,
+                reason,
+            })?;
+            Ok(Pre::new(pose, &BoxPx::new(0.0, 0.0, 1.0, 1.0)))
+        })
+        .collect()
 }
 
 /// `F⁻¹`, or [`RangingError::IllConditioned`] for a (numerically) singular `F`.
@@ -206,24 +217,7 @@ pub fn cramer_rao_bound_on_plane(
 ) -> Result<Bounds, RangingError> {
     let pin = Pinhole::from_camera(camera)?;
     noise.validate()?;
-    if poses.len() < 2 {
-        return Err(RangingError::TooFewSamples {
-            got: poses.len(),
-            required: 2,
-        });
-    }
-    for (index, pose) in poses.iter().enumerate() {
-        check_pose(pose).map_err(|(field, value, reason)| RangingError::InvalidSample {
-            index,
-            field,
-            value,
-            reason,
-        })?;
-    }
-    let pre: Vec<Pre> = poses
-        .iter()
-        .map(|p| Pre::new(p, &BoxPx::new(0.0, 0.0, 1.0, 1.0)))
-        .collect();
+    let pre = checked_poses(poses)?;
     let (basis, theta) = truth.theta(&pre)?;
     let sig = noise.as_array();
     let mut fisher = SMatrix::<f64, 6, 6>::zeros();

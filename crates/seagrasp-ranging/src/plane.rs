@@ -322,11 +322,19 @@ mod tests {
     #[test]
     fn an_ellipse_reaching_behind_the_camera_is_refused() {
         let (pin, pre, basis, mut theta) = setup();
-        theta[3] = 2.0; // 1 m semi-axis at 0.35 m depth: crosses the image plane
-        theta[5] = 0.0;
-        let (d1, _) = basis.axes(0.0);
-        if pre.axis().dot(&d1).abs() > 0.4 {
-            assert!(eval_plane(&pin, &pre, &basis, &theta).is_none());
-        }
+        // The long axis along the optical axis' projection onto the plane, 1 m semi-axis at
+        // 0.35 m depth: its near end is behind the camera.
+        let axis = pre.axis();
+        theta[5] = axis.dot(&basis.e2).atan2(axis.dot(&basis.e1));
+        let (d1, _) = basis.axes(theta[5]);
+        let reach = axis.dot(&d1);
+        // Set-up: the near end (1 m along d₁) is behind the camera, 0.35 m in front.
+        assert!(
+            0.35 - reach < 0.0,
+            "the axis reaches only {reach} along the view"
+        );
+        assert!(eval_plane(&pin, &pre, &basis, &theta).is_some());
+        theta[3] = 2.0;
+        assert!(eval_plane(&pin, &pre, &basis, &theta).is_none());
     }
 }

@@ -763,7 +763,7 @@ fn fit(
         // and classifies them itself.
         let up = Vector3::from(up_base);
         let start = match &facing {
-            Ok((theta, inliers, _)) => Some((*theta, inliers.clone())),
+            Ok((inliers, lm)) => Some((lm.theta, inliers.clone())),
             Err(RangingError::TooFewInliers { .. }) => Some((theta0, vec![true; n])),
             Err(_) => None,
         };
@@ -773,7 +773,8 @@ fn fit(
             }
         }
     }
-    let (theta, inliers, lm) = facing?;
+    let (inliers, lm) = facing?;
+    let theta = lm.theta;
     let (width, height) = (theta[3], theta[4]);
     if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
         return Err(RangingError::NonPhysicalEstimate {
@@ -903,10 +904,10 @@ fn assemble(
 /// The axis lengths are fitted as logarithms, so they stay positive, and a one-sided penalty
 /// keeps the footprint no thinner than [`MIN_FOOTPRINT_ASPECT`] (a noisy fit of a thin object
 /// otherwise runs to a line segment, where the box no longer depends on the short axis). The
-/// cost has local minima in the heading ψ: after a fit from ψ = 0 (where the facing-camera width and height are the
-/// extents across and along the view), eight headings kπ/8 are tried, each started with the
-/// axis lengths that reproduce those two extents, by a short fit (30 iterations); the best is
-/// refined to convergence. Then the samples are re-classified by their χ² under the plane
+/// cost has local minima in the heading ψ: after a fit from ψ = 0 (where the facing-camera
+/// width and height are the extents across and along the view), seven more headings kπ/8 are
+/// tried, each started with the axis lengths that reproduce those two extents, by a short fit
+/// (30 iterations); the best is refined to convergence. Then the samples are re-classified by their χ² under the plane
 /// model until the inlier set is stable. `None` (the caller falls back to the facing-camera
 /// fit) if no fit can be made or it is ill-conditioned.
 fn plane_fit(
@@ -949,16 +950,9 @@ fn plane_fit(
             iterations,
         )
     };
-    let min_axis = 1e-4;
-    let log_start = |p: &Vector5<f64>, a: f64, b: f64, psi: f64| {
-        Theta6::new(
-            p[0],
-            p[1],
-            p[2],
-            a.abs().max(min_axis).ln(),
-            b.abs().max(min_axis).ln(),
-            psi,
-        )
+    // A start in the fitted parametrisation (axes floored at 0.1 mm before the logarithm).
+    let log_start = |p: &[f64], a: f64, b: f64, psi: f64| {
+        Theta6::new(p[0], p[1], p[2], a.max(1e-4).ln(), b.max(1e-4).ln(), psi)
     };
     // From the facing-camera inliers, and from all samples: the facing model can reject good
     // samples of an oblique footprint that the plane model explains. The result with the lower
@@ -967,11 +961,11 @@ fn plane_fit(
         let mut inl = inl;
         let first = lm(
             &inl,
-            log_start(theta5, theta5[3], theta5[4], 0.0),
+            log_start(theta5.as_slice(), theta5[3].abs(), theta5[4].abs(), 0.0),
             cfg.max_iterations,
         )?;
         let (across, along) = (first.theta[3].exp(), first.theta[4].exp());
-        let centre = Vector5::new(first.theta[0], first.theta[1], first.theta[2], 0.0, 0.0);
+        let centre = [first.theta[0], first.theta[1], first.theta[2]];
         let mut best = first;
         let mut best_start: Option<LmResult<6>> = None;
         for k in 1..8 {
@@ -1082,10 +1076,8 @@ fn plane_estimate(
     inliers: Vec<bool>,
     lm: LmResult<6>,
 ) -> Option<SeagraspEstimate> {
-    let mut theta = lm.theta;
-    // (A, B, ψ) and (−A, B, ψ) are the same ellipse; report positive axes.
-    theta[3] = theta[3].abs();
-    theta[4] = theta[4].abs();
+    // The axes are positive by construction (fitted as logarithms); they can still overflow.
+    let theta = lm.theta;
     if !(theta.iter().all(|v| v.is_finite()) && theta[3] > 0.0 && theta[4] > 0.0) {
         return None;
     }
@@ -1172,7 +1164,7 @@ fn refine_facing(
     pre: &[Pre],
     theta0: &Vector5<f64>,
     keep_all: bool,
-) -> Result<(Vector5<f64>, Vec<bool>, LmResult<5>), RangingError> {
+) -> Result<(Vec<bool>, LmResult<5>), RangingError> {
     let n = pre.len();
     let sig = cfg.noise.as_array();
     let thr = cfg.outlier_chi2;
@@ -1223,5 +1215,5 @@ fn refine_facing(
         None => levenberg_marquardt(pin, &sig, pre, &inliers, theta, cfg.max_iterations)
             .ok_or_else(|| diagnose(pin, &sig, pre))?,
     };
-    Ok((lm.theta, inliers, lm))
+    Ok((inliers, lm))
 }

@@ -251,6 +251,12 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
     Ok(())
 }
 
+/// The angle between two axes (headings mod π), radians in [0, π/2].
+fn axial_error_rad(a: f64, b: f64) -> f64 {
+    let e = (a - b).rem_euclid(std::f64::consts::PI);
+    e.min(std::f64::consts::PI - e)
+}
+
 /// Over the trials with a fitted footprint: the RMSE of its length and the median heading
 /// error.
 fn footprint_summary(records: &[TrialRecord]) -> serde_json::Value {
@@ -384,8 +390,7 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
                     let r = gt.world_from_base.rotation * nalgebra::Vector3::x();
                     r.y.atan2(r.x)
                 };
-                let e = (g + base_yaw - yaw).rem_euclid(std::f64::consts::PI);
-                e.min(std::f64::consts::PI - e)
+                axial_error_rad(g + base_yaw, yaw)
             }),
             in_reach: check.map(|c| c.in_reach),
             between_fingers: check.map(|c| c.between_fingers),
@@ -396,12 +401,11 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
     });
     let footprint = est.estimate().ok().and_then(|e| e.footprint).map(|f| {
         let axis = gt.world_from_base.rotation * f.long_axis_base;
-        let e = (axis.y.atan2(axis.x) - yaw).rem_euclid(std::f64::consts::PI);
         FootprintRecord {
             length_m: f.length_m.value,
             width_m: f.width_m.value,
             length_error_m: f.length_m.value - length,
-            heading_error_rad: e.min(std::f64::consts::PI - e),
+            heading_error_rad: axial_error_rad(axis.y.atan2(axis.x), yaw),
         }
     });
     let moved = {
