@@ -73,11 +73,23 @@ const MIN_SIGMA_L: f32 = 0.01;
 /// Chroma difference between neighbouring background cells that is never an object.
 const CELL_CHROMA_TOLERANCE: f32 = 0.035;
 
+/// The element of rank `len / 2` (0 for an empty slice); may reorder `v`.
 fn median(v: &mut [f32]) -> f32 {
     if v.is_empty() {
         return 0.0;
     }
     let mid = v.len() / 2;
+    // Short slices (every per-cell statistic) select on order-preserving integer keys on the
+    // stack: integer comparisons instead of `total_cmp`, the same element.
+    const SHORT: usize = 128;
+    if v.len() <= SHORT {
+        let mut keys = [0u32; SHORT];
+        for (k, &x) in keys.iter_mut().zip(v.iter()) {
+            *k = ordered_bits(x);
+        }
+        let (_, m, _) = keys[..v.len()].select_nth_unstable(mid);
+        return from_ordered_bits(*m);
+    }
     let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
     *m
 }
@@ -112,6 +124,9 @@ impl CellModel {
     ) -> RawCells {
         let (w, h) = (planes.width, planes.height);
         let cell = cell.max(4);
+        // Samples on every `step`-th row and column: 8 × 8 of them in a whole cell whose side
+        // is a multiple of 8 (plenty for the medians, a fraction of the work).
+        let step = (cell / 8).max(1);
         let nx = w.div_ceil(cell);
         let ny = h.div_ceil(cell);
         let n = nx * ny;
@@ -136,7 +151,7 @@ impl CellModel {
         let mut s_l = Vec::with_capacity(cell * cell);
         let mut d_br = Vec::with_capacity(cell * cell);
         let mut d_l = Vec::with_capacity(cell * cell);
-        let mut pairs = Vec::with_capacity(cell * cell);
+        let mut keys = Vec::with_capacity(cell * cell);
         const LAG: usize = 3;
         for cy in 0..ny {
             for cx in 0..nx {
@@ -146,7 +161,7 @@ impl CellModel {
                 // statistics it had without exclusion.
                 if reusing {
                     let touched = exclude.is_some_and(|e| {
-                        (v0..v1).step_by(2).any(|v| {
+                        (v0..v1).step_by(step).any(|v| {
                             e[v * w + u0..v * w + (u1 + LAG).min(w)]
                                 .iter()
                                 .any(|&x| x != 0)
@@ -162,9 +177,8 @@ impl CellModel {
                 d_br.clear();
                 d_l.clear();
                 let mut total = 0usize;
-                // Every second row and column: plenty of samples, a quarter of the work.
-                for v in (v0..v1).step_by(2) {
-                    for u in (u0..u1).step_by(2) {
+                for v in (v0..v1).step_by(step) {
+                    for u in (u0..u1).step_by(step) {
                         total += 1;
                         let i = v * w + u;
                         if exclude.is_some_and(|e| e[i] != 0) {
@@ -199,10 +213,11 @@ impl CellModel {
                 let scale = 1.4826 / std::f32::consts::SQRT_2;
                 let sigma_br = median(&mut d_br) * scale;
                 let sigma_l = median(&mut d_l) * scale;
-                m.ln_hi[k] = light_level(&s_l, &s_br, sigma_l, sigma_br, &mut pairs);
+                let (ln_hi, ln_median) = light_level(&s_l, &s_br, sigma_l, sigma_br, &mut keys);
+                m.ln_hi[k] = ln_hi;
                 m.br[k] = median(&mut s_br);
                 m.gm[k] = median(&mut s_gm);
-                m.ln_l[k] = median(&mut s_l);
+                m.ln_l[k] = ln_median;
                 m.sigma_br[k] = sigma_br;
                 m.sigma_l[k] = sigma_l;
             }
@@ -400,6 +415,15 @@ impl CellModel {
         }
     }
 
+    /// The same model on the grid of every second pixel row and column (cells of half the
+    /// size in that grid's pixels; the interpolation nodes move by a quarter of a full-
+    /// resolution pixel, which is immaterial for the coarse exclusion pass it serves).
+    pub fn halved(&self) -> CellModel {
+        let mut m = self.clone();
+        m.cell = (self.cell / 2).max(2);
+        m
+    }
+
     /// Bilinear interpolation weights along one axis for pixel coordinate `p`: the lower cell
     /// index, the upper one and the weight of the upper one.
     #[inline]
@@ -481,29 +505,39 @@ impl CellModel {
 /// split (Otsu) into two luminance clusters far apart compared with the noise, with at least
 /// a tenth of the samples in the brighter one and the same chroma in both (two floor tiles,
 /// not an object on a tile), the median of the brighter cluster; otherwise the median of all.
+/// Returns that level and the median of all the samples' ln L.
 fn light_level(
     ln_l: &[f32],
     br: &[f32],
     sigma_l: f32,
     sigma_br: f32,
-    pairs: &mut Vec<(f32, f32)>,
-) -> f32 {
-    pairs.clear();
-    pairs.extend(ln_l.iter().copied().zip(br.iter().copied()));
-    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let n = pairs.len();
+    keys: &mut Vec<u64>,
+) -> (f32, f32) {
+    // Sort the samples by ln L as packed integer keys (order-preserving bits of ln L above
+    // the chroma's bits): one `u64` sort, several times faster than sorting `(f32, f32)`
+    // pairs through a comparator.
+    keys.clear();
+    keys.extend(
+        ln_l.iter()
+            .zip(br)
+            .map(|(&l, &b)| (u64::from(ordered_bits(l)) << 32) | u64::from(b.to_bits())),
+    );
+    keys.sort_unstable();
+    let n = keys.len();
     if n == 0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
-    let all_median = pairs[n / 2].0;
+    let key_l = |k: u64| from_ordered_bits((k >> 32) as u32);
+    let key_br = |k: u64| f32::from_bits(k as u32);
+    let all_median = key_l(keys[n / 2]);
     if n < 10 {
-        return all_median;
+        return (all_median, all_median);
     }
     // Otsu on the sorted values: maximise n_lo n_hi (mean_hi − mean_lo)².
-    let total: f64 = pairs.iter().map(|p| f64::from(p.0)).sum();
+    let total: f64 = keys.iter().map(|&k| f64::from(key_l(k))).sum();
     let (mut best, mut split, mut acc) = (0.0f64, 0usize, 0.0f64);
     for i in 1..n {
-        acc += f64::from(pairs[i - 1].0);
+        acc += f64::from(key_l(keys[i - 1]));
         let (a, b) = (i as f64, (n - i) as f64);
         let d = (total - acc) / b - acc / a;
         let score = a * b * d * d;
@@ -514,25 +548,38 @@ fn light_level(
     }
     let n_hi = n - split;
     if split == 0 || n_hi * 10 < n {
-        return all_median;
+        return (all_median, all_median);
     }
-    let (lo, hi) = pairs.split_at(split);
-    let mean = |s: &[(f32, f32)]| s.iter().map(|p| p.0).sum::<f32>() / s.len() as f32;
+    let (lo, hi) = keys.split_at(split);
+    let mean = |s: &[u64]| s.iter().map(|&k| key_l(k)).sum::<f32>() / s.len() as f32;
     if mean(hi) - mean(lo) < 4.0 * sigma_l.max(MIN_SIGMA_L) {
-        return all_median;
+        return (all_median, all_median);
     }
-    let med_br = |s: &[(f32, f32)]| {
-        let mut v = [0.0f32; 64];
-        let k = s.len().min(64);
-        for (d, p) in v.iter_mut().zip(s) {
-            *d = p.1;
-        }
-        median(&mut v[..k])
+    let med_br = |s: &[u64]| {
+        let mut v: Vec<f32> = s.iter().map(|&p| key_br(p)).collect();
+        median(&mut v)
     };
     if (med_br(hi) - med_br(lo)).abs() > (1.2 * sigma_br).max(CELL_CHROMA_TOLERANCE) {
-        return all_median;
+        return (all_median, all_median);
     }
-    hi[hi.len() / 2].0
+    (key_l(hi[hi.len() / 2]), all_median)
+}
+
+/// The bits of a finite `f32` as a `u32` whose unsigned order is the numbers' order.
+#[inline]
+fn ordered_bits(x: f32) -> u32 {
+    let b = x.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
+}
+
+/// Inverse of [`ordered_bits`].
+#[inline]
+fn from_ordered_bits(k: u32) -> f32 {
+    f32::from_bits(if k >> 31 == 1 { k & 0x7fff_ffff } else { !k })
 }
 
 /// A cubic polynomial in the normalised cell coordinates fitted to `values` by iteratively
@@ -578,15 +625,46 @@ fn robust_trend(values: &[f32], valid: &[bool], nx: usize, ny: usize) -> Vec<f32
         .filter(|&k| valid[k])
         .map(|k| (k, basis(k % nx, k / nx), f64::from(values[k])))
         .collect();
+    // Each cell's basis products φ_i φ_j (upper triangle), once: the weighted normal
+    // equations of every iteration are then a weighted sum of them (the same products in the
+    // same order as accumulating w·φφᵀ, a quarter of the work).
+    const UPPER: usize = TERMS * (TERMS + 1) / 2;
+    let products: Vec<[f64; UPPER]> = cells
+        .iter()
+        .map(|(_, phi, _)| {
+            let mut p = [0.0; UPPER];
+            let mut k = 0;
+            for i in 0..TERMS {
+                for j in i..TERMS {
+                    p[k] = phi[i] * phi[j];
+                    k += 1;
+                }
+            }
+            p
+        })
+        .collect();
     let mut weights = vec![1.0f64; cells.len()];
     let mut coef = nalgebra::SVector::<f64, TERMS>::zeros();
     for _ in 0..6 {
-        let mut ata = nalgebra::SMatrix::<f64, TERMS, TERMS>::zeros();
+        let mut upper = [0.0f64; UPPER];
         let mut atb = nalgebra::SVector::<f64, TERMS>::zeros();
-        for ((_, phi, y), w) in cells.iter().zip(&weights) {
-            let p = nalgebra::SVector::<f64, TERMS>::from_row_slice(phi);
-            ata += p * p.transpose() * *w;
-            atb += p * (*y * *w);
+        for (((_, phi, y), p), w) in cells.iter().zip(&products).zip(&weights) {
+            for (a, b) in upper.iter_mut().zip(p) {
+                *a += b * w;
+            }
+            let yw = y * w;
+            for (a, b) in atb.iter_mut().zip(phi) {
+                *a += b * yw;
+            }
+        }
+        let mut ata = nalgebra::SMatrix::<f64, TERMS, TERMS>::zeros();
+        let mut k = 0;
+        for i in 0..TERMS {
+            for j in i..TERMS {
+                ata[(i, j)] = upper[k];
+                ata[(j, i)] = upper[k];
+                k += 1;
+            }
         }
         // A whisper of ridge regularisation keeps sparse or collinear cell sets solvable.
         ata += nalgebra::SMatrix::<f64, TERMS, TERMS>::identity() * 1e-6;

@@ -295,21 +295,27 @@ impl ClassicalDetector {
         }
         let mut tmp = vec![0.0f32; w * h];
         for p in rgb.iter_mut() {
-            // Horizontal [1 2 1]/4, edges replicated …
+            // Horizontal [1 2 1]/4, edges replicated (the interior as one slice loop, which
+            // vectorises; same operations in the same order at every pixel) …
             for (row, out) in p.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
-                for u in 0..w {
-                    let l = row[u.saturating_sub(1)];
-                    let r = row[(u + 1).min(w - 1)];
-                    out[u] = 0.25 * (l + r) + 0.5 * row[u];
+                out[0] = 0.25 * (row[0] + row[1.min(w - 1)]) + 0.5 * row[0];
+                for ((o, c), (l, r)) in out[1..w - 1]
+                    .iter_mut()
+                    .zip(&row[1..w - 1])
+                    .zip(row[..w - 2].iter().zip(&row[2..]))
+                {
+                    *o = 0.25 * (l + r) + 0.5 * c;
                 }
+                out[w - 1] = 0.25 * (row[w - 2] + row[w - 1]) + 0.5 * row[w - 1];
             }
             // … then vertical.
             for v in 0..h {
                 let up = v.saturating_sub(1) * w;
                 let dn = (v + 1).min(h - 1) * w;
                 let mid = v * w;
-                for u in 0..w {
-                    p[mid + u] = 0.25 * (tmp[up + u] + tmp[dn + u]) + 0.5 * tmp[mid + u];
+                let (a, b, c) = (&tmp[up..up + w], &tmp[dn..dn + w], &tmp[mid..mid + w]);
+                for (o, ((a, b), c)) in p[mid..mid + w].iter_mut().zip(a.iter().zip(b).zip(c)) {
+                    *o = 0.25 * (a + b) + 0.5 * c;
                 }
             }
         }
@@ -331,7 +337,7 @@ impl ClassicalDetector {
             let inv = 1.0 / l;
             *br = (b - r) * inv;
             *gm = (2.0 * g - r - b) * inv;
-            *ln_l = l.ln();
+            *ln_l = fast_ln(l);
         }
         planes
     }
@@ -344,8 +350,8 @@ impl ClassicalDetector {
         let xs = model.columns(w);
         let mut px = vec![0u8; w * h];
         self.stack.clear();
-        let mut zs = vec![0.0f32; w];
-        let mut cls = vec![0u8; w];
+        let mut z_blue = vec![0.0f32; w];
+        let mut z_bone = vec![0.0f32; w];
         for v in 0..h {
             model.row(v, w, &xs, &mut self.bg);
             let [bg_br, env, s_br, s_l] = &self.bg;
@@ -353,20 +359,23 @@ impl ClassicalDetector {
                 &planes.br[v * w..(v + 1) * w],
                 &planes.ln_l[v * w..(v + 1) * w],
             );
-            // Branch-free (vectorised) scores of the whole row, then the rare foreground
-            // pixels picked out.
-            for u in 0..w
-                .min(bg_br.len())
-                .min(env.len())
-                .min(s_br.len())
-                .min(s_l.len())
+            // Branch-free (vectorised: f32 in, f32 out) scores of the whole row, then the rare
+            // foreground pixels picked out.
+            // (Zipped slices of one length: no bounds checks, so the loop vectorises.)
+            let inputs = br
+                .iter()
+                .zip(ln_l)
+                .zip(bg_br.iter().zip(env))
+                .zip(s_br.iter().zip(s_l));
+            for ((zb_out, zw_out), (((&br, &ln_l), (&bg_br, &env)), (&s_br, &s_l))) in
+                z_blue.iter_mut().zip(z_bone.iter_mut()).zip(inputs)
             {
-                let e_b = br[u] - bg_br[u];
-                let e_l = ln_l[u] - env[u];
-                let z_b = e_b / s_br[u];
-                let z_l = e_l / s_l[u];
+                let e_b = br - bg_br;
+                let e_l = ln_l - env;
+                let z_b = e_b / s_br;
+                let z_l = e_l / s_l;
                 // Blue: chroma towards blue.
-                let blue_z = if e_b > c.min_blue_excess { z_b } else { 0.0 };
+                *zb_out = if e_b > c.min_blue_excess { z_b } else { 0.0 };
                 // Bone / marker: brighter than the envelope and/or warmer than the background
                 // (and never much darker than the envelope).
                 let bright = if e_l > c.min_bright_excess { z_l } else { 0.0 };
@@ -376,16 +385,14 @@ impl ClassicalDetector {
                     0.0
                 };
                 let (bp, wp) = (bright.max(0.0), warm.max(0.0));
-                let bone_z = (bp * bp + wp * wp).sqrt();
-                let blue = blue_z >= bone_z;
-                cls[u] = if blue { PX_BLUE } else { PX_BONE };
-                zs[u] = if blue { blue_z } else { bone_z };
+                *zw_out = (bp * bp + wp * wp).sqrt();
             }
-            for u in 0..w {
-                let z = zs[u];
+            for (u, (&zb, &zw)) in z_blue.iter().zip(&z_bone).enumerate() {
+                // The pixel's class is the stronger score's (blue on a tie).
+                let z = zb.max(zw);
                 if z >= c.weak_sigma {
                     let i = v * w + u;
-                    px[i] = cls[u];
+                    px[i] = if zb >= zw { PX_BLUE } else { PX_BONE };
                     if z >= c.strong_sigma {
                         px[i] |= PX_STRONG;
                         self.stack.push(i as u32);
@@ -607,6 +614,60 @@ impl CompStats {
     }
 }
 
+/// Every second row and column of the classification planes (`br`, `ln L`; `gm` is left
+/// empty), and the background model re-expressed on that grid (half the cell size, which
+/// must be even).
+fn subsample(planes: &Planes, model: &CellModel) -> (Planes, CellModel) {
+    let (w, h) = (planes.width, planes.height);
+    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    let pick = |src: &[f32]| -> Vec<f32> {
+        let mut out = Vec::with_capacity(cw * ch);
+        for row in src.chunks_exact(w).step_by(2) {
+            out.extend(row.iter().step_by(2));
+        }
+        out
+    };
+    let coarse = Planes {
+        width: cw,
+        height: ch,
+        br: pick(&planes.br),
+        gm: Vec::new(),
+        ln_l: pick(&planes.ln_l),
+    };
+    (coarse, model.halved())
+}
+
+/// The full-resolution mask of a mask on the grid of every second row and column (each
+/// coarse pixel covers its 2 × 2 block).
+fn upsample(coarse: &[u8], cw: usize, w: usize, h: usize) -> Vec<u8> {
+    let mut out = vec![0u8; w * h];
+    for (v, row) in out.chunks_exact_mut(w).enumerate() {
+        let src = &coarse[(v / 2) * cw..(v / 2 + 1) * cw];
+        for (u, o) in row.iter_mut().enumerate() {
+            *o = src[u / 2];
+        }
+    }
+    out
+}
+
+/// Natural logarithm of a positive, normal `x`, branch-free so per-pixel loops vectorise
+/// (libm's `logf` is a call per pixel). `x = m·2^e` with `m ∈ [√½, √2)`, then
+/// `ln m = 2 atanh(s)`, `s = (m − 1)/(m + 1)`, `|s| ≤ 0.172`, by its series to `s⁹`: the
+/// truncation error is below `2|s|¹¹/11 < 7·10⁻¹⁰`, so the result is within a few f32 ulps
+/// of `f32::ln` (checked over twelve decades in the tests).
+#[inline]
+fn fast_ln(x: f32) -> f32 {
+    let bits = x.to_bits() as i32;
+    // Exponent such that the mantissa lands in [√½, √2): offset by the bits of √½.
+    let e = (bits - 0x3f35_04f3) >> 23;
+    let m = f32::from_bits((bits - (e << 23)) as u32);
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let series = s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0))));
+    // Split ln 2 so e·ln 2 stays exact in f32 for |e| < 2⁸.
+    e as f32 * 0.693_145_75 + (2.0 * s + 2.0 * s * series + e as f32 * 1.428_606_8e-6)
+}
+
 /// Dilation of the non-zero pixels of `px` by a `(2r + 1)²` square (L∞ radius `r`), by
 /// running counts along rows then columns: O(pixels) whatever `r`.
 fn dilate_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
@@ -701,29 +762,78 @@ impl Detector for ClassicalDetector {
             self.mask = GrayImage::new(wu, hu);
             return Ok(Vec::new());
         };
-        let px1 = self.classify_pixels(&planes, &model1);
-        let exclude = dilate_square(&px1, w, h, cell / 2);
+        // Pass 1 only feeds the exclusion mask, which is dilated by half a cell: classify
+        // every second row and column (a quarter of the pixels) and dilate on that grid
+        // (whole-resolution for an odd cell side, which has no exact half).
+        let exclude = if cell % 2 == 0 {
+            let (coarse, coarse_model) = subsample(&planes, &model1);
+            let px1 = self.classify_pixels(&coarse, &coarse_model);
+            upsample(
+                &dilate_square(&px1, coarse.width, coarse.height, cell.div_ceil(4)),
+                coarse.width,
+                w,
+                h,
+            )
+        } else {
+            let px1 = self.classify_pixels(&planes, &model1);
+            dilate_square(&px1, w, h, cell / 2)
+        };
         let model = CellModel::re_estimate(&planes, &model1, &exclude).unwrap_or(model1);
         let px = self.classify_pixels(&planes, &model);
 
-        // Morphology: close to join fragments (thin ribs onto the spine, noisy edges).
-        let mask = if cfg.close_radius_px > 0 {
-            binary_image(
-                wu,
-                hu,
-                &close_square(&px, w, h, usize::from(cfg.close_radius_px)),
-            )
-        } else {
-            binary_image(wu, hu, &px)
+        // Everything from here on works in the foreground's bounding box, grown by twice the
+        // closing radius: the closing cannot reach further (its dilation adds `r`, and the
+        // erosion of a pixel within `r` of the foreground looks `r` further), so the result
+        // is the same as on the whole image, at the cost of the foreground's extent.
+        let r = usize::from(cfg.close_radius_px);
+        let mut extent: Option<[usize; 4]> = None;
+        for (v, row) in px.chunks_exact(w).enumerate() {
+            if let (Some(a), Some(b)) = (
+                row.iter().position(|&p| p != 0),
+                row.iter().rposition(|&p| p != 0),
+            ) {
+                extent = Some(match extent {
+                    Some([x0, x1, y0, _]) => [x0.min(a), x1.max(b), y0, v],
+                    None => [a, b, v, v],
+                });
+            }
+        }
+        let Some([x0, x1, y0, y1]) = extent else {
+            self.mask = GrayImage::new(wu, hu);
+            return Ok(Vec::new());
         };
-        let labels = connected_components(&mask, Connectivity::Eight, Luma([0u8]));
+        let (x0, y0) = (x0.saturating_sub(2 * r), y0.saturating_sub(2 * r));
+        let (x1, y1) = ((x1 + 2 * r).min(w - 1), (y1 + 2 * r).min(h - 1));
+        let (cw, ch) = (x1 - x0 + 1, y1 - y0 + 1);
+        let crop: Vec<u8> = px
+            .chunks_exact(w)
+            .skip(y0)
+            .take(ch)
+            .flat_map(|row| row[x0..=x1].iter().copied())
+            .collect();
+        // Morphology: close to join fragments (thin ribs onto the spine, noisy edges).
+        let closed = if r > 0 {
+            close_square(&crop, cw, ch, r)
+        } else {
+            crop
+        };
+        let crop_mask = binary_image(cw as u32, ch as u32, &closed);
+        let mut mask = GrayImage::new(wu, hu);
+        for (dst, src) in mask
+            .chunks_exact_mut(w)
+            .skip(y0)
+            .zip(crop_mask.chunks_exact(cw))
+        {
+            dst[x0..=x1].copy_from_slice(src);
+        }
+        let labels = connected_components(&crop_mask, Connectivity::Eight, Luma([0u8]));
         let lab: &[u32] = labels.as_raw();
         let n_labels = lab.iter().copied().max().unwrap_or(0) as usize;
         let mut stats: Vec<CompStats> = (0..=n_labels).map(|_| CompStats::new()).collect();
-        for v in 0..h {
-            for u in 0..w {
+        for v in y0..=y1 {
+            for u in x0..=x1 {
                 let i = v * w + u;
-                let (l, p) = (lab[i] as usize, px[i]);
+                let (l, p) = (lab[(v - y0) * cw + (u - x0)] as usize, px[i]);
                 if l == 0 || p == 0 {
                     continue;
                 }
@@ -819,6 +929,23 @@ mod tests {
     use super::*;
     use imageproc::distance_transform::Norm;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn fast_ln_matches_ln_over_twelve_decades() {
+        let mut worst = 0.0f64;
+        let mut x = 1e-6f32;
+        while x < 1e6 {
+            let exact = f64::from(x).ln();
+            let err = (f64::from(fast_ln(x)) - exact).abs();
+            // Absolute error against the f64 logarithm (the values near ln 1 = 0 matter in
+            // absolute terms: they are luminance excesses against thresholds of a few 0.01).
+            worst = worst.max(err);
+            x *= 1.000_37;
+        }
+        assert!(worst < 3e-6, "worst absolute error {worst:e}");
+        assert_eq!(fast_ln(1.0), 0.0);
+        assert!((fast_ln(std::f32::consts::E) - 1.0).abs() < 1e-6);
+    }
 
     #[test]
     fn square_dilation_matches_imageproc() {
