@@ -99,6 +99,42 @@ const FIXED_FINGER_TOLERANCE_RAD: f64 = 0.02;
 /// How far past the moving finger an object may reach and still count as pushed by it, radians.
 pub const PUSH_TOLERANCE_RAD: f64 = 0.05;
 
+/// Whether any point of an object whose mesh has bounding box `aabb` (object frame) and
+/// whose pose is `world_from_object` can lie in the fingers' region: the slab
+/// `|z| ≤ finger_width_m / 2` of the hinge frame within `finger_length_m` of the hinge axis.
+/// Conservative, from the box's corners: `false` only when [`check_grasp`] would find no
+/// surface point in reach, so a simulator can skip the sampled check for objects nowhere
+/// near the jaws.
+pub fn may_reach_fingers(
+    jaws: &JawGeometry,
+    world_from_hinge: &Pose,
+    world_from_object: &Pose,
+    aabb: &crate::mesh::Aabb,
+) -> bool {
+    let hinge_from_object = world_from_hinge.inverse() * world_from_object;
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for k in 0..8 {
+        let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
+        let corner = Point3::new(
+            pick(1, aabb.min.x, aabb.max.x),
+            pick(2, aabb.min.y, aabb.max.y),
+            pick(4, aabb.min.z, aabb.max.z),
+        );
+        let p = hinge_from_object * corner;
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    let half = jaws.finger_width_m / 2.0;
+    if lo.z > half || hi.z < -half {
+        return false;
+    }
+    // Distance from the hinge axis (z) to the box's footprint in the hinge's x–y plane.
+    let dx = lo.x.max(-hi.x).max(0.0);
+    let dy = lo.y.max(-hi.y).max(0.0);
+    dx.hypot(dy) <= jaws.finger_length_m
+}
+
 /// Checks `object` against the jaws: `world_from_hinge` is the hinge frame H, `gripper_from_world`
 /// orients the alignment test (frame 10), `gripper_angle_rad` the current opening (module docs
 /// for the rule).
@@ -208,6 +244,42 @@ mod tests {
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g / 2.0)
                 * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
         )
+    }
+
+    /// The quick test never rejects an object the sampled check finds in reach, and does
+    /// reject objects off the fingers' slab or beyond their length.
+    #[test]
+    fn quick_reach_test_is_conservative() {
+        let jaws = JawGeometry::default();
+        let hinge = Pose::identity();
+        let (mut in_reach, mut rejected) = (0, 0);
+        for i in 0..12 {
+            for j in 0..12 {
+                for k in 0..6 {
+                    let t = Vector3::new(
+                        -0.15 + 0.3 * f64::from(i) / 11.0,
+                        -0.15 + 0.3 * f64::from(j) / 11.0,
+                        -0.06 + 0.12 * f64::from(k) / 5.0,
+                    );
+                    let r = UnitQuaternion::from_euler_angles(
+                        0.3 * f64::from(k),
+                        0.2 * f64::from(i),
+                        0.25 * f64::from(j),
+                    );
+                    let o = bar(
+                        Vector3::new(0.08, 0.02, 0.015),
+                        Isometry3::from_parts(Translation3::from(t), r),
+                    );
+                    let quick = may_reach_fingers(&jaws, &hinge, &o.pose, &o.mesh.aabb());
+                    let c = check_grasp(&jaws, &hinge, &frame10(0.8), 0.8, &o);
+                    assert!(quick || !c.in_reach, "rejected an object in reach at {t:?}");
+                    in_reach += usize::from(c.in_reach);
+                    rejected += usize::from(!quick);
+                }
+            }
+        }
+        assert!(in_reach > 50, "only {in_reach} poses in reach");
+        assert!(rejected > 100, "only {rejected} poses rejected");
     }
 
     #[test]

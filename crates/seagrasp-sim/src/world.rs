@@ -1,7 +1,7 @@
 //! The simulated world on a simulated clock, behind the `seagrasp-hal` traits.
 
 use crate::arm::{ServoConfig, SimArm};
-use crate::grasp::{check_grasp, GraspCheck, JawGeometry};
+use crate::grasp::{check_grasp, may_reach_fingers, GraspCheck, JawGeometry};
 use crate::gripper::SimGripper;
 use crate::render::Renderer;
 use crate::scene::{ObjectClass, Scene};
@@ -345,8 +345,11 @@ impl SimWorld {
         }
         let mut best: Option<(usize, GraspCheck)> = None;
         for (i, o) in self.scene.objects.iter().enumerate() {
-            let reach = o.mesh.aabb().size().norm() + self.jaws.finger_length_m;
-            if (o.pose.translation.vector - wh.translation.vector).norm() > reach {
+            let aabb = o.mesh.aabb();
+            let reach = aabb.size().norm() + self.jaws.finger_length_m;
+            if (o.pose.translation.vector - wh.translation.vector).norm() > reach
+                || !may_reach_fingers(&self.jaws, &wh, &o.pose, &aabb)
+            {
                 continue;
             }
             let c = check_grasp(&self.jaws, &wh, &wg, angle, o);
