@@ -51,7 +51,10 @@ impl Default for ClassifierWeights {
 /// Parameters of [`ClassicalDetector`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassicalConfig {
-    /// Side of a background cell, pixels.
+    /// Side of a background cell, pixels (sampled on every `cell_px / 8`-th row and column).
+    /// 24 by default: on 200 seeded views each (seeds 1 and 5) the same recall as 16 (all
+    /// 200 objects at IoU ≥ 0.7) with the same median IoU (0.980) and one stray detection in
+    /// the 400 views against none, at ~60 % of the cost.
     pub cell_px: u32,
     /// Hysteresis: a foreground region must contain a pixel at least this many noise scales
     /// away from the background …
@@ -77,7 +80,7 @@ pub struct ClassicalConfig {
 impl Default for ClassicalConfig {
     fn default() -> Self {
         Self {
-            cell_px: 16,
+            cell_px: 24,
             strong_sigma: 6.0,
             weak_sigma: 3.0,
             min_blue_excess: 0.03,

@@ -21,15 +21,17 @@
 //!    chroma coordinates, `(B − R)/(R + G + B)` (blue–warm) and `(2G − R − B)/(R + G + B)`
 //!    (green–magenta), and its log-luminance.
 //! 2. **Background model** (the pool floor, a grey-blue checkerboard under the lamp's fall-off,
-//!    fading into blue-green veiling light): per 16 × 16 cell, medians of chroma and
-//!    log-luminance and a noise scale from differences of pixels three columns apart. Cells
+//!    fading into blue-green veiling light): per 24 × 24 cell, from 8 × 8 samples (every
+//!    third row and column), medians of chroma and log-luminance and a noise scale from
+//!    differences of pixels three columns apart. Cells
 //!    an object covers are rejected by their chroma against a robust cubic trend and the
 //!    median of their 9 × 9 neighbourhood, and refilled from their neighbours. Luminance is
 //!    compared with an *upper envelope*: a robust cubic trend plus the largest brighter-tile
 //!    residual of the 3 × 3 cell neighbourhood (a cell's brighter tile is found by an Otsu
 //!    split of its samples into two clusters of equal chroma), so a dark tile never makes the
 //!    adjacent light tile look like an object. The model is estimated twice: the second time
-//!    without the pixels the first pass called foreground (dilated by half a cell).
+//!    without the pixels the first pass called foreground (dilated by half a cell; the first
+//!    pass classifies every second row and column, since it only feeds that dilated mask).
 //! 3. **Pixel classes by hysteresis.** A pixel is *blue* if its blue chroma excess over the
 //!    background is large in units of the local noise, *bone* (bone or the silver marker) if
 //!    it is brighter than the envelope and/or warmer than the background. Regions of pixels
