@@ -291,10 +291,16 @@ impl ClassicalDetector {
             vec![0.0f32; w * h],
         ];
         let raw: &[u8] = image.as_raw();
-        for (i, px) in raw.chunks_exact(3).enumerate() {
-            rgb[0][i] = self.lut[usize::from(px[0])];
-            rgb[1][i] = self.lut[usize::from(px[1])];
-            rgb[2][i] = self.lut[usize::from(px[2])];
+        {
+            let [r, g, b] = &mut rgb;
+            for (px, (r, (g, b))) in raw
+                .chunks_exact(3)
+                .zip(r.iter_mut().zip(g.iter_mut().zip(b.iter_mut())))
+            {
+                *r = self.lut[usize::from(px[0])];
+                *g = self.lut[usize::from(px[1])];
+                *b = self.lut[usize::from(px[2])];
+            }
         }
         let mut tmp = vec![0.0f32; w * h];
         for p in rgb.iter_mut() {
@@ -644,10 +650,13 @@ fn subsample(planes: &Planes, model: &CellModel) -> (Planes, CellModel) {
 /// coarse pixel covers its 2 × 2 block).
 fn upsample(coarse: &[u8], cw: usize, w: usize, h: usize) -> Vec<u8> {
     let mut out = vec![0u8; w * h];
-    for (v, row) in out.chunks_exact_mut(w).enumerate() {
-        let src = &coarse[(v / 2) * cw..(v / 2 + 1) * cw];
-        for (u, o) in row.iter_mut().enumerate() {
-            *o = src[u / 2];
+    for (rows, src) in out.chunks_mut(2 * w).zip(coarse.chunks_exact(cw)) {
+        let (first, second) = rows.split_at_mut(w.min(rows.len()));
+        for (pair, &c) in first.chunks_mut(2).zip(src) {
+            pair.fill(c);
+        }
+        if !second.is_empty() {
+            second.copy_from_slice(first);
         }
     }
     out
@@ -932,6 +941,15 @@ mod tests {
     use super::*;
     use imageproc::distance_transform::Norm;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn upsampling_covers_each_coarse_pixels_block_odd_sizes_included() {
+        // 2 × 2 coarse pixels onto 3 × 3: the last row and column are half blocks.
+        let out = upsample(&[1, 2, 3, 4], 2, 3, 3);
+        assert_eq!(out, vec![1, 1, 2, 1, 1, 2, 3, 3, 4]);
+        let out = upsample(&[5, 6], 2, 4, 2);
+        assert_eq!(out, vec![5, 5, 6, 6, 5, 5, 6, 6]);
+    }
 
     #[test]
     fn fast_ln_matches_ln_over_twelve_decades() {
