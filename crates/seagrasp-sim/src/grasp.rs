@@ -153,12 +153,12 @@ pub fn check_grasp(
         .map(|v| hinge_from_object * v)
         .collect();
     let (mut phi_min, mut phi_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    // Squared radii: no square root (or libm `hypot`, whose overflow care is wasted on
+    // centimetres) per sample.
+    let (inner2, length2) = (jaws.finger_inner_m.powi(2), jaws.finger_length_m.powi(2));
     let mut visit = |p: Point3<f64>| {
-        let r = p.x.hypot(p.y);
-        if p.z.abs() <= jaws.finger_width_m / 2.0
-            && r >= jaws.finger_inner_m
-            && r <= jaws.finger_length_m
-        {
+        let r2 = p.x * p.x + p.y * p.y;
+        if p.z.abs() <= jaws.finger_width_m / 2.0 && r2 >= inner2 && r2 <= length2 {
             let phi = p.y.atan2(p.x);
             phi_min = phi_min.min(phi);
             phi_max = phi_max.max(phi);
