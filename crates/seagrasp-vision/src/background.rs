@@ -11,6 +11,7 @@
 //! lighter one look like foreground.
 
 /// Per-pixel features the background model is estimated from (row-major planes).
+#[derive(Debug, Clone, Default)]
 pub(crate) struct Planes {
     pub width: usize,
     pub height: usize,

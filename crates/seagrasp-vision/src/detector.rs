@@ -217,6 +217,11 @@ pub struct ClassicalDetector {
     /// One row of the background's per-pixel maps `[br, env, σ_br, σ_l]`.
     bg: [Vec<f32>; 4],
     stack: Vec<u32>,
+    /// Scratch planes of [`ClassicalDetector::planes`] (linear R, G, B and the blur's
+    /// intermediate), kept between frames so a frame allocates nothing there.
+    scratch: [Vec<f32>; 4],
+    /// The last frame's planes, their buffers re-used by the next.
+    planes: Planes,
 }
 
 /// Per-pixel classes of the foreground masks.
@@ -262,6 +267,8 @@ impl ClassicalDetector {
             mask: GrayImage::new(0, 0),
             bg: Default::default(),
             stack: Vec::new(),
+            scratch: Default::default(),
+            planes: Planes::default(),
         }
     }
 
@@ -281,15 +288,16 @@ impl ClassicalDetector {
         &self.mask
     }
 
-    /// Linearises (sRGB decoding) and smooths the image (binomial 3 × 3), then returns the
-    /// chroma and log-luminance planes.
-    fn planes(&self, image: &RgbImage) -> Planes {
+    /// Linearises (sRGB decoding) and smooths the image (binomial 3 × 3), then writes the
+    /// chroma and log-luminance planes into `planes` (its buffers re-used).
+    fn planes(&mut self, image: &RgbImage, planes: &mut Planes) {
         let (w, h) = (image.width() as usize, image.height() as usize);
-        let mut rgb = [
-            vec![0.0f32; w * h],
-            vec![0.0f32; w * h],
-            vec![0.0f32; w * h],
-        ];
+        // Every element of these is overwritten below: resizing only allocates the first time.
+        let [r0, g0, b0, tmp] = &mut self.scratch;
+        for buf in [&mut *r0, &mut *g0, &mut *b0, &mut *tmp] {
+            buf.resize(w * h, 0.0);
+        }
+        let mut rgb = [r0, g0, b0];
         let raw: &[u8] = image.as_raw();
         {
             let [r, g, b] = &mut rgb;
@@ -302,7 +310,6 @@ impl ClassicalDetector {
                 *b = self.lut[usize::from(px[2])];
             }
         }
-        let mut tmp = vec![0.0f32; w * h];
         for p in rgb.iter_mut() {
             // Horizontal [1 2 1]/4, edges replicated (the interior as one slice loop, which
             // vectorises; same operations in the same order at every pixel) …
@@ -328,27 +335,25 @@ impl ClassicalDetector {
                 }
             }
         }
-        let mut planes = Planes {
-            width: w,
-            height: h,
-            br: tmp,
-            gm: vec![0.0; w * h],
-            ln_l: vec![0.0; w * h],
-        };
+        planes.width = w;
+        planes.height = h;
+        for buf in [&mut planes.br, &mut planes.gm, &mut planes.ln_l] {
+            buf.resize(w * h, 0.0);
+        }
         let [rs, gs, bs] = &rgb;
         let outs = planes
             .br
             .iter_mut()
             .zip(planes.gm.iter_mut())
             .zip(planes.ln_l.iter_mut());
-        for (((br, gm), ln_l), ((&r, &g), &b)) in outs.zip(rs.iter().zip(gs).zip(bs)) {
+        for (((br, gm), ln_l), ((&r, &g), &b)) in outs.zip(rs.iter().zip(gs.iter()).zip(bs.iter()))
+        {
             let l = r + g + b + 1e-4;
             let inv = 1.0 / l;
             *br = (b - r) * inv;
             *gm = (2.0 * g - r - b) * inv;
             *ln_l = fast_ln(l);
         }
-        planes
     }
 
     /// Per-pixel foreground class (0, [`PX_BLUE`] or [`PX_BONE`]) after hysteresis, given the
@@ -763,14 +768,25 @@ impl Detector for ClassicalDetector {
                 reason: "more than 2^26 pixels",
             });
         }
-        let (w, h) = (wu as usize, hu as usize);
+        let mut planes = std::mem::take(&mut self.planes);
+        self.planes(image, &mut planes);
+        let result = self.detect_planes(&planes);
+        self.planes = planes;
+        result
+    }
+}
+
+impl ClassicalDetector {
+    /// [`Detector::detect`] on the image's planes.
+    fn detect_planes(&mut self, planes: &Planes) -> Result<Vec<Detection>, VisionError> {
+        let (w, h) = (planes.width, planes.height);
+        let (wu, hu) = (w as u32, h as u32);
         let cfg = self.config;
-        let planes = self.planes(image);
         let cell = cfg.cell_px as usize;
         self.candidates.clear();
         // Pass 1 on all pixels; pass 2 with the pass-1 foreground (dilated by half a cell)
         // excluded from the background statistics.
-        let Some(model1) = CellModel::estimate(&planes, cell, None) else {
+        let Some(model1) = CellModel::estimate(planes, cell, None) else {
             self.mask = GrayImage::new(wu, hu);
             return Ok(Vec::new());
         };
@@ -778,7 +794,7 @@ impl Detector for ClassicalDetector {
         // every second row and column (a quarter of the pixels) and dilate on that grid
         // (whole-resolution for an odd cell side, which has no exact half).
         let exclude = if cell % 2 == 0 {
-            let (coarse, coarse_model) = subsample(&planes, &model1);
+            let (coarse, coarse_model) = subsample(planes, &model1);
             let px1 = self.classify_pixels(&coarse, &coarse_model);
             upsample(
                 &dilate_square(&px1, coarse.width, coarse.height, cell.div_ceil(4)),
@@ -787,11 +803,11 @@ impl Detector for ClassicalDetector {
                 h,
             )
         } else {
-            let px1 = self.classify_pixels(&planes, &model1);
+            let px1 = self.classify_pixels(planes, &model1);
             dilate_square(&px1, w, h, cell / 2)
         };
-        let model = CellModel::re_estimate(&planes, &model1, &exclude).unwrap_or(model1);
-        let px = self.classify_pixels(&planes, &model);
+        let model = CellModel::re_estimate(planes, &model1, &exclude).unwrap_or(model1);
+        let px = self.classify_pixels(planes, &model);
 
         // Everything from here on works in the foreground's bounding box, grown by twice the
         // closing radius: the closing cannot reach further (its dilation adds `r`, and the
