@@ -5,8 +5,7 @@
 use crate::background::{CellModel, Planes};
 use crate::types::{BoxPx, Class, Detection, APPEARANCE_LEN, OUTLINE_MAX};
 use crate::VisionError;
-use image::{GrayImage, Luma, RgbImage};
-use imageproc::region_labelling::{connected_components, Connectivity};
+use image::{GrayImage, RgbImage};
 
 /// Anything that turns an image into detections.
 pub trait Detector {
@@ -628,6 +627,93 @@ impl CompStats {
     }
 }
 
+/// A horizontal run of foreground pixels of one row (`u0..=u1`) and its component's label.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Run {
+    v: u32,
+    u0: u32,
+    u1: u32,
+    label: u32,
+}
+
+/// 8-connected components of the non-zero pixels of a `w × h` mask, as runs in raster order
+/// with labels `1..=n` numbered in the raster order of each component's first pixel (as
+/// imageproc's `connected_components` numbers them; checked against it in the tests), and
+/// `n`. Written by hand because imageproc labels pixel by pixel with a union–find forest the
+/// size of the image, allocated per call; on runs the work and memory scale with the
+/// foreground's outline instead.
+fn label_runs(mask: &[u8], w: usize, h: usize) -> (Vec<Run>, usize) {
+    let mut runs: Vec<Run> = Vec::new();
+    // Index of each row's first run (and one past the last row's).
+    let mut row_start = Vec::with_capacity(h + 1);
+    for (v, row) in mask.chunks_exact(w).take(h).enumerate() {
+        row_start.push(runs.len());
+        let mut u = 0;
+        while u < w {
+            if row[u] == 0 {
+                u += 1;
+                continue;
+            }
+            let u0 = u;
+            while u < w && row[u] != 0 {
+                u += 1;
+            }
+            runs.push(Run {
+                v: v as u32,
+                u0: u0 as u32,
+                u1: (u - 1) as u32,
+                label: 0,
+            });
+        }
+    }
+    row_start.push(runs.len());
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            let p = parent[x as usize];
+            parent[x as usize] = parent[p as usize];
+            x = p;
+        }
+        x
+    }
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for v in 1..row_start.len().saturating_sub(1) {
+        let (prev, cur) = (
+            row_start[v - 1]..row_start[v],
+            row_start[v]..row_start[v + 1],
+        );
+        let mut q = prev.start;
+        for r in cur {
+            let (a, b) = (runs[r].u0, runs[r].u1);
+            // Skip runs of the row above that end before this one starts (8-connected:
+            // touching diagonally counts).
+            while q < prev.end && runs[q].u1 + 1 < a {
+                q += 1;
+            }
+            let mut k = q;
+            while k < prev.end && runs[k].u0 <= b + 1 {
+                let (ra, rb) = (find(&mut parent, r as u32), find(&mut parent, k as u32));
+                if ra != rb {
+                    // The earlier run's root wins, so roots stay the first run of a component.
+                    let (lo, hi) = (ra.min(rb), ra.max(rb));
+                    parent[hi as usize] = lo;
+                }
+                k += 1;
+            }
+        }
+    }
+    let mut label_of_root = vec![0u32; runs.len()];
+    let mut n = 0u32;
+    for (i, run) in runs.iter_mut().enumerate() {
+        let root = find(&mut parent, i as u32) as usize;
+        if label_of_root[root] == 0 {
+            n += 1;
+            label_of_root[root] = n;
+        }
+        run.label = label_of_root[root];
+    }
+    (runs, n as usize)
+}
+
 /// Every second row and column of the classification planes (`br`, `ln L`; `gm` is left
 /// empty), and the background model re-expressed on that grid (half the cell size, which
 /// must be even).
@@ -742,15 +828,6 @@ fn close_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
         .collect()
 }
 
-fn binary_image(w: u32, h: u32, px: &[u8]) -> GrayImage {
-    GrayImage::from_raw(
-        w,
-        h,
-        px.iter().map(|&p| if p != 0 { 255 } else { 0 }).collect(),
-    )
-    .unwrap_or_else(|| GrayImage::new(w, h))
-}
-
 impl Detector for ClassicalDetector {
     fn detect(&mut self, image: &RgbImage) -> Result<Vec<Detection>, VisionError> {
         let (wu, hu) = image.dimensions();
@@ -833,36 +910,35 @@ impl ClassicalDetector {
         let (x0, y0) = (x0.saturating_sub(2 * r), y0.saturating_sub(2 * r));
         let (x1, y1) = ((x1 + 2 * r).min(w - 1), (y1 + 2 * r).min(h - 1));
         let (cw, ch) = (x1 - x0 + 1, y1 - y0 + 1);
-        let crop: Vec<u8> = px
-            .chunks_exact(w)
-            .skip(y0)
-            .take(ch)
-            .flat_map(|row| row[x0..=x1].iter().copied())
-            .collect();
+        let mut crop = Vec::with_capacity(cw * ch);
+        for row in px.chunks_exact(w).skip(y0).take(ch) {
+            crop.extend_from_slice(&row[x0..=x1]);
+        }
         // Morphology: close to join fragments (thin ribs onto the spine, noisy edges).
         let closed = if r > 0 {
             close_square(&crop, cw, ch, r)
         } else {
             crop
         };
-        let crop_mask = binary_image(cw as u32, ch as u32, &closed);
         let mut mask = GrayImage::new(wu, hu);
         for (dst, src) in mask
             .chunks_exact_mut(w)
             .skip(y0)
-            .zip(crop_mask.chunks_exact(cw))
+            .zip(closed.chunks_exact(cw))
         {
-            dst[x0..=x1].copy_from_slice(src);
+            for (d, &s) in dst[x0..=x1].iter_mut().zip(src) {
+                *d = if s != 0 { 255 } else { 0 };
+            }
         }
-        let labels = connected_components(&crop_mask, Connectivity::Eight, Luma([0u8]));
-        let lab: &[u32] = labels.as_raw();
-        let n_labels = lab.iter().copied().max().unwrap_or(0) as usize;
+        let (runs, n_labels) = label_runs(&closed, cw, ch);
         let mut stats: Vec<CompStats> = (0..=n_labels).map(|_| CompStats::new()).collect();
-        for v in y0..=y1 {
-            for u in x0..=x1 {
+        // Runs are in raster order, so pixels are visited in raster order, as a scan would.
+        for run in &runs {
+            let v = y0 + run.v as usize;
+            for u in x0 + run.u0 as usize..=x0 + run.u1 as usize {
                 let i = v * w + u;
-                let (l, p) = (lab[(v - y0) * cw + (u - x0)] as usize, px[i]);
-                if l == 0 || p == 0 {
+                let (l, p) = (run.label as usize, px[i]);
+                if p == 0 {
                     continue;
                 }
                 let Some(s) = stats.get_mut(l) else { continue };
@@ -957,6 +1033,48 @@ mod tests {
     use super::*;
     use imageproc::distance_transform::Norm;
     use rand::{Rng, SeedableRng};
+
+    fn binary_image(w: u32, h: u32, px: &[u8]) -> GrayImage {
+        GrayImage::from_raw(
+            w,
+            h,
+            px.iter().map(|&p| if p != 0 { 255 } else { 0 }).collect(),
+        )
+        .unwrap_or_else(|| GrayImage::new(w, h))
+    }
+
+    #[test]
+    fn run_labelling_matches_imageproc() {
+        use image::Luma;
+        use imageproc::region_labelling::{connected_components, Connectivity};
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (case, density) in [0.2, 0.45, 0.6, 0.8]
+            .into_iter()
+            .cycle()
+            .take(40)
+            .enumerate()
+        {
+            let (w, h) = (rng.random_range(1..40usize), rng.random_range(1..30usize));
+            let px: Vec<u8> = (0..w * h)
+                .map(|_| u8::from(rng.random_bool(density)))
+                .collect();
+            let (runs, n) = label_runs(&px, w, h);
+            let mut ours = vec![0u32; w * h];
+            for r in &runs {
+                for u in r.u0..=r.u1 {
+                    ours[r.v as usize * w + u as usize] = r.label;
+                }
+            }
+            let theirs = connected_components(
+                &binary_image(w as u32, h as u32, &px),
+                Connectivity::Eight,
+                Luma([0u8]),
+            );
+            assert_eq!(ours, theirs.into_raw(), "case {case}: {w} × {h}");
+            assert_eq!(n as u32, ours.iter().copied().max().unwrap_or(0));
+        }
+    }
 
     #[test]
     fn upsampling_covers_each_coarse_pixels_block_odd_sizes_included() {
