@@ -24,17 +24,11 @@ use crate::scene::{Material, Scene};
 use crate::SimError;
 use image::RgbImage;
 use nalgebra::{Isometry3, Point3, Vector3};
-use rand::{RngCore, SeedableRng};
 use rayon::prelude::*;
 use seagrasp_geometry::Pose;
 
 /// Near clipping distance, metres.
 const NEAR_M: f32 = 0.005;
-/// Range resolution of the attenuation look-up tables, metres.
-const LUT_STEP_M: f32 = 0.001;
-/// Longest range kept in the look-up tables, metres (beyond it `exp` is evaluated).
-const LUT_MAX_M: f32 = 40.0;
-
 /// A linear-radiance RGB image (fractions of full scale, before noise and encoding).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearImage {
@@ -63,47 +57,6 @@ struct Canvas {
     cy: f32,
 }
 
-#[derive(Debug, Clone)]
-struct AttenuationLut {
-    beta_d: [f32; 3],
-    beta_b: [f32; 3],
-    /// Per range step: `exp(−β^D r)` and `1 − exp(−β^B r)` for R, G, B.
-    table: Vec<[f32; 6]>,
-}
-
-impl AttenuationLut {
-    fn new(beta_d: [f32; 3], beta_b: [f32; 3]) -> Self {
-        let n = (LUT_MAX_M / LUT_STEP_M) as usize + 1;
-        let table = (0..n)
-            .map(|i| {
-                let r = i as f32 * LUT_STEP_M;
-                let d = beta_d.map(|b| (-b * r).exp());
-                let k = beta_b.map(|b| 1.0 - (-b * r).exp());
-                [d[0], d[1], d[2], k[0], k[1], k[2]]
-            })
-            .collect();
-        Self {
-            beta_d,
-            beta_b,
-            table,
-        }
-    }
-    /// Direct transmittance and backscatter fraction at range `r` (metres, ≥ 0).
-    #[inline]
-    fn at(&self, r: f32) -> [f32; 6] {
-        // `r` is a range (≥ 0).
-        let i = round_to_index((r * (1.0 / LUT_STEP_M)).min(LUT_MAX_M / LUT_STEP_M + 1.0)) as usize;
-        match self.table.get(i) {
-            Some(v) if r < LUT_MAX_M => *v,
-            _ => {
-                let d = self.beta_d.map(|b| (-b * r).exp());
-                let k = self.beta_b.map(|b| 1.0 - (-b * r).exp());
-                [d[0], d[1], d[2], k[0], k[1], k[2]]
-            }
-        }
-    }
-}
-
 /// Pixels shaded per chunk: small enough to stay in L1, long enough to vectorise.
 const CHUNK: usize = 64;
 
@@ -127,6 +80,8 @@ struct ShadeContext {
 /// Geometry of one chunk of pixels, structure-of-arrays so the loops vectorise.
 struct ChunkGeometry {
     valid: [bool; CHUNK],
+    /// Material index (`u16::MAX` for pixels that hit nothing).
+    mat: [u16; CHUNK],
     range: [f32; CHUNK],
     lamp_path: [f32; CHUNK],
     above: [f32; CHUNK],
@@ -148,6 +103,7 @@ impl Default for ChunkGeometry {
     fn default() -> Self {
         Self {
             valid: [false; CHUNK],
+            mat: [u16::MAX; CHUNK],
             range: [0.0; CHUNK],
             lamp_path: [0.0; CHUNK],
             above: [0.0; CHUNK],
@@ -167,7 +123,14 @@ impl Default for ChunkGeometry {
 }
 
 impl ChunkGeometry {
-    fn compute(&mut self, rays: &[PixelRay], depth: &[f32], normal: &[[f32; 3]], c: &ShadeContext) {
+    fn compute(
+        &mut self,
+        rays: &[PixelRay],
+        depth: &[f32],
+        normal: &[[f32; 3]],
+        material: &[u16],
+        c: &ShadeContext,
+    ) {
         // Gather (scalar); a short last chunk is padded with invalid pixels so the arithmetic
         // below always runs over the whole fixed-size chunk (constant trip count: it vectorises).
         for k in 0..CHUNK {
@@ -181,9 +144,10 @@ impl ChunkGeometry {
             self.ry[k] = ray.y;
             self.rl[k] = ray.len;
             let idx = ray.canvas_idx as usize;
-            match (depth.get(idx), normal.get(idx)) {
-                (Some(&z), Some(n)) if z.is_finite() => {
+            match (depth.get(idx), normal.get(idx), material.get(idx)) {
+                (Some(&z), Some(n), Some(&m)) if z.is_finite() => {
                     self.valid[k] = true;
+                    self.mat[k] = m;
                     self.z[k] = z;
                     self.n[0][k] = n[0];
                     self.n[1][k] = n[1];
@@ -191,6 +155,7 @@ impl ChunkGeometry {
                 }
                 _ => {
                     self.valid[k] = false;
+                    self.mat[k] = u16::MAX;
                     self.z[k] = 1.0;
                     self.n[0][k] = 0.0;
                     self.n[1][k] = 0.0;
@@ -270,15 +235,239 @@ impl ChunkGeometry {
     }
 }
 
-/// A material prepared for shading: albedo already divided by π (Lambert), checker tile as
-/// its inverse size.
-#[derive(Debug, Clone, Copy)]
+/// A material prepared for shading: albedo already divided by π (Lambert), the checker's
+/// second albedo (equal to the first without a checker) and inverse tile size (0 without a
+/// checker: every pixel is then an "even" tile), and the Blinn–Phong factor
+/// `specular · (shininess + 8) / 8π` (0 for matte materials).
+#[derive(Debug, Clone, Copy, Default)]
 struct ShadeMaterial {
     albedo: [f32; 3],
-    specular: f32,
+    albedo2: [f32; 3],
+    inv_tile: f32,
+    spec_coef: f32,
     shininess: f32,
-    checker: Option<([f32; 3], f32)>,
     emissive: [f32; 3],
+}
+
+/// Per-frame constants of the colour pass.
+struct ColourContext {
+    /// `−β^D` and `−β^B` per channel, 1/m.
+    neg_beta_d: [f32; 3],
+    neg_beta_b: [f32; 3],
+    veil: [f32; 3],
+    ambient: [f32; 3],
+    exposure: f32,
+    veil_exposed: [f32; 3],
+}
+
+/// Materials of one chunk of pixels, gathered into structure-of-arrays form so the colour loop
+/// vectorises.
+struct ChunkShading {
+    albedo: [[f32; CHUNK]; 3],
+    albedo2: [[f32; CHUNK]; 3],
+    emissive: [[f32; CHUNK]; 3],
+    inv_tile: [f32; CHUNK],
+    /// The Blinn–Phong factor, then (after [`ChunkShading::gather`]) the whole specular
+    /// reflectance `factor · (n·h)^shininess` (0 where the lamp does not light the surface).
+    spec: [f32; CHUNK],
+    shininess: [f32; CHUNK],
+    /// Whether any material of the chunk emits light.
+    any_emissive: bool,
+}
+
+impl Default for ChunkShading {
+    fn default() -> Self {
+        Self {
+            albedo: [[0.0; CHUNK]; 3],
+            albedo2: [[0.0; CHUNK]; 3],
+            emissive: [[0.0; CHUNK]; 3],
+            inv_tile: [0.0; CHUNK],
+            spec: [0.0; CHUNK],
+            shininess: [1.0; CHUNK],
+            any_emissive: false,
+        }
+    }
+}
+
+impl ChunkShading {
+    /// Gathers the materials of the chunk (scalar), then evaluates the specular lobe
+    /// (branch-free, vectorisable; only in chunks that contain a specular material).
+    /// `mats` ends with an all-zero material used for pixels that hit nothing.
+    fn gather(&mut self, geo: &ChunkGeometry, mats: &[ShadeMaterial]) {
+        let last = mats.len() - 1;
+        let first = geo.mat[0];
+        let uniform = geo.mat.iter().fold(true, |u, &m| u & (m == first));
+        let any_spec;
+        if uniform {
+            // One material over the whole chunk (the common case): broadcast it.
+            let m = &mats[(first as usize).min(last)];
+            for ch in 0..3 {
+                self.albedo[ch] = [m.albedo[ch]; CHUNK];
+                self.albedo2[ch] = [m.albedo2[ch]; CHUNK];
+                self.emissive[ch] = [m.emissive[ch]; CHUNK];
+            }
+            self.inv_tile = [m.inv_tile; CHUNK];
+            self.spec = [m.spec_coef; CHUNK];
+            self.shininess = [m.shininess; CHUNK];
+            any_spec = m.spec_coef > 0.0;
+            self.any_emissive = m.emissive != [0.0; 3];
+        } else {
+            let (mut spec, mut emit) = (false, false);
+            for k in 0..CHUNK {
+                let m = &mats[(geo.mat[k] as usize).min(last)];
+                for ch in 0..3 {
+                    self.albedo[ch][k] = m.albedo[ch];
+                    self.albedo2[ch][k] = m.albedo2[ch];
+                    self.emissive[ch][k] = m.emissive[ch];
+                }
+                self.inv_tile[k] = m.inv_tile;
+                self.spec[k] = m.spec_coef;
+                self.shininess[k] = m.shininess;
+                spec |= m.spec_coef > 0.0;
+                emit |= m.emissive != [0.0; 3];
+            }
+            any_spec = spec;
+            self.any_emissive = emit;
+        }
+        if any_spec {
+            for k in 0..CHUNK {
+                // (n·h)^s = exp(s ln(n·h)); n·h = 0 gives exp(−69 s) = 0.
+                let p = exp_approx(self.shininess[k] * ln_approx(geo.nh[k]));
+                let lit = if geo.lit[k] > 0.0 { 1.0 } else { 0.0 };
+                self.spec[k] *= p * lit;
+            }
+        }
+    }
+
+    /// Colour of every pixel of the chunk into `out` (branch-free, vectorisable; a separate
+    /// argument so the compiler knows it aliases nothing it reads): Lambert + Blinn–Phong
+    /// from the lamp attenuated over its round trip, ambient attenuated along the downwelling
+    /// path and the line of sight, emission attenuated along the line of sight, and backscatter.
+    // Not inlined: as a function of its own, `out` keeps its no-alias guarantee and the loops
+    // vectorise without run-time overlap checks.
+    #[inline(never)]
+    fn colour(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+        // All-ones where the checker tile is odd (second albedo), as a bit mask: selecting by
+        // bits keeps the loops below free of data-dependent addresses and branches, so they
+        // vectorise.
+        let mut odd = [0u32; CHUNK];
+        let mut valid = [0u32; CHUNK];
+        for k in 0..CHUNK {
+            let parity = (floor_i32(geo.wx[k] * self.inv_tile[k])
+                + floor_i32(geo.wy[k] * self.inv_tile[k]))
+                & 1;
+            odd[k] = 0u32.wrapping_sub(parity as u32);
+            valid[k] = 0u32.wrapping_sub(u32::from(geo.valid[k]));
+        }
+        for (ch, out) in out.iter_mut().enumerate() {
+            if self.any_emissive {
+                self.colour_channel::<true>(geo, c, ch, &odd, &valid, out);
+            } else {
+                self.colour_channel::<false>(geo, c, ch, &odd, &valid, out);
+            }
+        }
+    }
+
+    /// One channel of [`ChunkShading::colour`]; `EMISSIVE == false` skips the emission term
+    /// (every material of the chunk has none).
+    #[inline(always)]
+    fn colour_channel<const EMISSIVE: bool>(
+        &self,
+        geo: &ChunkGeometry,
+        c: &ColourContext,
+        ch: usize,
+        odd: &[u32; CHUNK],
+        valid: &[u32; CHUNK],
+        out: &mut [f32; CHUNK],
+    ) {
+        let (nbd, nbb) = (c.neg_beta_d[ch], c.neg_beta_b[ch]);
+        let (ambient, veil, exposure) = (c.ambient[ch], c.veil[ch], c.exposure);
+        let veil_exposed = c.veil_exposed[ch].to_bits();
+        let (albedo1, albedo2, emissive) =
+            (&self.albedo[ch], &self.albedo2[ch], &self.emissive[ch]);
+        for k in 0..CHUNK {
+            let albedo =
+                f32::from_bits((albedo1[k].to_bits() & !odd[k]) | (albedo2[k].to_bits() & odd[k]));
+            let range = geo.range[k];
+            // Transmittances: ambient light down from the surface and on to the camera, the
+            // lamp's round trip lamp → surface → camera, and the line of sight (for emission
+            // and backscatter).
+            let t_ambient = exp_approx(nbd * (geo.above[k] + range));
+            let t_lamp = exp_approx(nbd * geo.lamp_path[k]);
+            let back = 1.0 - exp_approx(nbb * range);
+            let emitted = if EMISSIVE {
+                emissive[k] * exp_approx(nbd * range)
+            } else {
+                0.0
+            };
+            let direct = albedo * (ambient * geo.hemi[k] * t_ambient + geo.lit[k] * t_lamp)
+                + self.spec[k] * geo.e_lamp[k] * t_lamp
+                + emitted;
+            let v = (direct + veil * back) * exposure;
+            // Pixels that hit nothing see the veiling light.
+            out[k] = f32::from_bits((v.to_bits() & valid[k]) | (veil_exposed & !valid[k]));
+        }
+    }
+}
+
+/// `eˣ` for `x` ≤ 88, flushed to 0 below −80 (absolute error < e⁻⁸⁰ ≈ 1.8e-34 there; it keeps
+/// subnormal numbers, which are slow, out of the products that use it), branch-free and without a libm call so that it vectorises: Cody–Waite
+/// range reduction `x = n ln 2 + r`, |r| ≤ ln2/2, and Cephes' degree-7 `expf` polynomial for
+/// `eʳ`. Relative error ≤ 1e-7 over the range (measured 8.0e-8; unit test `exp_approx_matches_exp`);
+/// the 1 mm range look-up table it replaces was off by up to β · 0.5 mm (≈ 1e-4 relative).
+#[inline]
+fn exp_approx(x: f32) -> f32 {
+    const LOG2_E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 split so that n · LN2_HI is exact for |n| < 2⁹.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 · 2²³: adding it rounds to the nearest integer and leaves it in the low mantissa bits.
+    const MAGIC: f32 = 12_582_912.0;
+    let keep = if x >= -80.0 { 1.0 } else { 0.0 };
+    let x = x.clamp(-80.0, 88.0);
+    let t = x * LOG2_E + MAGIC;
+    let n = t - MAGIC;
+    let ni = t.to_bits() as i32 - MAGIC.to_bits() as i32;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let z = r * r;
+    let p = ((((1.987_569_2e-4 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
+        + 1.666_666_5e-1)
+        * r
+        + 0.5;
+    let er = p * z + r + 1.0;
+    er * f32::from_bits(((ni + 127) << 23) as u32) * keep
+}
+
+/// `ln x` for finite `x` > 0 (values below 1e-30, zero included, are taken as 1e-30), branch-free
+/// and without a libm call: `x = m 2ᵉ` with `m` ∈ [√½, √2), `ln m = 2 atanh u`,
+/// `u = (m − 1)/(m + 1)`, |u| ≤ 0.172, by its series to `u⁹` (truncation < 1e-9). Error
+/// ≤ 1.2e-7 (absolute where |ln x| ≤ 1, relative beyond), and the specular powers
+/// `x^s = exp(s ln x)` built from it have relative error ≤ 2.4e-6 wherever `x^s` ≥ 1e-6, for
+/// the scene shininesses 1, 30 and 60 (unit test `ln_approx_matches_ln_and_gives_accurate_powers`).
+#[inline]
+fn ln_approx(x: f32) -> f32 {
+    let bits = x.max(1e-30).to_bits();
+    let e = (bits >> 23) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let big = m > std::f32::consts::SQRT_2;
+    let m = if big { 0.5 * m } else { m };
+    let e = if big { e + 1 } else { e };
+    let u = (m - 1.0) / (m + 1.0);
+    let u2 = u * u;
+    let s = (((u2 * (1.0 / 9.0) + 1.0 / 7.0) * u2 + 1.0 / 5.0) * u2 + 1.0 / 3.0) * u2 + 1.0;
+    2.0 * u * s + e as f32 * std::f32::consts::LN_2
+}
+
+/// `floor(x)` as an integer for |x| < 2²², branch-free and vectorisable (x86-64's baseline
+/// has no SSE4.1 `roundps`, `f32::floor` is a libm call there, and `as i32` saturates, which
+/// does not vectorise): adding 1.5 · 2²³ rounds to the nearest integer and leaves it in the
+/// low mantissa bits; one is subtracted where that rounded up.
+#[inline]
+fn floor_i32(x: f32) -> i32 {
+    const MAGIC: f32 = 12_582_912.0;
+    let t = x + MAGIC;
+    let rounded = t - MAGIC;
+    (t.to_bits() as i32 - MAGIC.to_bits() as i32) - i32::from(rounded > x)
 }
 
 #[derive(Clone, Copy)]
@@ -390,7 +579,6 @@ pub struct Renderer {
     normal: Vec<[f32; 3]>,
     material: Vec<u16>,
     output: LinearImage,
-    lut: Option<AttenuationLut>,
     srgb: Vec<u8>,
     scratch: Vec<[f32; 3]>,
     tris: Vec<ScreenTri>,
@@ -505,7 +693,6 @@ impl Renderer {
                 height: k.height_px,
                 data: vec![[0.0; 3]; w * h],
             },
-            lut: None,
             srgb,
             scratch: Vec::new(),
             tris: Vec::new(),
@@ -829,37 +1016,34 @@ impl Renderer {
         let water = &scene.water;
         let beta_d = to_f32(water.beta_d_per_m);
         let beta_b = to_f32(water.beta_b_per_m);
-        if self
-            .lut
-            .as_ref()
-            .is_none_or(|l| l.beta_d != beta_d || l.beta_b != beta_b)
-        {
-            self.lut = Some(AttenuationLut::new(beta_d, beta_b));
-        }
-        let Some(lut) = self.lut.as_ref() else {
-            return;
-        };
         let veil = to_f32(water.veiling_light);
         let exposure = self.config.exposure as f32;
         let mut materials: Vec<Material> =
             vec![scene.pool.floor, scene.pool.walls, scene.pool.surface];
         materials.extend(scene.objects.iter().map(|o| o.material));
         materials.push(Material::silver());
-        let mats: Vec<ShadeMaterial> = materials
+        let inv_pi = 1.0 / std::f32::consts::PI;
+        let mut mats: Vec<ShadeMaterial> = materials
             .iter()
-            .map(|m| ShadeMaterial {
-                albedo: to_f32(m.albedo).map(|a| a / std::f32::consts::PI),
-                specular: m.specular as f32,
-                shininess: m.shininess as f32,
-                checker: m.checker.map(|(a, t)| {
-                    (
-                        to_f32(a).map(|x| x / std::f32::consts::PI),
-                        1.0 / t.max(1e-6) as f32,
-                    )
-                }),
-                emissive: to_f32(m.emissive),
+            .map(|m| {
+                let albedo = to_f32(m.albedo).map(|a| a * inv_pi);
+                let (albedo2, inv_tile) = match m.checker {
+                    Some((a, t)) => (to_f32(a).map(|x| x * inv_pi), 1.0 / t.max(1e-6) as f32),
+                    None => (albedo, 0.0),
+                };
+                let shininess = m.shininess as f32;
+                ShadeMaterial {
+                    albedo,
+                    albedo2,
+                    inv_tile,
+                    spec_coef: m.specular as f32 * (shininess + 8.0) / (8.0 * std::f32::consts::PI),
+                    shininess,
+                    emissive: to_f32(m.emissive),
+                }
             })
             .collect();
+        // Pixels that hit nothing.
+        mats.push(ShadeMaterial::default());
         let rot = world_from_optical.rotation.to_rotation_matrix();
         let r = rot.matrix().map(|x| x as f32);
         let t = world_from_optical.translation.vector.map(|x| x as f32);
@@ -873,9 +1057,15 @@ impl Renderer {
         let beam_m = self.config.lamp.beam_exponent as f32;
         let beam_int =
             (beam_m.fract() == 0.0 && (0.0..=16.0).contains(&beam_m)).then_some(beam_m as i32);
-        let ambient = to_f32(scene.ambient);
         let surface_z = scene.pool.depth_m as f32;
-        let veil_exposed = veil.map(|b| b * exposure);
+        let cctx = ColourContext {
+            neg_beta_d: beta_d.map(|b| -b),
+            neg_beta_b: beta_b.map(|b| -b),
+            veil,
+            ambient: to_f32(scene.ambient),
+            exposure,
+            veil_exposed: veil.map(|b| b * exposure),
+        };
         let ctx = ShadeContext {
             r: [
                 [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
@@ -896,55 +1086,18 @@ impl Renderer {
         let block = CHUNK * 80;
         let work = |(b, outs): (usize, &mut [[f32; 3]])| {
             let mut geo = ChunkGeometry::default();
+            let mut sh = ChunkShading::default();
+            let mut colour = [[0.0f32; CHUNK]; 3];
             let start = b * block;
             let rays_block = &all_rays[start..start + outs.len()];
             for (outs, rays) in outs.chunks_mut(CHUNK).zip(rays_block.chunks(CHUNK)) {
                 // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
-                geo.compute(rays, depth, normal, &ctx);
-                // Pass 2 (scalar): materials, look-ups, colour. (Bounding the slice by CHUNK
-                // lets the compiler drop the bounds checks on the chunk arrays.)
-                let len = outs.len().min(rays.len()).min(CHUNK);
-                for (k, (out_px, ray)) in outs[..len].iter_mut().zip(&rays[..len]).enumerate() {
-                    if !geo.valid[k] {
-                        *out_px = veil_exposed;
-                        continue;
-                    }
-                    let idx = ray.canvas_idx as usize;
-                    let m = &mats[material[idx] as usize];
-                    let albedo = match m.checker {
-                        Some((a2, inv_tile)) => {
-                            let parity =
-                                fast_floor(geo.wx[k] * inv_tile) + fast_floor(geo.wy[k] * inv_tile);
-                            if parity & 1 == 0 {
-                                m.albedo
-                            } else {
-                                a2
-                            }
-                        }
-                        None => m.albedo,
-                    };
-                    let spec = if m.specular > 0.0 && geo.lit[k] > 0.0 {
-                        m.specular * geo.nh[k].powf(m.shininess) * (m.shininess + 8.0)
-                            / (8.0 * std::f32::consts::PI)
-                    } else {
-                        0.0
-                    };
-                    // Three look-ups: the line of sight (direct + backscatter), the lamp's
-                    // round trip lamp → surface → camera, and the downwelling path from the
-                    // surface.
-                    let los = lut.at(geo.range[k]);
-                    let lamp_path = lut.at(geo.lamp_path[k]);
-                    let amb_t = lut.at(geo.above[k]);
-                    let lit = geo.lit[k];
-                    let spec_e = spec * geo.e_lamp[k];
-                    let hemi = geo.hemi[k];
-                    let mut out = [0.0f32; 3];
-                    for ch in 0..3 {
-                        let unlit = albedo[ch] * ambient[ch] * hemi * amb_t[ch] + m.emissive[ch];
-                        let direct = unlit * los[ch] + (albedo[ch] * lit + spec_e) * lamp_path[ch];
-                        out[ch] = (direct + veil[ch] * los[3 + ch]) * exposure;
-                    }
-                    *out_px = out;
+                geo.compute(rays, depth, normal, material, &ctx);
+                // Pass 2: gather the materials (scalar), then colour (vectorisable).
+                sh.gather(&geo, &mats);
+                sh.colour(&geo, &cctx, &mut colour);
+                for (k, out_px) in outs.iter_mut().enumerate().take(CHUNK) {
+                    *out_px = [colour[0][k], colour[1][k], colour[2][k]];
                 }
             }
         };
@@ -1004,43 +1157,28 @@ impl Renderer {
         let read2 = (self.config.read_noise * self.config.read_noise) as f32;
         let shot = self.config.shot_noise as f32;
         let noisy = read2 > 0.0 || shot > 0.0;
-        let normals = gaussian_table();
         let srgb = &self.srgb;
         let mut img = RgbImage::new(self.output.width, self.output.height);
         let row_len = 3 * self.output.width as usize;
         let src = self.output.data.as_flattened();
-        // Each row has its own generator (Xoshiro256++, rand's SmallRng: noise needs speed, not
-        // cryptographic quality) seeded from the frame seed and the row, so rows can be encoded
-        // in any order on any number of threads with identical results.
+        // Each row has its own generator seeded from the frame seed and the row, so rows can be
+        // encoded in any order on any number of threads with identical results.
         let work = |(row, (src, dst)): (usize, (&[f32], &mut [u8]))| {
-            let mut rng = rand::rngs::SmallRng::seed_from_u64(
-                seed ^ (row as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            const N: usize = 64;
-            let mut g = [0.0f32; N];
-            let mut q = [0i32; N];
-            for (src, dst) in src.chunks(N).zip(dst.chunks_mut(N)) {
+            let mut rng = NoiseRng::new(seed, row as u64);
+            let mut bits = [0u32; NOISE_CHUNK];
+            let mut q = [0i32; NOISE_CHUNK];
+            let mut buf = [0.0f32; NOISE_CHUNK];
+            for (src, dst) in src.chunks(NOISE_CHUNK).zip(dst.chunks_mut(NOISE_CHUNK)) {
                 if noisy {
-                    // One 64-bit draw gives five 12-bit indices into a table of standard normal
-                    // quantiles (4096 entries: 16 KiB, stays in L1).
-                    for five in g.chunks_mut(5) {
-                        let bits = rng.next_u64();
-                        for (j, gj) in five.iter_mut().enumerate() {
-                            *gj = normals[((bits >> (12 * j)) & 0xfff) as usize];
-                        }
-                    }
+                    rng.fill(&mut bits);
                 }
                 // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
-                // (vectorisable: fixed trip count, no branches).
-                let mut buf = [0.0f32; N];
+                // (vectorisable: fixed trip count, no branches). Without noise `bits` stay 0
+                // and σ = 0, so the noise term is exactly 0.
                 buf[..src.len()].copy_from_slice(src);
-                for k in 0..N {
+                for k in 0..NOISE_CHUNK {
                     let v = buf[k];
-                    let noise = if noisy {
-                        (read2 + shot * v.max(0.0)).sqrt() * g[k]
-                    } else {
-                        0.0
-                    };
+                    let noise = (read2 + shot * v.max(0.0)).sqrt() * unit_noise(bits[k]);
                     q[k] = round_to_index((v + noise).clamp(0.0, 1.0) * 4095.0);
                 }
                 for (d, &qk) in dst.iter_mut().zip(&q) {
@@ -1064,62 +1202,79 @@ impl Renderer {
     }
 }
 
-/// 4096 standard normal quantiles `Φ⁻¹((i + ½)/4096)`, computed once (indexing is random, so
-/// no shuffle is needed). The tails are truncated at ±3.5σ; the table's variance is 0.996.
-fn gaussian_table() -> &'static [f32] {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| {
-        (0..4096)
-            .map(|i| inverse_normal_cdf((f64::from(i) + 0.5) / 4096.0) as f32)
-            .collect()
-    })
+/// Values encoded per chunk (a multiple of [`NOISE_LANES`]).
+const NOISE_CHUNK: usize = 64;
+/// Independent generators stepped in lockstep.
+const NOISE_LANES: usize = 16;
+
+/// The sensor-noise generator: [`NOISE_LANES`] xoshiro128++ generators (Blackman & Vigna; 32-bit
+/// state words, shifts, rotations and additions only) in structure-of-arrays form, stepped in
+/// lockstep so the compiler vectorises them (rand's generators are one 64-bit stream: serial).
+/// Hand-written because no maintained crate offers a vectorisable multi-lane generator on
+/// stable Rust. Noise needs speed and independence, not cryptographic quality.
+struct NoiseRng {
+    s: [[u32; NOISE_LANES]; 4],
 }
 
-/// Φ⁻¹(p) by Acklam's rational approximation (relative error < 1.2e-9) — a dozen lines, so no
-/// statistics crate for it.
-fn inverse_normal_cdf(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969683028665376e1,
-        2.209460984245205e2,
-        -2.759285104469687e2,
-        1.383_577_518_672_69e2,
-        -3.066479806614716e1,
-        2.506628277459239,
-    ];
-    const B: [f64; 5] = [
-        -5.447609879822406e1,
-        1.615858368580409e2,
-        -1.556989798598866e2,
-        6.680131188771972e1,
-        -1.328068155288572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784894002430293e-3,
-        -3.223964580411365e-1,
-        -2.400758277161838,
-        -2.549732539343734,
-        4.374664141464968,
-        2.938163982698783,
-    ];
-    const D: [f64; 4] = [
-        7.784695709041462e-3,
-        3.224671290700398e-1,
-        2.445134137142996,
-        3.754408661907416,
-    ];
-    let p_low = 0.02425;
-    if p < p_low {
-        let q = (-2.0 * p.ln()).sqrt();
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    } else if p <= 1.0 - p_low {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    } else {
-        -inverse_normal_cdf(1.0 - p)
+impl NoiseRng {
+    /// Generators for one image row of the frame `seed`, each lane seeded by SplitMix64 from
+    /// the seed, the row and the lane (never all-zero: SplitMix64 outputs are a bijection of
+    /// distinct inputs, and a zero pair is replaced).
+    fn new(seed: u64, row: u64) -> Self {
+        let mut sm = seed ^ (row + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut next = || {
+            // SplitMix64 (Steele, Lea & Flood).
+            sm = sm.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = sm;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        let mut s = [[0u32; NOISE_LANES]; 4];
+        for l in 0..NOISE_LANES {
+            let (a, b) = (next(), next());
+            let (a, b) = if a == 0 && b == 0 { (1, 0) } else { (a, b) };
+            for (word, w) in
+                s.iter_mut()
+                    .zip([a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32])
+            {
+                word[l] = w;
+            }
+        }
+        Self { s }
     }
+
+    /// Fills `out` with 32-bit outputs, lane-interleaved.
+    fn fill(&mut self, out: &mut [u32; NOISE_CHUNK]) {
+        let [s0, s1, s2, s3] = &mut self.s;
+        for block in out.chunks_exact_mut(NOISE_LANES) {
+            for l in 0..NOISE_LANES {
+                block[l] = s0[l].wrapping_add(s3[l]).rotate_left(7).wrapping_add(s0[l]);
+                let t = s1[l] << 9;
+                s2[l] ^= s0[l];
+                s3[l] ^= s1[l];
+                s1[l] ^= s2[l];
+                s0[l] ^= s3[l];
+                s2[l] ^= t;
+                s3[l] = s3[l].rotate_left(11);
+            }
+        }
+    }
+}
+
+/// Standard deviation of the sum of four independent uniform bytes, `√(4 (256² − 1)/12)`.
+const BYTE_SUM_SD: f32 = 147.800_54;
+
+/// A zero-mean, unit-variance, Gaussian-like deviate from 32 random bits: the sum `S` of their
+/// four bytes (Irwin–Hall with n = 4, discrete), standardised, `(S − 510) / √(65535/3)`.
+/// Mean 0 and variance 1 exactly (test `unit_noise_is_standardised_irwin_hall`); support
+/// ±510/147.8 = ±3.4506 (truncation at 3.45σ; excess kurtosis −0.3 against the Gaussian's 0).
+/// Branch-free and vectorisable, unlike a table of normal quantiles or a Box–Muller transform.
+#[inline]
+fn unit_noise(bits: u32) -> f32 {
+    let pairs = (bits & 0x00ff_00ff) + ((bits >> 8) & 0x00ff_00ff);
+    let sum = (pairs & 0xffff) + (pairs >> 16);
+    (sum as i32 - 510) as f32 * (1.0 / BYTE_SUM_SD)
 }
 
 /// Rounds `x` ∈ [0, 2²²) to the nearest integer without a float-to-int conversion: adding 2²³
@@ -1130,17 +1285,6 @@ fn inverse_normal_cdf(p: f64) -> f64 {
 fn round_to_index(x: f32) -> i32 {
     const MAGIC: f32 = 8_388_608.0; // 2²³
     ((x + MAGIC).to_bits() & 0x007f_ffff) as i32
-}
-
-/// `floor(x)` as an integer without a libm call (x86-64's baseline has no SSE4.1 `roundss`).
-#[inline]
-fn fast_floor(x: f32) -> i64 {
-    let i = x as i32 as i64;
-    if (i as f32) > x {
-        i - 1
-    } else {
-        i
-    }
 }
 
 /// Decodes an 8-bit sRGB value to linear [0, 1] (for measurements on rendered frames).
@@ -1158,17 +1302,90 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gaussian_table_has_unit_variance_and_known_quantiles() {
-        let t = gaussian_table();
-        let n = t.len() as f64;
-        let mean: f64 = t.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
-        let var: f64 = t.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / n;
-        assert!(mean.abs() < 1e-6);
-        assert!((var - 1.0).abs() < 5e-3, "variance {var}");
-        // Φ⁻¹(0.975) = 1.959964, Φ⁻¹(0.5) = 0.
-        assert!((inverse_normal_cdf(0.975) - 1.959_964).abs() < 1e-6);
-        assert!(inverse_normal_cdf(0.5).abs() < 1e-12);
-        assert!((inverse_normal_cdf(0.001) + 3.090_232).abs() < 1e-5);
+    fn unit_noise_is_standardised_irwin_hall() {
+        // The exact distribution of the sum of four uniform bytes, by convolution.
+        let mut dist = vec![1.0f64];
+        for _ in 0..4 {
+            let mut next = vec![0.0; dist.len() + 255];
+            for (i, p) in dist.iter().enumerate() {
+                for b in 0..256 {
+                    next[i + b] += p / 256.0;
+                }
+            }
+            dist = next;
+        }
+        let value = |sum: u32| {
+            // Four bytes with this sum (spread over the bytes), through `unit_noise`.
+            let b = [sum.min(255), sum.saturating_sub(255).min(255), 0, 0];
+            let b2 = sum - b[0] - b[1];
+            let bits = b[0] | (b[1] << 8) | (b2.min(255) << 16) | ((b2 - b2.min(255)) << 24);
+            f64::from(unit_noise(bits))
+        };
+        let mean: f64 = dist
+            .iter()
+            .enumerate()
+            .map(|(s, p)| p * value(s as u32))
+            .sum();
+        let var: f64 = dist
+            .iter()
+            .enumerate()
+            .map(|(s, p)| p * value(s as u32).powi(2))
+            .sum();
+        assert!(mean.abs() < 1e-7, "mean {mean:e}");
+        assert!((var - 1.0).abs() < 1e-6, "variance {var}");
+        assert!((value(1020) - 3.4506).abs() < 1e-4 && (value(0) + 3.4506).abs() < 1e-4);
+        // Byte sums are taken from all four bytes.
+        assert_eq!(unit_noise(0xff00_0000), unit_noise(0x0000_00ff));
+        assert_eq!(unit_noise(0x0101_0101), unit_noise(0x0000_0004));
+    }
+
+    #[test]
+    fn noise_generator_gives_independent_unit_deviates() {
+        // 2²⁰ deviates from 8 rows' generators: sample mean and variance within a few standard
+        // errors (fixed seed: deterministic), lag-1 and cross-row correlations near zero.
+        let rows: Vec<Vec<f64>> = (0..8)
+            .map(|row| {
+                let mut rng = NoiseRng::new(42, row);
+                let mut bits = [0u32; NOISE_CHUNK];
+                let mut v = Vec::new();
+                for _ in 0..(1 << 17) / NOISE_CHUNK {
+                    rng.fill(&mut bits);
+                    v.extend(bits.iter().map(|&b| f64::from(unit_noise(b))));
+                }
+                v
+            })
+            .collect();
+        let all: Vec<f64> = rows.concat();
+        let n = all.len() as f64;
+        let mean = all.iter().sum::<f64>() / n;
+        let var = all.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        // Standard errors: 1/√n for the mean, √(2 − 0.3)/√n for the variance (kurtosis 2.7).
+        assert!(mean.abs() < 5.0 / n.sqrt(), "mean {mean}");
+        assert!(
+            (var - 1.0).abs() < 5.0 * 1.7f64.sqrt() / n.sqrt(),
+            "variance {var}"
+        );
+        let corr = |a: &[f64], b: &[f64]| {
+            a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / a.len() as f64
+        };
+        let r0 = &rows[0];
+        assert!(corr(&r0[1..], &r0[..r0.len() - 1]).abs() < 0.015);
+        assert!(corr(&r0[16..], &r0[..r0.len() - 16]).abs() < 0.015);
+        assert!(corr(&rows[0], &rows[1]).abs() < 0.015);
+        // Same seed and row: same stream; other seed: other stream.
+        let mut a = NoiseRng::new(42, 3);
+        let mut b = NoiseRng::new(42, 3);
+        let mut c = NoiseRng::new(43, 3);
+        let (mut x, mut y, mut z) = (
+            [0u32; NOISE_CHUNK],
+            [0u32; NOISE_CHUNK],
+            [0u32; NOISE_CHUNK],
+        );
+        a.fill(&mut x);
+        b.fill(&mut y);
+        c.fill(&mut z);
+        assert_eq!(x, y);
+        assert_ne!(x, z);
     }
 
     #[test]
@@ -1186,9 +1403,80 @@ mod tests {
     }
 
     #[test]
-    fn fast_floor_matches_floor() {
-        for x in [-2.5f32, -2.0, -0.1, 0.0, 0.3, 1.0, 7.9] {
-            assert_eq!(fast_floor(x), x.floor() as i64);
+    fn floor_i32_matches_floor() {
+        for x in [
+            -2.5f32,
+            -2.0,
+            -0.1,
+            -0.0,
+            0.0,
+            0.3,
+            0.5,
+            1.5,
+            1.0,
+            7.9,
+            -1e6 - 0.5,
+            4e6,
+        ] {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
+    }
+
+    #[test]
+    fn exp_approx_matches_exp() {
+        // Over every argument the shading uses (−β r ≤ 0; down to the flush at −80) and a bit
+        // above zero, against f64 `exp`.
+        let mut worst = 0.0f64;
+        let n = 200_000;
+        for i in 0..=n {
+            let x = -80.0 + 83.0 * f64::from(i) / f64::from(n);
+            let x32 = x as f32;
+            let exact = f64::from(x32).exp();
+            let rel = (f64::from(exp_approx(x32)) / exact - 1.0).abs();
+            worst = worst.max(rel);
+        }
+        eprintln!("exp_approx: max relative error {worst:e}");
+        assert!(worst < 2e-7, "max relative error {worst:e}");
+        assert_eq!(exp_approx(0.0), 1.0);
+        // Below −80: flushed to zero.
+        assert_eq!(exp_approx(-80.5), 0.0);
+        assert_eq!(exp_approx(f32::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn ln_approx_matches_ln_and_gives_accurate_powers() {
+        let mut worst = 0.0f64;
+        let n = 200_000;
+        for i in 1..=n {
+            // 1e-6 … 1 (the range of n·h), log-spaced.
+            let x = (10f64.powf(-6.0 * f64::from(i) / f64::from(n))) as f32;
+            // Absolute error near 1, relative error further out.
+            let exact = f64::from(x).ln();
+            let err = (f64::from(ln_approx(x)) - exact).abs() / exact.abs().max(1.0);
+            worst = worst.max(err);
+        }
+        eprintln!("ln_approx: max error {worst:e}");
+        assert!(
+            worst < 2e-7,
+            "max error (absolute, relative beyond |ln x| = 1) {worst:e}"
+        );
+        assert_eq!(ln_approx(1.0), 0.0);
+        assert!(ln_approx(0.0) < -69.0);
+        assert_eq!(exp_approx(30.0 * ln_approx(0.0)), 0.0);
+        // Specular powers as the shading evaluates them, for the shininesses of the scene
+        // materials, where the lobe is not negligible (x^s ≥ 1e-6).
+        for s in [1.0f32, 30.0, 60.0] {
+            let mut worst = 0.0f64;
+            for i in 0..=n {
+                let x = (f64::from(i) / f64::from(n)) as f32;
+                let exact = f64::from(x).powf(f64::from(s));
+                if exact >= 1e-6 {
+                    let approx = f64::from(exp_approx(s * ln_approx(x)));
+                    worst = worst.max((approx / exact - 1.0).abs());
+                }
+            }
+            eprintln!("x^{s}: max relative error {worst:e}");
+            assert!(worst < 1e-5, "shininess {s}: max relative error {worst:e}");
         }
     }
 }
