@@ -581,6 +581,9 @@ pub struct Renderer {
     output: LinearImage,
     srgb: Vec<u8>,
     scratch: Vec<[f32; 3]>,
+    /// Brightest channel of every fifth pixel of the last linear render, for the automatic
+    /// exposure (filled while shading, where the pixels are in cache).
+    meter: Vec<f32>,
     tris: Vec<ScreenTri>,
     pts: Vec<[f32; 3]>,
     nrm: Vec<[f32; 3]>,
@@ -695,6 +698,7 @@ impl Renderer {
             },
             srgb,
             scratch: Vec::new(),
+            meter: Vec::new(),
             tris: Vec::new(),
             pts: Vec::new(),
             nrm: Vec::new(),
@@ -725,20 +729,53 @@ impl Renderer {
     /// The `q` quantile (`0 ≤ q ≤ 1`) of the brightest channel over the pixels of the last
     /// linear render (exposure applied, before noise; 1 = full scale), from every fifth pixel:
     /// what an automatic exposure meters. `None` before the first render.
+    ///
+    /// Exact (the order statistic of rank `round((n − 1) q)` by `f32::total_cmp`): a histogram
+    /// of 4096 bins over [0, 1) plus one for everything ≥ 1 finds the bin holding that rank,
+    /// and only the samples in that bin are then ordered.
     pub fn brightness_quantile(&self, q: f64) -> Option<f64> {
-        let mut v: Vec<f32> = self
-            .output
-            .data
-            .iter()
-            .step_by(5)
-            .map(|p| p[0].max(p[1]).max(p[2]))
-            .collect();
-        if v.is_empty() || !(0.0..=1.0).contains(&q) {
+        const BINS: usize = 4096;
+        // Monotonic in `v` (so bins hold consecutive ranks): negative values go to bin 0 (`as`
+        // saturates), values ≥ 1 and NaN (ordered last by `total_cmp`) to the last bin.
+        let bin = |v: f32| (v * BINS as f32).min(BINS as f32) as usize;
+        let values = &self.meter;
+        if values.is_empty() || !(0.0..=1.0).contains(&q) {
             return None;
         }
-        let k = ((v.len() - 1) as f64 * q).round() as usize;
-        let (_, x, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+        let rank = ((values.len() - 1) as f64 * q).round() as usize;
+        // Two interleaved histograms, so runs of equal bins do not serialise on one counter.
+        let mut hist = vec![[0u32; 2]; BINS + 1];
+        for (i, &v) in values.iter().enumerate() {
+            hist[bin(v)][i & 1] += 1;
+        }
+        let mut below = 0usize;
+        let mut target = BINS;
+        for (b, h) in hist.iter().enumerate() {
+            let count = (h[0] + h[1]) as usize;
+            if below + count > rank {
+                target = b;
+                break;
+            }
+            below += count;
+        }
+        let mut in_bin: Vec<f32> = values
+            .iter()
+            .copied()
+            .filter(|&v| bin(v) == target)
+            .collect();
+        let k = rank.checked_sub(below)?;
+        if k >= in_bin.len() {
+            return None;
+        }
+        let (_, x, _) = in_bin.select_nth_unstable_by(k, f32::total_cmp);
         Some(f64::from(*x))
+    }
+
+    /// Refills `meter` from `output` (after a blur).
+    fn meter_from_output(&mut self) {
+        self.meter.clear();
+        let samples = self.output.data.iter().step_by(5);
+        self.meter.extend(samples.map(|p| p[0].max(p[1]).max(p[2])));
     }
 
     /// Renders the noise-free linear radiance image seen from `world_from_optical`.
@@ -747,6 +784,7 @@ impl Renderer {
         self.shade(scene, world_from_optical);
         if self.config.blur_sigma_px > 0.0 {
             self.blur();
+            self.meter_from_output();
         }
         &self.output
     }
@@ -1083,14 +1121,20 @@ impl Renderer {
         let (all_rays, depth, normal, material) =
             (&self.rays, &self.depth, &self.normal, &self.material);
         // Blocks of output pixels (whole chunks), shaded independently: on one thread or many.
+        // (A multiple of 5, so each block meters its own slice of `meter`.)
         let block = CHUNK * 80;
-        let work = |(b, outs): (usize, &mut [[f32; 3]])| {
+        self.meter.resize(self.output.data.len().div_ceil(5), 0.0);
+        let work = |(b, (outs, meter)): (usize, (&mut [[f32; 3]], &mut [f32]))| {
             let mut geo = ChunkGeometry::default();
             let mut sh = ChunkShading::default();
             let mut colour = [[0.0f32; CHUNK]; 3];
             let start = b * block;
             let rays_block = &all_rays[start..start + outs.len()];
-            for (outs, rays) in outs.chunks_mut(CHUNK).zip(rays_block.chunks(CHUNK)) {
+            for (c, (outs, rays)) in outs
+                .chunks_mut(CHUNK)
+                .zip(rays_block.chunks(CHUNK))
+                .enumerate()
+            {
                 // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
                 geo.compute(rays, depth, normal, material, &ctx);
                 // Pass 2: gather the materials (scalar), then colour (vectorisable).
@@ -1099,18 +1143,28 @@ impl Renderer {
                 for (k, out_px) in outs.iter_mut().enumerate().take(CHUNK) {
                     *out_px = [colour[0][k], colour[1][k], colour[2][k]];
                 }
+                // Every fifth pixel of the image (block offsets are multiples of 5).
+                let off = c * CHUNK;
+                for i in (off.div_ceil(5) * 5..off + outs.len()).step_by(5) {
+                    let k = (i - off).min(CHUNK - 1);
+                    if let Some(m) = meter.get_mut(i / 5) {
+                        *m = colour[0][k].max(colour[1][k]).max(colour[2][k]);
+                    }
+                }
             }
         };
         if self.parallel {
             self.output
                 .data
                 .par_chunks_mut(block)
+                .zip(self.meter.par_chunks_mut(block / 5))
                 .enumerate()
                 .for_each(work);
         } else {
             self.output
                 .data
                 .chunks_mut(block)
+                .zip(self.meter.chunks_mut(block / 5))
                 .enumerate()
                 .for_each(work);
         }
@@ -1386,6 +1440,64 @@ mod tests {
         c.fill(&mut z);
         assert_eq!(x, y);
         assert_ne!(x, z);
+    }
+
+    /// Asserts that `r.brightness_quantile(q)` is the sample of rank `round((n − 1) q)` of the
+    /// brightest channels of every fifth pixel of `r`'s output, sorted.
+    fn assert_quantiles_match_sorting(r: &Renderer, qs: &[f64], what: &str) {
+        let mut sorted: Vec<f32> = r
+            .output
+            .data
+            .iter()
+            .step_by(5)
+            .map(|p| p[0].max(p[1]).max(p[2]))
+            .collect();
+        sorted.sort_by(f32::total_cmp);
+        for &q in qs {
+            let k = ((sorted.len() - 1) as f64 * q).round() as usize;
+            assert_eq!(
+                r.brightness_quantile(q),
+                Some(f64::from(sorted[k])),
+                "{what}, q {q}"
+            );
+        }
+    }
+
+    #[test]
+    fn brightness_quantile_equals_sorting_the_samples() {
+        use rand::{Rng, SeedableRng};
+        let camera = Scene::builtin("pool-fish").unwrap().camera;
+        let mut r = Renderer::new(camera).unwrap();
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        // Dark, bright, overexposed (> 1), a few negative, many exact ties.
+        for scale in [0.01f32, 0.7, 3.0] {
+            for p in r.output.data.iter_mut() {
+                let mut v = [0.0f32; 3];
+                for x in &mut v {
+                    *x = match rng.random_range(0..10) {
+                        0 => 0.25,
+                        1 => -0.001,
+                        _ => rng.random::<f32>() * scale,
+                    };
+                }
+                *p = v;
+            }
+            r.meter_from_output();
+            let qs = [0.0, 0.01, 0.3, 0.5, 0.9, 0.97, 0.99, 0.999, 1.0];
+            assert_quantiles_match_sorting(&r, &qs, &format!("scale {scale}"));
+        }
+        // Metered while shading (and after a blur): the same samples of the rendered image.
+        let scene = Scene::builtin("pool-fish").unwrap();
+        let pose = Isometry3::new(Vector3::new(0.1, 0.0, 0.4), Vector3::y() * 1.9);
+        for blur in [0.0, 1.0] {
+            let mut camera = scene.camera;
+            camera.blur_sigma_px = blur;
+            let mut r = Renderer::new(camera).unwrap();
+            r.render_linear(&scene, &pose);
+            assert_quantiles_match_sorting(&r, &[0.0, 0.5, 0.99, 1.0], &format!("blur {blur}"));
+        }
+        assert_eq!(r.brightness_quantile(1.5), None);
+        assert_eq!(r.brightness_quantile(f64::NAN), None);
     }
 
     #[test]
