@@ -410,39 +410,36 @@ impl ChunkShading {
     }
 }
 
-/// `eˣ` for `x` ≤ 88, flushed to 0 below −80 (absolute error < e⁻⁸⁰ ≈ 1.8e-34 there; it keeps
-/// subnormal numbers, which are slow, out of the products that use it), branch-free and without a libm call so that it vectorises: Cody–Waite
-/// range reduction `x = n ln 2 + r`, |r| ≤ ln2/2, and Cephes' degree-7 `expf` polynomial for
-/// `eʳ`. Relative error ≤ 1e-7 over the range (measured 8.0e-8; unit test `exp_approx_matches_exp`);
-/// the 1 mm range look-up table it replaces was off by up to β · 0.5 mm (≈ 1e-4 relative).
+/// `eˣ` for `x` ≤ 88, flushed to 0 below −80 (absolute error < e⁻⁸⁰ ≈ 1.8e-35 there; it keeps
+/// subnormal numbers, which are slow, out of the products that use it), branch-free and
+/// without a libm call so that it vectorises: `eˣ = 2ⁿ 2ᶠ` with `t = x log₂e`, `n = round(t)`,
+/// `f = t − n` ∈ [−½, ½], and a degree-5 minimax polynomial for `2ᶠ` (relative error 2.3e-7 in
+/// `f32` arithmetic; coefficients fitted for this function). Rounding `t` adds up to
+/// |t| · 2⁻²⁴ ln 2 relative: the total stays below 1e-6 for |x| ≤ 10 (every range the pool
+/// produces) and below 6e-6 down to −80 (unit test `exp_approx_matches_exp`). The 1 mm range
+/// look-up table it replaces was off by up to β · 0.5 mm (≈ 1e-4 relative).
 #[inline]
 fn exp_approx(x: f32) -> f32 {
-    const LOG2_E: f32 = std::f32::consts::LOG2_E;
-    // ln 2 split so that n · LN2_HI is exact for |n| < 2⁹.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
     // 1.5 · 2²³: adding it rounds to the nearest integer and leaves it in the low mantissa bits.
     const MAGIC: f32 = 12_582_912.0;
     let keep = if x >= -80.0 { 1.0 } else { 0.0 };
-    let x = x.clamp(-80.0, 88.0);
-    let t = x * LOG2_E + MAGIC;
-    let n = t - MAGIC;
-    let ni = t.to_bits() as i32 - MAGIC.to_bits() as i32;
-    let r = x - n * LN2_HI - n * LN2_LO;
-    let z = r * r;
-    let p = ((((1.987_569_2e-4 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
-        + 1.666_666_5e-1)
-        * r
-        + 0.5;
-    let er = p * z + r + 1.0;
-    er * f32::from_bits(((ni + 127) << 23) as u32) * keep
+    let t = x.clamp(-80.0, 88.0) * std::f32::consts::LOG2_E;
+    let tm = t + MAGIC;
+    let n = tm - MAGIC;
+    let ni = tm.to_bits() as i32 - MAGIC.to_bits() as i32;
+    let f = t - n;
+    let p = ((((1.327_647_1e-3 * f + 9.675_542e-3) * f + 5.550_713e-2) * f + 2.402_212e-1) * f
+        + 6.931_469_4e-1)
+        * f
+        + 1.000_000_1;
+    p * f32::from_bits(((ni + 127) << 23) as u32) * keep
 }
 
 /// `ln x` for finite `x` > 0 (values below 1e-30, zero included, are taken as 1e-30), branch-free
 /// and without a libm call: `x = m 2ᵉ` with `m` ∈ [√½, √2), `ln m = 2 atanh u`,
 /// `u = (m − 1)/(m + 1)`, |u| ≤ 0.172, by its series to `u⁹` (truncation < 1e-9). Error
 /// ≤ 1.2e-7 (absolute where |ln x| ≤ 1, relative beyond), and the specular powers
-/// `x^s = exp(s ln x)` built from it have relative error ≤ 2.4e-6 wherever `x^s` ≥ 1e-6, for
+/// `x^s = exp(s ln x)` built from it have relative error ≤ 3e-6 wherever `x^s` ≥ 1e-6, for
 /// the scene shininesses 1, 30 and 60 (unit test `ln_approx_matches_ln_and_gives_accurate_powers`).
 #[inline]
 fn ln_approx(x: f32) -> f32 {
@@ -1538,18 +1535,22 @@ mod tests {
     fn exp_approx_matches_exp() {
         // Over every argument the shading uses (−β r ≤ 0; down to the flush at −80) and a bit
         // above zero, against f64 `exp`.
-        let mut worst = 0.0f64;
-        let n = 200_000;
+        let (mut worst_pool, mut worst) = (0.0f64, 0.0f64);
+        let n = 400_000;
         for i in 0..=n {
             let x = -80.0 + 83.0 * f64::from(i) / f64::from(n);
             let x32 = x as f32;
             let exact = f64::from(x32).exp();
             let rel = (f64::from(exp_approx(x32)) / exact - 1.0).abs();
             worst = worst.max(rel);
+            if x32.abs() <= 10.0 {
+                worst_pool = worst_pool.max(rel);
+            }
         }
-        eprintln!("exp_approx: max relative error {worst:e}");
-        assert!(worst < 2e-7, "max relative error {worst:e}");
-        assert_eq!(exp_approx(0.0), 1.0);
+        eprintln!("exp_approx: max relative error {worst_pool:e} (|x| ≤ 10), {worst:e} (all)");
+        assert!(worst_pool < 1e-6, "max relative error {worst_pool:e}");
+        assert!(worst < 6e-6, "max relative error {worst:e}");
+        assert!((exp_approx(0.0) - 1.0).abs() < 2e-7);
         // Below −80: flushed to zero.
         assert_eq!(exp_approx(-80.5), 0.0);
         assert_eq!(exp_approx(f32::NEG_INFINITY), 0.0);
