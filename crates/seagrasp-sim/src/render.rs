@@ -91,7 +91,7 @@ struct ChunkGeometry {
     e_lamp: [f32; CHUNK],
     hemi: [f32; CHUNK],
     nh: [f32; CHUNK],
-    // Gathered inputs.
+    // Gathered inputs. `z` holds 1/z as gathered from the canvas, z after the arithmetic pass.
     z: [f32; CHUNK],
     n: [[f32; CHUNK]; 3],
     rx: [f32; CHUNK],
@@ -145,10 +145,10 @@ impl ChunkGeometry {
             self.rl[k] = ray.len;
             let idx = ray.canvas_idx as usize;
             match (depth.get(idx), normal.get(idx), material.get(idx)) {
-                (Some(&z), Some(n), Some(&m)) if z.is_finite() => {
+                (Some(&iz), Some(n), Some(&m)) if iz > 0.0 => {
                     self.valid[k] = true;
                     self.mat[k] = m;
-                    self.z[k] = z;
+                    self.z[k] = iz;
                     self.n[0][k] = n[0];
                     self.n[1][k] = n[1];
                     self.n[2][k] = n[2];
@@ -170,7 +170,8 @@ impl ChunkGeometry {
             _ => 0,
         };
         for k in 0..CHUNK {
-            let z = self.z[k];
+            let z = 1.0 / self.z[k];
+            self.z[k] = z;
             let p = [self.rx[k] * z, self.ry[k] * z, z];
             let range = z * self.rl[k];
             let (mut nx, mut ny, mut nz) = (self.n[0][k], self.n[1][k], self.n[2][k]);
@@ -476,13 +477,17 @@ struct Vert {
 /// One band of canvas rows: depth, normal and material slices.
 type CanvasBand<'a> = ((&'a mut [f32], &'a mut [[f32; 3]]), &'a mut [u16]);
 
-/// A triangle set up for rasterisation: per-vertex 1/z, the three edge functions (each equal
-/// to one barycentric coordinate), per-vertex normals, material id and its pixel bounds.
+/// A triangle set up for rasterisation: the three edge functions (each equal to one
+/// barycentric coordinate), the planes of 1/z and of the perspective-weighted normal over the
+/// canvas, material id and its pixel bounds.
 #[derive(Debug, Clone, Copy)]
 struct ScreenTri {
-    iz: [f32; 3],
     e: [[f32; 3]; 3],
-    n: [[f32; 3]; 3],
+    /// `1/z`, then the three components of `Σᵢ bᵢ n_i / z_i` (the normal interpolated
+    /// perspective-correctly, up to the factor `z` that normalisation removes), each an affine
+    /// function `A x + B y + C` of the canvas position: the barycentrics `bᵢ` are, and so are
+    /// these sums of them. Evaluating planes needs no division per pixel.
+    plane: [[f32; 3]; 4],
     id: u16,
     /// `[min x, max x, min y, max y]` of covered pixel centres, clamped to the canvas.
     bounds: [f32; 4],
@@ -504,8 +509,7 @@ impl ScreenTri {
         let ya = (miny as usize).max(y0);
         let yb = (maxy as usize + 1).min(y1);
         let [e0, e1, e2] = self.e;
-        let iz = self.iz;
-        let n = self.n;
+        let plane = self.plane;
         for y in ya..yb {
             let fy = y as f32;
             // The span of this row where all three edge functions are ≥ 0, solved per edge
@@ -525,29 +529,22 @@ impl ScreenTri {
                 continue;
             }
             let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
-            let mut b0 = e0[0] * lo + e0[1] * fy + e0[2];
-            let mut b1 = e1[0] * lo + e1[1] * fy + e1[2];
-            let mut b2 = e2[0] * lo + e2[1] * fy + e2[2];
+            let base = plane.map(|p| p[1] * fy + p[2]);
             let row = (y - y0) * w;
             for x in x0..=x1 {
-                // Rounding at the span ends can leave a barycentric a hair below zero.
-                let w0 = b0.max(0.0) * iz[0];
-                let w1 = b1.max(0.0) * iz[1];
-                let w2 = b2.max(0.0) * iz[2];
-                let z = 1.0 / (w0 + w1 + w2);
+                let fx = x as f32;
+                let iz = plane[0][0] * fx + base[0];
                 let idx = row + x;
-                if z < depth[idx] {
-                    depth[idx] = z;
+                // Larger 1/z is nearer.
+                if iz > depth[idx] {
+                    depth[idx] = iz;
                     normal[idx] = [
-                        w0 * n[0][0] + w1 * n[1][0] + w2 * n[2][0],
-                        w0 * n[0][1] + w1 * n[1][1] + w2 * n[2][1],
-                        w0 * n[0][2] + w1 * n[1][2] + w2 * n[2][2],
+                        plane[1][0] * fx + base[1],
+                        plane[2][0] * fx + base[2],
+                        plane[3][0] * fx + base[3],
                     ];
                     material[idx] = self.id;
                 }
-                b0 += e0[0];
-                b1 += e1[0];
-                b2 += e2[0];
             }
         }
     }
@@ -572,6 +569,7 @@ pub struct Renderer {
     canvas: Canvas,
     /// For each output pixel: its undistorted ray and the canvas pixel it samples.
     rays: Vec<PixelRay>,
+    /// Canvas inverse depth 1/z (0 where nothing was hit).
     depth: Vec<f32>,
     normal: Vec<[f32; 3]>,
     material: Vec<u16>,
@@ -685,7 +683,7 @@ impl Renderer {
             config,
             canvas,
             rays,
-            depth: vec![f32::INFINITY; n],
+            depth: vec![0.0; n],
             normal: vec![[0.0; 3]; n],
             material: vec![0; n],
             output: LinearImage {
@@ -801,8 +799,8 @@ impl Renderer {
         if u < 0.0 || v < 0.0 || u >= c.w as f32 || v >= c.h as f32 {
             return None;
         }
-        let d = self.depth[v as usize * c.w + u as usize];
-        d.is_finite().then_some(f64::from(d))
+        let iz = self.depth[v as usize * c.w + u as usize];
+        (iz > 0.0).then(|| 1.0 / f64::from(iz))
     }
 
     fn rasterize(&mut self, scene: &Scene, world_from_optical: &Pose) {
@@ -876,7 +874,7 @@ impl Renderer {
             .zip(self.material.chunks_mut(band_rows * w))
             .enumerate();
         let work = |(b, ((depth, normal), material)): (usize, CanvasBand<'_>)| {
-            depth.fill(f32::INFINITY);
+            depth.fill(0.0);
             let y0 = b * band_rows;
             let y1 = y0 + depth.len() / w;
             for t in tris {
@@ -1038,10 +1036,16 @@ impl Renderer {
             let ec = s[a][0] * s[b][1] - s[a][1] * s[b][0];
             [ea * inv_area, eb * inv_area, ec * inv_area]
         };
+        let e = [edge(1, 2), edge(2, 0), edge(0, 1)];
+        // Σᵢ wᵢ eᵢ for per-vertex weights w: an affine function's coefficients.
+        let plane_of = |w: [f32; 3]| -> [f32; 3] {
+            std::array::from_fn(|j| w[0] * e[0][j] + w[1] * e[1][j] + w[2] * e[2][j])
+        };
+        let iz = [s[0][2], s[1][2], s[2][2]];
+        let weighted = |c: usize| plane_of([0, 1, 2].map(|i| iz[i] * v[i].n[c]));
         self.tris.push(ScreenTri {
-            iz: [s[0][2], s[1][2], s[2][2]],
-            e: [edge(1, 2), edge(2, 0), edge(0, 1)],
-            n: v.map(|x| x.n),
+            e,
+            plane: [plane_of(iz), weighted(0), weighted(1), weighted(2)],
             id,
             bounds: [minx, maxx, miny, maxy],
         });
