@@ -122,15 +122,41 @@ impl Default for ChunkGeometry {
     }
 }
 
+/// The rasterised canvas as shading reads it.
+#[derive(Clone, Copy)]
+struct CanvasView<'a> {
+    /// 1/z (0 where nothing was hit).
+    depth: &'a [f32],
+    normal: &'a [[f32; 3]],
+    material: &'a [u16],
+}
+
 impl ChunkGeometry {
-    fn compute(
-        &mut self,
-        rays: &[PixelRay],
-        depth: &[f32],
-        normal: &[[f32; 3]],
-        material: &[u16],
-        c: &ShadeContext,
-    ) {
+    /// Geometry of the chunk of output pixels `rays` (at most [`CHUNK`]).
+    fn compute(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            unsafe { self.compute_avx2(rays, canvas, c) };
+            return;
+        }
+        self.compute_impl(rays, canvas, c);
+    }
+
+    /// [`ChunkGeometry::compute`] compiled for AVX2 (bit-identical: no FMA).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn compute_avx2(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+        self.compute_impl(rays, canvas, c);
+    }
+
+    #[inline(always)]
+    fn compute_impl(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+        let CanvasView {
+            depth,
+            normal,
+            material,
+        } = canvas;
         // Gather (scalar); a short last chunk is padded with invalid pixels so the arithmetic
         // below always runs over the whole fixed-size chunk (constant trip count: it vectorises).
         for k in 0..CHUNK {
@@ -348,6 +374,25 @@ impl ChunkShading {
     // vectorise without run-time overlap checks.
     #[inline(never)]
     fn colour(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            unsafe { self.colour_avx2(geo, c, out) };
+            return;
+        }
+        self.colour_impl(geo, c, out);
+    }
+
+    /// [`ChunkShading::colour`] compiled for AVX2 (8 lanes instead of SSE2's 4; no FMA, so
+    /// every operation rounds exactly as in the portable build: bit-identical results).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn colour_avx2(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+        self.colour_impl(geo, c, out);
+    }
+
+    #[inline(always)]
+    fn colour_impl(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
         // All-ones where the checker tile is odd (second albedo), as a bit mask: selecting by
         // bits keeps the loops below free of data-dependent addresses and branches, so they
         // vectorise.
@@ -408,6 +453,31 @@ impl ChunkShading {
             // Pixels that hit nothing see the veiling light.
             out[k] = f32::from_bits((v.to_bits() & valid[k]) | (veil_exposed & !valid[k]));
         }
+    }
+}
+
+/// Run-time selection of a wider instruction set for the hot vectorised loops. The portable
+/// build targets x86-64's baseline (SSE2, 4 lanes); where the CPU has AVX2 the same Rust code,
+/// compiled with `#[target_feature(enable = "avx2")]`, runs 8 lanes wide. Rust never contracts
+/// `a * b + c` into a fused multiply-add and FMA is not enabled, so both builds perform the same
+/// IEEE operations in the same order: frames are bit-identical either way (test
+/// `avx2_and_portable_paths_render_identical_frames`).
+mod dispatch {
+    #[cfg(test)]
+    thread_local! {
+        /// Tests force the portable path on their thread to compare it with the AVX2 one.
+        pub(super) static FORCE_PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    /// Whether to take the AVX2 paths.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    pub(super) fn avx2() -> bool {
+        #[cfg(test)]
+        if FORCE_PORTABLE.with(std::cell::Cell::get) {
+            return false;
+        }
+        std::is_x86_feature_detected!("avx2")
     }
 }
 
@@ -1119,8 +1189,12 @@ impl Renderer {
             beam_int,
             surface_z,
         };
-        let (all_rays, depth, normal, material) =
-            (&self.rays, &self.depth, &self.normal, &self.material);
+        let all_rays = &self.rays;
+        let canvas = CanvasView {
+            depth: &self.depth,
+            normal: &self.normal,
+            material: &self.material,
+        };
         // Blocks of output pixels (whole chunks), shaded independently: on one thread or many.
         // (A multiple of 5, so each block meters its own slice of `meter`.)
         let block = CHUNK * 80;
@@ -1137,7 +1211,7 @@ impl Renderer {
                 .enumerate()
             {
                 // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
-                geo.compute(rays, depth, normal, material, &ctx);
+                geo.compute(rays, canvas, &ctx);
                 // Pass 2: gather the materials (scalar), then colour (vectorisable).
                 sh.gather(&geo, &mats);
                 sh.colour(&geo, &cctx, &mut colour);
@@ -1218,28 +1292,9 @@ impl Renderer {
         let src = self.output.data.as_flattened();
         // Each row has its own generator seeded from the frame seed and the row, so rows can be
         // encoded in any order on any number of threads with identical results.
+        let noise = SensorNoise { read2, shot, noisy };
         let work = |(row, (src, dst)): (usize, (&[f32], &mut [u8]))| {
-            let mut rng = NoiseRng::new(seed, row as u64);
-            let mut bits = [0u32; NOISE_CHUNK];
-            let mut q = [0i32; NOISE_CHUNK];
-            let mut buf = [0.0f32; NOISE_CHUNK];
-            for (src, dst) in src.chunks(NOISE_CHUNK).zip(dst.chunks_mut(NOISE_CHUNK)) {
-                if noisy {
-                    rng.fill(&mut bits);
-                }
-                // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
-                // (vectorisable: fixed trip count, no branches). Without noise `bits` stay 0
-                // and σ = 0, so the noise term is exactly 0.
-                buf[..src.len()].copy_from_slice(src);
-                for k in 0..NOISE_CHUNK {
-                    let v = buf[k];
-                    let noise = (read2 + shot * v.max(0.0)).sqrt() * unit_noise(bits[k]);
-                    q[k] = round_to_index((v + noise).clamp(0.0, 1.0) * 4095.0);
-                }
-                for (d, &qk) in dst.iter_mut().zip(&q) {
-                    *d = srgb[(qk as usize).min(4095)];
-                }
-            }
+            noise.encode_row(NoiseRng::new(seed, row as u64), src, dst, srgb);
         };
         let dst: &mut [u8] = &mut img;
         if self.parallel {
@@ -1254,6 +1309,61 @@ impl Renderer {
                 .for_each(work);
         }
         img
+    }
+}
+
+/// The sensor's noise parameters: σ² = `read2` + `shot` · s.
+#[derive(Clone, Copy)]
+struct SensorNoise {
+    read2: f32,
+    shot: f32,
+    /// Whether either is non-zero.
+    noisy: bool,
+}
+
+impl SensorNoise {
+    /// Adds noise to one row of linear values, quantises them to 12 bits and encodes them as
+    /// 8-bit sRGB through the `srgb` table (4096 entries).
+    fn encode_row(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            unsafe { self.encode_row_avx2(rng, src, dst, srgb) };
+            return;
+        }
+        self.encode_row_impl(rng, src, dst, srgb);
+    }
+
+    /// [`SensorNoise::encode_row`] compiled for AVX2 (bit-identical: no FMA).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn encode_row_avx2(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+        self.encode_row_impl(rng, src, dst, srgb);
+    }
+
+    #[inline(always)]
+    fn encode_row_impl(&self, mut rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+        let (read2, shot) = (self.read2, self.shot);
+        let mut bits = [0u32; NOISE_CHUNK];
+        let mut q = [0i32; NOISE_CHUNK];
+        let mut buf = [0.0f32; NOISE_CHUNK];
+        for (src, dst) in src.chunks(NOISE_CHUNK).zip(dst.chunks_mut(NOISE_CHUNK)) {
+            if self.noisy {
+                rng.fill(&mut bits);
+            }
+            // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
+            // (vectorisable: fixed trip count, no branches). Without noise `bits` stay 0
+            // and σ = 0, so the noise term is exactly 0.
+            buf[..src.len()].copy_from_slice(src);
+            for k in 0..NOISE_CHUNK {
+                let v = buf[k];
+                let noise = (read2 + shot * v.max(0.0)).sqrt() * unit_noise(bits[k]);
+                q[k] = round_to_index((v + noise).clamp(0.0, 1.0) * 4095.0);
+            }
+            for (d, &qk) in dst.iter_mut().zip(&q) {
+                *d = srgb[(qk as usize).min(4095)];
+            }
+        }
     }
 }
 
@@ -1300,6 +1410,7 @@ impl NoiseRng {
     }
 
     /// Fills `out` with 32-bit outputs, lane-interleaved.
+    #[inline(always)]
     fn fill(&mut self, out: &mut [u32; NOISE_CHUNK]) {
         let [s0, s1, s2, s3] = &mut self.s;
         for block in out.chunks_exact_mut(NOISE_LANES) {
@@ -1499,6 +1610,30 @@ mod tests {
         }
         assert_eq!(r.brightness_quantile(1.5), None);
         assert_eq!(r.brightness_quantile(f64::NAN), None);
+    }
+
+    #[test]
+    fn avx2_and_portable_paths_render_identical_frames() {
+        // On a CPU without AVX2 both renders take the portable path (and trivially agree).
+        let scene = Scene::builtin("pool-both").unwrap();
+        let pose = Isometry3::new(Vector3::new(0.2, 0.05, 0.35), Vector3::new(0.3, 1.7, 0.2));
+        let mut r = Renderer::new(scene.camera).unwrap();
+        let render = |r: &mut Renderer| {
+            let linear: Vec<u32> = r
+                .render_linear(&scene, &pose)
+                .data
+                .as_flattened()
+                .iter()
+                .map(|x| x.to_bits())
+                .collect();
+            (linear, r.encode(11))
+        };
+        let wide = render(&mut r);
+        dispatch::FORCE_PORTABLE.with(|f| f.set(true));
+        let portable = render(&mut r);
+        dispatch::FORCE_PORTABLE.with(|f| f.set(false));
+        assert!(wide.0 == portable.0, "linear images differ");
+        assert!(wide.1 == portable.1, "encoded frames differ");
     }
 
     #[test]
