@@ -366,14 +366,14 @@ impl ChunkShading {
         }
     }
 
-    /// Colour of every pixel of the chunk into `out` (branch-free, vectorisable; a separate
-    /// argument so the compiler knows it aliases nothing it reads): Lambert + Blinn–Phong
+    /// Colour of every pixel of the chunk into `out` (at most [`CHUNK`] pixels; branch-free,
+    /// vectorisable, into a local array that provably aliases nothing it reads): Lambert + Blinn–Phong
     /// from the lamp attenuated over its round trip, ambient attenuated along the downwelling
     /// path and the line of sight, emission attenuated along the line of sight, and backscatter.
     // Not inlined: as a function of its own, `out` keeps its no-alias guarantee and the loops
     // vectorise without run-time overlap checks.
     #[inline(never)]
-    fn colour(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+    fn colour(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; 3]]) {
         #[cfg(target_arch = "x86_64")]
         if dispatch::avx2() {
             // SAFETY: the CPU supports AVX2 (checked at run time just above).
@@ -387,12 +387,13 @@ impl ChunkShading {
     /// every operation rounds exactly as in the portable build: bit-identical results).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn colour_avx2(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+    fn colour_avx2(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; 3]]) {
         self.colour_impl(geo, c, out);
     }
 
     #[inline(always)]
-    fn colour_impl(&self, geo: &ChunkGeometry, c: &ColourContext, out: &mut [[f32; CHUNK]; 3]) {
+    fn colour_impl(&self, geo: &ChunkGeometry, c: &ColourContext, pixels: &mut [[f32; 3]]) {
+        let mut out = [[0.0f32; CHUNK]; 3];
         // All-ones where the checker tile is odd (second albedo), as a bit mask: selecting by
         // bits keeps the loops below free of data-dependent addresses and branches, so they
         // vectorise.
@@ -411,6 +412,9 @@ impl ChunkShading {
             } else {
                 self.colour_channel::<false>(geo, c, ch, &odd, &valid, out);
             }
+        }
+        for (k, px) in pixels.iter_mut().enumerate().take(CHUNK) {
+            *px = [out[0][k], out[1][k], out[2][k]];
         }
     }
 
@@ -800,23 +804,39 @@ impl Renderer {
     /// and only the samples in that bin are then ordered.
     pub fn brightness_quantile(&self, q: f64) -> Option<f64> {
         const BINS: usize = 4096;
-        // Monotonic in `v` (so bins hold consecutive ranks): negative values go to bin 0 (`as`
-        // saturates), values ≥ 1 and NaN (ordered last by `total_cmp`) to the last bin.
-        let bin = |v: f32| (v * BINS as f32).min(BINS as f32) as usize;
+        // Monotonic in `v` (so bins hold consecutive ranks; `v · 4096` is exact): negative
+        // values go to bin 0, values ≥ 1 and NaN (ordered last by `total_cmp`) to the last bin.
+        let bin = |v: f32| {
+            let x = v * BINS as f32;
+            let x = if x < BINS as f32 {
+                x.max(0.0)
+            } else {
+                BINS as f32
+            };
+            floor_i32(x) as usize
+        };
         let values = &self.meter;
         if values.is_empty() || !(0.0..=1.0).contains(&q) {
             return None;
         }
         let rank = ((values.len() - 1) as f64 * q).round() as usize;
-        // Two interleaved histograms, so runs of equal bins do not serialise on one counter.
-        let mut hist = vec![[0u32; 2]; BINS + 1];
-        for (i, &v) in values.iter().enumerate() {
-            hist[bin(v)][i & 1] += 1;
+        // Runs of equal bins (large uniform areas) are counted in a register before they are
+        // added, so they do not serialise on one counter in memory.
+        let mut hist = vec![0usize; BINS + 1];
+        let (mut current, mut run) = (0usize, 0usize);
+        for &v in values {
+            let b = bin(v).min(BINS);
+            if b == current {
+                run += 1;
+            } else {
+                hist[current] += run;
+                (current, run) = (b, 1);
+            }
         }
+        hist[current] += run;
         let mut below = 0usize;
         let mut target = BINS;
-        for (b, h) in hist.iter().enumerate() {
-            let count = (h[0] + h[1]) as usize;
+        for (b, &count) in hist.iter().enumerate() {
             if below + count > rank {
                 target = b;
                 break;
@@ -1202,7 +1222,6 @@ impl Renderer {
         let work = |(b, (outs, meter)): (usize, (&mut [[f32; 3]], &mut [f32]))| {
             let mut geo = ChunkGeometry::default();
             let mut sh = ChunkShading::default();
-            let mut colour = [[0.0f32; CHUNK]; 3];
             let start = b * block;
             let rays_block = &all_rays[start..start + outs.len()];
             for (c, (outs, rays)) in outs
@@ -1214,16 +1233,14 @@ impl Renderer {
                 geo.compute(rays, canvas, &ctx);
                 // Pass 2: gather the materials (scalar), then colour (vectorisable).
                 sh.gather(&geo, &mats);
-                sh.colour(&geo, &cctx, &mut colour);
-                for (k, out_px) in outs.iter_mut().enumerate().take(CHUNK) {
-                    *out_px = [colour[0][k], colour[1][k], colour[2][k]];
-                }
+                sh.colour(&geo, &cctx, outs);
                 // Every fifth pixel of the image (block offsets are multiples of 5).
                 let off = c * CHUNK;
                 for i in (off.div_ceil(5) * 5..off + outs.len()).step_by(5) {
                     let k = (i - off).min(CHUNK - 1);
                     if let Some(m) = meter.get_mut(i / 5) {
-                        *m = colour[0][k].max(colour[1][k]).max(colour[2][k]);
+                        let p = outs[k];
+                        *m = p[0].max(p[1]).max(p[2]);
                     }
                 }
             }
