@@ -127,7 +127,7 @@ impl Default for ChunkGeometry {
 struct CanvasView<'a> {
     /// 1/z (0 where nothing was hit).
     depth: &'a [f32],
-    normal: &'a [[f32; 3]],
+    normal: [&'a [f32]; 3],
     material: &'a [u16],
 }
 
@@ -159,19 +159,34 @@ impl ChunkGeometry {
         } = canvas;
         // Gather (scalar); a short last chunk is padded with invalid pixels so the arithmetic
         // below always runs over the whole fixed-size chunk (constant trip count: it vectorises).
-        for k in 0..CHUNK {
-            let ray = rays.get(k).copied().unwrap_or(PixelRay {
-                x: 0.0,
-                y: 0.0,
-                len: 1.0,
-                canvas_idx: u32::MAX,
-            });
+        let mut canvas_idx = [u32::MAX; CHUNK];
+        let mut padded = [PixelRay {
+            x: 0.0,
+            y: 0.0,
+            len: 1.0,
+            canvas_idx: u32::MAX,
+        }; CHUNK];
+        let full: &[PixelRay; CHUNK] = match rays.try_into() {
+            Ok(full) => full,
+            Err(_) => {
+                let n = rays.len().min(CHUNK);
+                padded[..n].copy_from_slice(&rays[..n]);
+                &padded
+            }
+        };
+        // A fixed-size de-interleave, which vectorises.
+        for (k, ray) in full.iter().enumerate() {
             self.rx[k] = ray.x;
             self.ry[k] = ray.y;
             self.rl[k] = ray.len;
-            let idx = ray.canvas_idx as usize;
-            match (depth.get(idx), normal.get(idx), material.get(idx)) {
-                (Some(&iz), Some(n), Some(&m)) if iz > 0.0 => {
+            canvas_idx[k] = ray.canvas_idx;
+        }
+        for (k, &idx) in canvas_idx.iter().enumerate() {
+            let idx = idx as usize;
+            let [nx, ny, nz] = normal;
+            match (depth.get(idx), material.get(idx)) {
+                (Some(&iz), Some(&m)) if iz > 0.0 && idx < nx.len().min(ny.len()).min(nz.len()) => {
+                    let n = [nx[idx], ny[idx], nz[idx]];
                     self.valid[k] = true;
                     self.mat[k] = m;
                     self.z[k] = iz;
@@ -549,7 +564,13 @@ struct Vert {
 }
 
 /// One band of canvas rows: depth, normal and material slices.
-type CanvasBand<'a> = ((&'a mut [f32], &'a mut [[f32; 3]]), &'a mut [u16]);
+struct CanvasBand<'a> {
+    /// 1/z.
+    depth: &'a mut [f32],
+    /// x, y and z components of the (unnormalised) normal.
+    normal: [&'a mut [f32]; 3],
+    material: &'a mut [u16],
+}
 
 /// A triangle set up for rasterisation: the three edge functions (each equal to one
 /// barycentric coordinate), the planes of 1/z and of the perspective-weighted normal over the
@@ -570,15 +591,25 @@ struct ScreenTri {
 impl ScreenTri {
     /// Rasterises the rows `y0..y1` of this triangle into a band of the canvas whose first row
     /// is `y0` (depth test, perspective-correct normal, material id).
-    fn raster(
-        &self,
-        w: usize,
-        y0: usize,
-        y1: usize,
-        depth: &mut [f32],
-        normal: &mut [[f32; 3]],
-        material: &mut [u16],
-    ) {
+    fn raster(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            unsafe { self.raster_avx2(w, y0, y1, band) };
+            return;
+        }
+        self.raster_impl(w, y0, y1, band);
+    }
+
+    /// [`ScreenTri::raster`] compiled for AVX2 (bit-identical: no FMA).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn raster_avx2(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
+        self.raster_impl(w, y0, y1, band);
+    }
+
+    #[inline(always)]
+    fn raster_impl(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
         let [minx, maxx, miny, maxy] = self.bounds;
         let ya = (miny as usize).max(y0);
         let yb = (maxy as usize + 1).min(y1);
@@ -605,20 +636,37 @@ impl ScreenTri {
             let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
             let base = plane.map(|p| p[1] * fy + p[2]);
             let row = (y - y0) * w;
-            for x in x0..=x1 {
-                let fx = x as f32;
+            let span = row + x0..row + x1 + 1;
+            let [nx, ny, nz] = &mut band.normal;
+            let fragments = band.depth[span.clone()]
+                .iter_mut()
+                .zip(&mut nx[span.clone()])
+                .zip(&mut ny[span.clone()])
+                .zip(&mut nz[span.clone()])
+                .zip(&mut band.material[span]);
+            // Branch-free (selects), so it vectorises.
+            for (i, ((((d, nx), ny), nz), m)) in fragments.enumerate() {
+                let fx = (x0 + i) as i32 as f32;
                 let iz = plane[0][0] * fx + base[0];
-                let idx = row + x;
                 // Larger 1/z is nearer.
-                if iz > depth[idx] {
-                    depth[idx] = iz;
-                    normal[idx] = [
-                        plane[1][0] * fx + base[1],
-                        plane[2][0] * fx + base[2],
-                        plane[3][0] * fx + base[3],
-                    ];
-                    material[idx] = self.id;
-                }
+                let nearer = iz > *d;
+                *d = if nearer { iz } else { *d };
+                *nx = if nearer {
+                    plane[1][0] * fx + base[1]
+                } else {
+                    *nx
+                };
+                *ny = if nearer {
+                    plane[2][0] * fx + base[2]
+                } else {
+                    *ny
+                };
+                *nz = if nearer {
+                    plane[3][0] * fx + base[3]
+                } else {
+                    *nz
+                };
+                *m = if nearer { self.id } else { *m };
             }
         }
     }
@@ -645,7 +693,8 @@ pub struct Renderer {
     rays: Vec<PixelRay>,
     /// Canvas inverse depth 1/z (0 where nothing was hit).
     depth: Vec<f32>,
-    normal: Vec<[f32; 3]>,
+    /// Canvas normals (x, y, z planes; unnormalised).
+    normal: [Vec<f32>; 3],
     material: Vec<u16>,
     output: LinearImage,
     srgb: Vec<u8>,
@@ -758,7 +807,7 @@ impl Renderer {
             canvas,
             rays,
             depth: vec![0.0; n],
-            normal: vec![[0.0; 3]; n],
+            normal: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             material: vec![0; n],
             output: LinearImage {
                 width: k.width_px,
@@ -957,18 +1006,27 @@ impl Renderer {
             self.canvas.h.max(1)
         };
         let tris = &self.tris;
+        let band_len = band_rows * w;
+        let [nx, ny, nz] = &mut self.normal;
         let bands = self
             .depth
-            .chunks_mut(band_rows * w)
-            .zip(self.normal.chunks_mut(band_rows * w))
-            .zip(self.material.chunks_mut(band_rows * w))
+            .chunks_mut(band_len)
+            .zip(nx.chunks_mut(band_len))
+            .zip(ny.chunks_mut(band_len))
+            .zip(nz.chunks_mut(band_len))
+            .zip(self.material.chunks_mut(band_len))
+            .map(|((((depth, x), y), z), material)| CanvasBand {
+                depth,
+                normal: [x, y, z],
+                material,
+            })
             .enumerate();
-        let work = |(b, ((depth, normal), material)): (usize, CanvasBand<'_>)| {
-            depth.fill(0.0);
+        let work = |(b, mut band): (usize, CanvasBand<'_>)| {
+            band.depth.fill(0.0);
             let y0 = b * band_rows;
-            let y1 = y0 + depth.len() / w;
+            let y1 = y0 + band.depth.len() / w;
             for t in tris {
-                t.raster(w, y0, y1, depth, normal, material);
+                t.raster(w, y0, y1, &mut band);
             }
         };
         if self.parallel {
@@ -1212,7 +1270,7 @@ impl Renderer {
         let all_rays = &self.rays;
         let canvas = CanvasView {
             depth: &self.depth,
-            normal: &self.normal,
+            normal: [&self.normal[0], &self.normal[1], &self.normal[2]],
             material: &self.material,
         };
         // Blocks of output pixels (whole chunks), shaded independently: on one thread or many.
