@@ -697,7 +697,8 @@ pub struct Renderer {
     normal: [Vec<f32>; 3],
     material: Vec<u16>,
     output: LinearImage,
-    srgb: Vec<u8>,
+    /// 12-bit linear value → 8-bit sRGB.
+    srgb: Box<[u8; 4096]>,
     scratch: Vec<[f32; 3]>,
     /// Brightest channel of every fifth pixel of the last linear render, for the automatic
     /// exposure (filled while shading, where the pixels are in cache).
@@ -791,17 +792,15 @@ impl Renderer {
             })
             .collect();
         let n = canvas.w * canvas.h;
-        let srgb = (0..4096)
-            .map(|i| {
-                let l = i as f64 / 4095.0;
-                let s = if l <= 0.003_130_8 {
-                    12.92 * l
-                } else {
-                    1.055 * l.powf(1.0 / 2.4) - 0.055
-                };
-                (s * 255.0).round().clamp(0.0, 255.0) as u8
-            })
-            .collect();
+        let srgb = Box::new(std::array::from_fn(|i| {
+            let l = i as f64 / 4095.0;
+            let s = if l <= 0.003_130_8 {
+                12.92 * l
+            } else {
+                1.055 * l.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0).round().clamp(0.0, 255.0) as u8
+        }));
         Ok(Self {
             config,
             canvas,
@@ -1399,7 +1398,7 @@ struct SensorNoise {
 impl SensorNoise {
     /// Adds noise to one row of linear values, quantises them to 12 bits and encodes them as
     /// 8-bit sRGB through the `srgb` table (4096 entries).
-    fn encode_row(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+    fn encode_row(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8; 4096]) {
         #[cfg(target_arch = "x86_64")]
         if dispatch::avx2() {
             // SAFETY: the CPU supports AVX2 (checked at run time just above).
@@ -1412,12 +1411,12 @@ impl SensorNoise {
     /// [`SensorNoise::encode_row`] compiled for AVX2 (bit-identical: no FMA).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn encode_row_avx2(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+    fn encode_row_avx2(&self, rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8; 4096]) {
         self.encode_row_impl(rng, src, dst, srgb);
     }
 
     #[inline(always)]
-    fn encode_row_impl(&self, mut rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8]) {
+    fn encode_row_impl(&self, mut rng: NoiseRng, src: &[f32], dst: &mut [u8], srgb: &[u8; 4096]) {
         let (read2, shot) = (self.read2, self.shot);
         let mut bits = [0u32; NOISE_CHUNK];
         let mut q = [0i32; NOISE_CHUNK];
@@ -1429,14 +1428,21 @@ impl SensorNoise {
             // Shot + read noise, σ² = read² + shot·s, then quantisation to 12 bits
             // (vectorisable: fixed trip count, no branches). Without noise `bits` stay 0
             // and σ = 0, so the noise term is exactly 0.
-            buf[..src.len()].copy_from_slice(src);
+            let src: &[f32; NOISE_CHUNK] = match src.try_into() {
+                Ok(full) => full,
+                Err(_) => {
+                    buf[..src.len()].copy_from_slice(src);
+                    &buf
+                }
+            };
             for k in 0..NOISE_CHUNK {
-                let v = buf[k];
+                let v = src[k];
                 let noise = (read2 + shot * v.max(0.0)).sqrt() * unit_noise(bits[k]);
                 q[k] = round_to_index((v + noise).clamp(0.0, 1.0) * 4095.0);
             }
             for (d, &qk) in dst.iter_mut().zip(&q) {
-                *d = srgb[(qk as usize).min(4095)];
+                // (`q` ∈ [0, 4095] for every non-NaN value; the mask only spares the bounds check.)
+                *d = srgb[(qk & 4095) as usize];
             }
         }
     }
