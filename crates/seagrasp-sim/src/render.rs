@@ -17,6 +17,13 @@
 //!    undistorted ray → canvas position, bilinear), so a scene point lands exactly where
 //!    [`CameraModel::project`](seagrasp_geometry::CameraModel::project) puts it.
 //! 4. Optional Gaussian blur, then shot + read noise (seeded), sRGB encoding to 8 bits.
+//!
+//! Speed: the per-pixel loops work on fixed-size structure-of-arrays chunks, branch-free, so
+//! the compiler vectorises them (SSE2 at the x86-64 baseline; the same code compiled for AVX2
+//! where the CPU has it, bit-identical, see `dispatch`). Exponentials and specular powers are
+//! polynomial approximations (relative error < 1e-6 over the pool's ranges, < 3e-6 for the
+//! powers; see `exp_approx`, `ln_approx`), the noise deviates are standardised sums of four
+//! random bytes (variance exactly 1, support ±3.45σ; see `unit_noise`).
 
 use crate::camera::CameraConfig;
 use crate::mesh::TriMesh;
