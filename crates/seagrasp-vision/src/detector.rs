@@ -216,9 +216,9 @@ pub struct ClassicalDetector {
     /// One row of the background's per-pixel maps `[br, env, σ_br, σ_l]`.
     bg: [Vec<f32>; 4],
     stack: Vec<u32>,
-    /// Scratch planes of [`ClassicalDetector::planes`] (linear R, G, B and the blur's
-    /// intermediate), kept between frames so a frame allocates nothing there.
-    scratch: [Vec<f32>; 4],
+    /// Scratch rows of [`ClassicalDetector::planes`] (the blur's ring of rows, a decoded row,
+    /// a blurred row), kept between frames so a frame allocates nothing there.
+    scratch: [Vec<f32>; 3],
     /// The last frame's planes, their buffers re-used by the next.
     planes: Planes,
 }
@@ -291,29 +291,39 @@ impl ClassicalDetector {
     /// chroma and log-luminance planes into `planes` (its buffers re-used).
     fn planes(&mut self, image: &RgbImage, planes: &mut Planes) {
         let (w, h) = (image.width() as usize, image.height() as usize);
-        // Every element of these is overwritten below: resizing only allocates the first time.
-        let [r0, g0, b0, tmp] = &mut self.scratch;
-        for buf in [&mut *r0, &mut *g0, &mut *b0, &mut *tmp] {
+        // Row by row, so everything but the output stays in cache: a ring of the last three
+        // horizontally blurred rows per channel, then the vertical pass and the chroma and
+        // log-luminance of one row. (The same operations in the same order as whole-plane
+        // passes: the result is identical.)
+        let [ring, decoded, blurred] = &mut self.scratch;
+        ring.resize(9 * w, 0.0);
+        decoded.resize(3 * w, 0.0);
+        blurred.resize(3 * w, 0.0);
+        planes.width = w;
+        planes.height = h;
+        for buf in [&mut planes.br, &mut planes.gm, &mut planes.ln_l] {
             buf.resize(w * h, 0.0);
         }
-        let mut rgb = [r0, g0, b0];
         let raw: &[u8] = image.as_raw();
-        {
-            let [r, g, b] = &mut rgb;
-            for (px, (r, (g, b))) in raw
+        let lut = &self.lut;
+        // Decodes row `v` and blurs it horizontally ([1 2 1]/4, edges replicated) into ring
+        // slot `v % 3` (channel c at `(3 · slot + c) · w`).
+        let horizontal = |v: usize, ring: &mut [f32], decoded: &mut [f32]| {
+            let (r, rest) = decoded.split_at_mut(w);
+            let (g, b) = rest.split_at_mut(w);
+            for (px, (r, (g, b))) in raw[3 * v * w..3 * (v + 1) * w]
                 .chunks_exact(3)
                 .zip(r.iter_mut().zip(g.iter_mut().zip(b.iter_mut())))
             {
-                *r = self.lut[usize::from(px[0])];
-                *g = self.lut[usize::from(px[1])];
-                *b = self.lut[usize::from(px[2])];
+                *r = lut[usize::from(px[0])];
+                *g = lut[usize::from(px[1])];
+                *b = lut[usize::from(px[2])];
             }
-        }
-        for p in rgb.iter_mut() {
-            // Horizontal [1 2 1]/4, edges replicated (the interior as one slice loop, which
-            // vectorises; same operations in the same order at every pixel) …
-            for (row, out) in p.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+            let slot = v % 3;
+            for (c, row) in decoded.chunks_exact(w).enumerate() {
+                let out = &mut ring[(3 * slot + c) * w..(3 * slot + c + 1) * w];
                 out[0] = 0.25 * (row[0] + row[1.min(w - 1)]) + 0.5 * row[0];
+                // The interior as one slice loop, which vectorises.
                 for ((o, c), (l, r)) in out[1..w - 1]
                     .iter_mut()
                     .zip(&row[1..w - 1])
@@ -323,35 +333,34 @@ impl ClassicalDetector {
                 }
                 out[w - 1] = 0.25 * (row[w - 2] + row[w - 1]) + 0.5 * row[w - 1];
             }
-            // … then vertical.
-            for v in 0..h {
-                let up = v.saturating_sub(1) * w;
-                let dn = (v + 1).min(h - 1) * w;
-                let mid = v * w;
-                let (a, b, c) = (&tmp[up..up + w], &tmp[dn..dn + w], &tmp[mid..mid + w]);
-                for (o, ((a, b), c)) in p[mid..mid + w].iter_mut().zip(a.iter().zip(b).zip(c)) {
-                    *o = 0.25 * (a + b) + 0.5 * c;
+        };
+        horizontal(0, ring, decoded);
+        for v in 0..h {
+            if v + 1 < h {
+                horizontal(v + 1, ring, decoded);
+            }
+            // Vertical [1 2 1]/4, edges replicated.
+            let (up, mid, dn) = (v.saturating_sub(1) % 3, v % 3, (v + 1).min(h - 1) % 3);
+            for (c, out) in blurred.chunks_exact_mut(w).enumerate() {
+                let row = |slot: usize| &ring[(3 * slot + c) * w..(3 * slot + c + 1) * w];
+                let (a, b, m) = (row(up), row(dn), row(mid));
+                for (o, ((a, b), m)) in out.iter_mut().zip(a.iter().zip(b).zip(m)) {
+                    *o = 0.25 * (a + b) + 0.5 * m;
                 }
             }
-        }
-        planes.width = w;
-        planes.height = h;
-        for buf in [&mut planes.br, &mut planes.gm, &mut planes.ln_l] {
-            buf.resize(w * h, 0.0);
-        }
-        let [rs, gs, bs] = &rgb;
-        let outs = planes
-            .br
-            .iter_mut()
-            .zip(planes.gm.iter_mut())
-            .zip(planes.ln_l.iter_mut());
-        for (((br, gm), ln_l), ((&r, &g), &b)) in outs.zip(rs.iter().zip(gs.iter()).zip(bs.iter()))
-        {
-            let l = r + g + b + 1e-4;
-            let inv = 1.0 / l;
-            *br = (b - r) * inv;
-            *gm = (2.0 * g - r - b) * inv;
-            *ln_l = fast_ln(l);
+            let (rs, rest) = blurred.split_at(w);
+            let (gs, bs) = rest.split_at(w);
+            let outs = planes.br[v * w..(v + 1) * w]
+                .iter_mut()
+                .zip(planes.gm[v * w..(v + 1) * w].iter_mut())
+                .zip(planes.ln_l[v * w..(v + 1) * w].iter_mut());
+            for (((br, gm), ln_l), ((&r, &g), &b)) in outs.zip(rs.iter().zip(gs).zip(bs)) {
+                let l = r + g + b + 1e-4;
+                let inv = 1.0 / l;
+                *br = (b - r) * inv;
+                *gm = (2.0 * g - r - b) * inv;
+                *ln_l = fast_ln(l);
+            }
         }
     }
 
