@@ -442,6 +442,7 @@ impl CellModel {
 
     /// Bilinear interpolation of the per-pixel maps `[br, env, σ_br, σ_l]` along one image row
     /// into `out` (each `width` long).
+    #[inline(always)]
     pub fn row(&self, v: usize, width: usize, xs: &Columns, out: &mut [Vec<f32>; 4]) {
         let (y0, y1, wy) = self.axis(v, self.ny);
         let maps: [&Vec<f32>; 4] = [&self.br, &self.env, &self.sigma_br, &self.sigma_l];

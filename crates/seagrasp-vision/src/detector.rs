@@ -290,6 +290,24 @@ impl ClassicalDetector {
     /// Linearises (sRGB decoding) and smooths the image (binomial 3 × 3), then writes the
     /// chroma and log-luminance planes into `planes` (its buffers re-used).
     fn planes(&mut self, image: &RgbImage, planes: &mut Planes) {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            unsafe { self.planes_avx2(image, planes) };
+            return;
+        }
+        self.planes_impl(image, planes);
+    }
+
+    /// [`ClassicalDetector::planes`] compiled for AVX2 (bit-identical: no FMA).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn planes_avx2(&mut self, image: &RgbImage, planes: &mut Planes) {
+        self.planes_impl(image, planes);
+    }
+
+    #[inline(always)]
+    fn planes_impl(&mut self, image: &RgbImage, planes: &mut Planes) {
         let (w, h) = (image.width() as usize, image.height() as usize);
         // Row by row, so everything but the output stays in cache: a ring of the last three
         // horizontally blurred rows per channel, then the vertical pass and the chroma and
@@ -367,6 +385,23 @@ impl ClassicalDetector {
     /// Per-pixel foreground class (0, [`PX_BLUE`] or [`PX_BONE`]) after hysteresis, given the
     /// background model.
     fn classify_pixels(&mut self, planes: &Planes, model: &CellModel) -> Vec<u8> {
+        #[cfg(target_arch = "x86_64")]
+        if dispatch::avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            return unsafe { self.classify_avx2(planes, model) };
+        }
+        self.classify_impl(planes, model)
+    }
+
+    /// [`ClassicalDetector::classify_pixels`] compiled for AVX2 (bit-identical: no FMA).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn classify_avx2(&mut self, planes: &Planes, model: &CellModel) -> Vec<u8> {
+        self.classify_impl(planes, model)
+    }
+
+    #[inline(always)]
+    fn classify_impl(&mut self, planes: &Planes, model: &CellModel) -> Vec<u8> {
         let (w, h) = (planes.width, planes.height);
         let c = self.config;
         let xs = model.columns(w);
@@ -633,6 +668,31 @@ impl CompStats {
         } else {
             self.hist
         }
+    }
+}
+
+/// Run-time selection of AVX2 for the per-pixel loops (the planes and the pixel scores): the
+/// portable build targets x86-64's baseline (SSE2, 4 lanes); where the CPU has AVX2 the same
+/// code runs 8 lanes wide. Rust never contracts `a * b + c` into a fused multiply-add and FMA
+/// is not enabled, so both perform the same IEEE operations in the same order: detections are
+/// identical either way (test `avx2_and_portable_paths_detect_identically`).
+mod dispatch {
+    #[cfg(test)]
+    thread_local! {
+        /// Tests force the portable path on their thread to compare it with the AVX2 one.
+        pub(super) static FORCE_PORTABLE: std::cell::Cell<bool> =
+            const { std::cell::Cell::new(false) };
+    }
+
+    /// Whether to take the AVX2 paths.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    pub(super) fn avx2() -> bool {
+        #[cfg(test)]
+        if FORCE_PORTABLE.with(std::cell::Cell::get) {
+            return false;
+        }
+        std::is_x86_feature_detected!("avx2")
     }
 }
 
@@ -1050,6 +1110,23 @@ mod tests {
             px.iter().map(|&p| if p != 0 { 255 } else { 0 }).collect(),
         )
         .unwrap_or_else(|| GrayImage::new(w, h))
+    }
+
+    #[test]
+    fn avx2_and_portable_paths_detect_identically() {
+        for with_ellipse in [false, true] {
+            let img = synthetic(with_ellipse);
+            let mut fast = ClassicalDetector::default();
+            let a = fast.detect(&img).expect("detects");
+            let mut portable = ClassicalDetector::default();
+            dispatch::FORCE_PORTABLE.with(|f| f.set(true));
+            let b = portable.detect(&img).expect("detects");
+            dispatch::FORCE_PORTABLE.with(|f| f.set(false));
+            assert_eq!(a, b);
+            assert_eq!(fast.foreground_mask(), portable.foreground_mask());
+            assert_eq!(fast.planes.ln_l, portable.planes.ln_l);
+            assert_eq!(fast.planes.br, portable.planes.br);
+        }
     }
 
     #[test]
