@@ -44,12 +44,10 @@ pub(crate) struct CellModel {
     raw: RawCells,
 }
 
-/// Horizontal interpolation of a [`CellModel`] for every column of the image: runs of columns
-/// `(start, end, lower cell, upper cell)` between the same two cell centres, and each column's
-/// weight of the upper cell.
+/// Horizontal interpolation of a [`CellModel`]'s maps `[br, env, σ_br, σ_l]` for every column
+/// of the image, at every cell row (row-major, `ny × width` per map).
 pub(crate) struct Columns {
-    runs: Vec<(usize, usize, usize, usize)>,
-    wx: Vec<f32>,
+    rows: [Vec<f32>; 4],
 }
 
 /// Per-cell statistics of the background samples, before smoothing, outlier rejection and
@@ -441,47 +439,55 @@ impl CellModel {
     }
 
     /// Bilinear interpolation of the per-pixel maps `[br, env, σ_br, σ_l]` along one image row
-    /// into `out` (each `width` long).
+    /// into `out` (each `width` long), from `xs` (made by [`CellModel::columns`] of this model
+    /// for this width): the maps are already interpolated along x at every cell row, so a row
+    /// is one blend of two of those per value, a loop the compiler vectorises (the same
+    /// operations in the same order as the pixel-by-pixel formula: bit-identical).
     #[inline(always)]
     pub fn row(&self, v: usize, width: usize, xs: &Columns, out: &mut [Vec<f32>; 4]) {
         let (y0, y1, wy) = self.axis(v, self.ny);
-        let maps: [&Vec<f32>; 4] = [&self.br, &self.env, &self.sigma_br, &self.sigma_l];
-        for (map, o) in maps.iter().zip(out.iter_mut()) {
+        for (map, o) in xs.rows.iter().zip(out.iter_mut()) {
             o.resize(width, 0.0);
-            let r0 = &map[y0 * self.nx..(y0 + 1) * self.nx];
-            let r1 = &map[y1 * self.nx..(y1 + 1) * self.nx];
-            // Runs of columns between the same two cell centres share their four corner
-            // values: hoisting them out leaves a loop the compiler vectorises, with the same
-            // operations in the same order as the pixel-by-pixel formula (bit-identical).
-            for &(start, end, x0, x1) in &xs.runs {
-                let (a0, d0) = (r0[x0], r0[x1] - r0[x0]);
-                let (a1, d1) = (r1[x0], r1[x1] - r1[x0]);
-                let end = end.min(width);
-                let start = start.min(end);
-                for (dst, &wx) in o[start..end].iter_mut().zip(&xs.wx[start..end]) {
-                    let a = a0 + wx * d0;
-                    let b = a1 + wx * d1;
-                    *dst = a + wy * (b - a);
-                }
+            let (r0, r1) = (
+                &map[y0 * width..(y0 + 1) * width],
+                &map[y1 * width..(y1 + 1) * width],
+            );
+            for (dst, (&a, &b)) in o.iter_mut().zip(r0.iter().zip(r1)) {
+                *dst = a + wy * (b - a);
             }
         }
     }
 
-    /// The horizontal interpolation weights of every column, for [`CellModel::row`].
+    /// The horizontal interpolation of the maps `[br, env, σ_br, σ_l]` at every column and
+    /// cell row, for [`CellModel::row`].
     pub fn columns(&self, width: usize) -> Columns {
-        let mut c = Columns {
-            runs: Vec::new(),
-            wx: Vec::with_capacity(width),
-        };
+        let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
+        let mut wx = Vec::with_capacity(width);
         for u in 0..width {
-            let (x0, x1, wx) = self.axis(u, self.nx);
-            c.wx.push(wx);
-            match c.runs.last_mut() {
+            let (x0, x1, w) = self.axis(u, self.nx);
+            wx.push(w);
+            match runs.last_mut() {
                 Some(run) if run.2 == x0 && run.3 == x1 => run.1 = u + 1,
-                _ => c.runs.push((u, u + 1, x0, x1)),
+                _ => runs.push((u, u + 1, x0, x1)),
             }
         }
-        c
+        let maps: [&Vec<f32>; 4] = [&self.br, &self.env, &self.sigma_br, &self.sigma_l];
+        let rows = maps.map(|map| {
+            let mut out = vec![0.0f32; self.ny * width];
+            for (y, o) in out.chunks_exact_mut(width.max(1)).enumerate().take(self.ny) {
+                let r = &map[y * self.nx..(y + 1) * self.nx];
+                // Runs of columns between the same two cell centres share their two corner
+                // values.
+                for &(start, end, x0, x1) in &runs {
+                    let (a0, d0) = (r[x0], r[x1] - r[x0]);
+                    for (dst, &w) in o[start..end].iter_mut().zip(&wx[start..end]) {
+                        *dst = a0 + w * d0;
+                    }
+                }
+            }
+            out
+        });
+        Columns { rows }
     }
 
     /// The background's `[br, gm, median ln L, env]` at pixel `(u, v)` (bilinear), for the few
@@ -743,6 +749,30 @@ mod tests {
         m.row(80, 160, &m.columns(160), &mut out);
         assert!((out[0][60] - 0.05).abs() < 0.015);
         assert!((m.at(60, 80)[0] - 0.05).abs() < 0.015);
+    }
+
+    /// The vectorised rows are the pixel-by-pixel bilinear interpolation, bit for bit.
+    #[test]
+    fn rows_match_the_per_pixel_interpolation() {
+        let p = planes(150, 70, |u, v| {
+            let (x, y) = (u as f32 / 150.0, v as f32 / 70.0);
+            (
+                0.1 * x - 0.05 * y * y,
+                0.02 * x * y,
+                -2.0 + 0.3 * x + 0.2 * (7.0 * y).sin(),
+            )
+        });
+        let m = CellModel::estimate(&p, 16, None).unwrap();
+        let xs = m.columns(150);
+        let mut out: [Vec<f32>; 4] = Default::default();
+        for v in 0..70 {
+            m.row(v, 150, &xs, &mut out);
+            for u in 0..150 {
+                let [br, _, _, env] = m.at(u, v);
+                assert_eq!(out[0][u].to_bits(), br.to_bits(), "br at ({u}, {v})");
+                assert_eq!(out[1][u].to_bits(), env.to_bits(), "env at ({u}, {v})");
+            }
+        }
     }
 
     #[test]

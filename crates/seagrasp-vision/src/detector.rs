@@ -215,7 +215,6 @@ pub struct ClassicalDetector {
     mask: GrayImage,
     /// One row of the background's per-pixel maps `[br, env, σ_br, σ_l]`.
     bg: [Vec<f32>; 4],
-    stack: Vec<u32>,
     /// Scratch rows of [`ClassicalDetector::planes`] (the blur's ring of rows, a decoded row,
     /// a blurred row), kept between frames so a frame allocates nothing there.
     scratch: [Vec<f32>; 3],
@@ -265,7 +264,6 @@ impl ClassicalDetector {
             candidates: Vec::new(),
             mask: GrayImage::new(0, 0),
             bg: Default::default(),
-            stack: Vec::new(),
             scratch: Default::default(),
             planes: Planes::default(),
         }
@@ -406,7 +404,6 @@ impl ClassicalDetector {
         let c = self.config;
         let xs = model.columns(w);
         let mut px = vec![0u8; w * h];
-        self.stack.clear();
         let mut z_blue = vec![0.0f32; w];
         let mut z_bone = vec![0.0f32; w];
         for v in 0..h {
@@ -452,34 +449,28 @@ impl ClassicalDetector {
                     px[i] = if zb >= zw { PX_BLUE } else { PX_BONE };
                     if z >= c.strong_sigma {
                         px[i] |= PX_STRONG;
-                        self.stack.push(i as u32);
                     }
                 }
             }
         }
         // Hysteresis: keep weak pixels 8-connected to a strong one through weak pixels of the
-        // same class (flood fill from the strong seeds).
+        // same class: the same-class components that contain a strong pixel.
+        let classes: Vec<u8> = px.iter().map(|&p| p & !PX_STRONG).collect();
+        let (runs, n) = label_runs(&classes, w, h);
+        let mut strong = vec![false; n + 1];
+        for r in &runs {
+            let row = &px[r.v as usize * w..(r.v as usize + 1) * w];
+            if row[r.u0 as usize..=r.u1 as usize]
+                .iter()
+                .any(|&p| p & PX_STRONG != 0)
+            {
+                strong[r.label as usize] = true;
+            }
+        }
         let mut keep = vec![0u8; w * h];
-        while let Some(i) = self.stack.pop() {
-            let i = i as usize;
-            if keep[i] != 0 {
-                continue;
-            }
-            let cls = px[i] & !PX_STRONG;
-            keep[i] = cls;
-            let (u, v) = (i % w, i / w);
-            for dv in -1i64..=1 {
-                for du in -1i64..=1 {
-                    let (nu, nv) = (u as i64 + du, v as i64 + dv);
-                    if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
-                        continue;
-                    }
-                    let j = nv as usize * w + nu as usize;
-                    if keep[j] == 0 && px[j] & !PX_STRONG == cls {
-                        self.stack.push(j as u32);
-                    }
-                }
-            }
+        for r in runs.iter().filter(|r| strong[r.label as usize]) {
+            let start = r.v as usize * w;
+            keep[start + r.u0 as usize..=start + r.u1 as usize].fill(r.value);
         }
         keep
     }
@@ -696,19 +687,21 @@ mod dispatch {
     }
 }
 
-/// A horizontal run of foreground pixels of one row (`u0..=u1`) and its component's label.
+/// A horizontal run of equal non-zero pixels of one row (`u0..=u1`), their value and their
+/// component's label.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Run {
     v: u32,
     u0: u32,
     u1: u32,
+    value: u8,
     label: u32,
 }
 
-/// 8-connected components of the non-zero pixels of a `w × h` mask, as runs in raster order
-/// with labels `1..=n` numbered in the raster order of each component's first pixel (as
-/// imageproc's `connected_components` numbers them; checked against it in the tests), and
-/// `n`. Written by hand because imageproc labels pixel by pixel with a union–find forest the
+/// 8-connected components of equal non-zero pixels of a `w × h` mask (of a binary mask: its
+/// foreground components), as runs in raster order with labels `1..=n` numbered in the raster
+/// order of each component's first pixel (as imageproc's `connected_components` numbers them;
+/// checked against it in the tests), and `n`. Written by hand because imageproc labels pixel by pixel with a union–find forest the
 /// size of the image, allocated per call; on runs the work and memory scale with the
 /// foreground's outline instead.
 fn label_runs(mask: &[u8], w: usize, h: usize) -> (Vec<Run>, usize) {
@@ -723,14 +716,15 @@ fn label_runs(mask: &[u8], w: usize, h: usize) -> (Vec<Run>, usize) {
                 u += 1;
                 continue;
             }
-            let u0 = u;
-            while u < w && row[u] != 0 {
+            let (u0, value) = (u, row[u]);
+            while u < w && row[u] == value {
                 u += 1;
             }
             runs.push(Run {
                 v: v as u32,
                 u0: u0 as u32,
                 u1: (u - 1) as u32,
+                value,
                 label: 0,
             });
         }
@@ -760,6 +754,10 @@ fn label_runs(mask: &[u8], w: usize, h: usize) -> (Vec<Run>, usize) {
             }
             let mut k = q;
             while k < prev.end && runs[k].u0 <= b + 1 {
+                if runs[k].value != runs[r].value {
+                    k += 1;
+                    continue;
+                }
                 let (ra, rb) = (find(&mut parent, r as u32), find(&mut parent, k as u32));
                 if ra != rb {
                     // The earlier run's root wins, so roots stay the first run of a component.
@@ -1160,6 +1158,29 @@ mod tests {
             assert_eq!(ours, theirs.into_raw(), "case {case}: {w} × {h}");
             assert_eq!(n as u32, ours.iter().copied().max().unwrap_or(0));
         }
+    }
+
+    /// Touching runs of different values are different components.
+    #[test]
+    fn run_labelling_separates_values() {
+        // 1 1 2 .
+        // . . 2 1
+        // . 1 . .
+        let px = [1, 1, 2, 0, 0, 0, 2, 1, 0, 1, 0, 0];
+        let (runs, n) = label_runs(&px, 4, 3);
+        let label = |v: u32, u: u32| {
+            runs.iter()
+                .find(|r| r.v == v && r.u0 <= u && u <= r.u1)
+                .map(|r| r.label)
+        };
+        assert_eq!(n, 4);
+        assert_eq!(label(0, 0), Some(1));
+        assert_eq!(label(0, 2), Some(2));
+        assert_eq!(label(1, 2), Some(2));
+        // The 1 at row 1, column 3 touches only 2s (and the first 1s only through them); the 1
+        // at row 2, column 1 is two rows below the first 1s: each is its own component.
+        assert_eq!(label(1, 3), Some(3));
+        assert_eq!(label(2, 1), Some(4));
     }
 
     #[test]
