@@ -767,10 +767,10 @@ mod tests {
         let mut out: [Vec<f32>; 4] = Default::default();
         for v in 0..70 {
             m.row(v, 150, &xs, &mut out);
-            for u in 0..150 {
+            for (u, (row_br, row_env)) in out[0].iter().zip(&out[1]).enumerate() {
                 let [br, _, _, env] = m.at(u, v);
-                assert_eq!(out[0][u].to_bits(), br.to_bits(), "br at ({u}, {v})");
-                assert_eq!(out[1][u].to_bits(), env.to_bits(), "env at ({u}, {v})");
+                assert_eq!(row_br.to_bits(), br.to_bits(), "br at ({u}, {v})");
+                assert_eq!(row_env.to_bits(), env.to_bits(), "env at ({u}, {v})");
             }
         }
     }
