@@ -86,7 +86,13 @@ fn median(v: &mut [f32]) -> f32 {
         for (k, &x) in keys.iter_mut().zip(v.iter()) {
             *k = ordered_bits(x);
         }
-        let (_, m, _) = keys[..v.len()].select_nth_unstable(mid);
+        let keys = &mut keys[..v.len()];
+        if keys.len() <= 32 {
+            // Sorting networks (the standard library's small sort) beat selection here.
+            keys.sort_unstable();
+            return from_ordered_bits(keys[mid]);
+        }
+        let (_, m, _) = keys.select_nth_unstable(mid);
         return from_ordered_bits(*m);
     }
     let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
