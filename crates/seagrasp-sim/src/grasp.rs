@@ -135,6 +135,18 @@ pub fn may_reach_fingers(
     dx.hypot(dy) <= jaws.finger_length_m
 }
 
+/// A strictly increasing function of `atan2(y, x)` over `(−π, π]` (the "diamond angle", in
+/// `(−2, 2]`), signed zeros included, for `(x, y) ≠ 0`: comparing it orders directions as
+/// their angles do, without a transcendental function.
+fn pseudo_angle(y: f64, x: f64) -> f64 {
+    let p = x / (x.abs() + y.abs());
+    if y.is_sign_negative() {
+        p - 1.0
+    } else {
+        1.0 - p
+    }
+}
+
 /// Checks `object` against the jaws: `world_from_hinge` is the hinge frame H, `gripper_from_world`
 /// orients the alignment test (frame 10), `gripper_angle_rad` the current opening (module docs
 /// for the rule).
@@ -152,16 +164,22 @@ pub fn check_grasp(
         .iter()
         .map(|v| hinge_from_object * v)
         .collect();
-    let (mut phi_min, mut phi_max) = (f64::INFINITY, f64::NEG_INFINITY);
-    // Squared radii: no square root (or libm `hypot`, whose overflow care is wasted on
-    // centimetres) per sample.
+    // The samples with the smallest and largest angle about the hinge, found by a pseudo-angle
+    // that increases with `atan2(y, x)` (no libm call per sample); their angles are taken
+    // once at the end. Squared radii likewise spare a square root per sample.
+    let (mut lowest, mut highest): (Option<(f64, Point3<f64>)>, Option<(f64, Point3<f64>)>) =
+        (None, None);
     let (inner2, length2) = (jaws.finger_inner_m.powi(2), jaws.finger_length_m.powi(2));
     let mut visit = |p: Point3<f64>| {
         let r2 = p.x * p.x + p.y * p.y;
         if p.z.abs() <= jaws.finger_width_m / 2.0 && r2 >= inner2 && r2 <= length2 {
-            let phi = p.y.atan2(p.x);
-            phi_min = phi_min.min(phi);
-            phi_max = phi_max.max(phi);
+            let key = pseudo_angle(p.y, p.x);
+            if lowest.is_none_or(|(k, _)| key < k) {
+                lowest = Some((key, p));
+            }
+            if highest.is_none_or(|(k, _)| key > k) {
+                highest = Some((key, p));
+            }
         }
     };
     for t in &object.mesh.triangles {
@@ -186,6 +204,8 @@ pub fn check_grasp(
             }
         }
     }
+    let angle = |e: Option<(f64, Point3<f64>)>, none: f64| e.map_or(none, |(_, p)| p.y.atan2(p.x));
+    let (phi_min, phi_max) = (angle(lowest, f64::INFINITY), angle(highest, f64::NEG_INFINITY));
     let in_reach = phi_min.is_finite();
     // The moving finger may already press on it (it pushes the object towards the fixed one).
     let between_fingers = in_reach
@@ -244,6 +264,29 @@ mod tests {
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g / 2.0)
                 * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
         )
+    }
+
+    #[test]
+    fn pseudo_angle_orders_directions_as_atan2() {
+        let mut dirs: Vec<(f64, f64)> = (0..2000)
+            .map(|i| {
+                let a = -std::f64::consts::PI + (f64::from(i) + 0.5) * std::f64::consts::TAU / 2000.0;
+                let r = 0.01 + 0.1 * f64::from(i % 7);
+                (r * a.sin(), r * a.cos())
+            })
+            .collect();
+        dirs.extend([(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0)]);
+        for &(y1, x1) in &dirs {
+            for &(y2, x2) in dirs.iter().step_by(7) {
+                let (a1, a2) = (y1.atan2(x1), y2.atan2(x2));
+                let (p1, p2) = (pseudo_angle(y1, x1), pseudo_angle(y2, x2));
+                if (a1 - a2).abs() > 1e-12 {
+                    assert_eq!(a1 < a2, p1 < p2, "({y1}, {x1}) vs ({y2}, {x2})");
+                }
+            }
+        }
+        assert_eq!(pseudo_angle(-0.0, -1.0), -2.0);
+        assert_eq!(pseudo_angle(0.0, -1.0), 2.0);
     }
 
     /// The quick test never rejects an object the sampled check finds in reach, and does
