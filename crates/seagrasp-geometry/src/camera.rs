@@ -100,7 +100,9 @@ impl BrownConrady {
         for it in 0..MAX_ITERATIONS {
             let ((fx, fy), [[a, b], [c, d]]) = self.distort_with_jacobian(x, y);
             let (ex, ey) = (fx - xd, fy - yd);
-            residual = ex.hypot(ey);
+            // (A plain square root: libm's `hypot` guards against overflow these residuals never
+            // approach, at several times the cost, in a loop run for every pixel of a camera.)
+            residual = (ex * ex + ey * ey).sqrt();
             let det = a * d - b * c;
             if residual < TOLERANCE {
                 // A root beyond the fold of the model (the radial factor or the Jacobian changed
