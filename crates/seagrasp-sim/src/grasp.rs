@@ -167,8 +167,8 @@ pub fn check_grasp(
     // The samples with the smallest and largest angle about the hinge, found by a pseudo-angle
     // that increases with `atan2(y, x)` (no libm call per sample); their angles are taken
     // once at the end. Squared radii likewise spare a square root per sample.
-    let (mut lowest, mut highest): (Option<(f64, Point3<f64>)>, Option<(f64, Point3<f64>)>) =
-        (None, None);
+    type Extreme = Option<(f64, Point3<f64>)>;
+    let (mut lowest, mut highest): (Extreme, Extreme) = (None, None);
     let (inner2, length2) = (jaws.finger_inner_m.powi(2), jaws.finger_length_m.powi(2));
     let mut visit = |p: Point3<f64>| {
         let r2 = p.x * p.x + p.y * p.y;
@@ -204,8 +204,11 @@ pub fn check_grasp(
             }
         }
     }
-    let angle = |e: Option<(f64, Point3<f64>)>, none: f64| e.map_or(none, |(_, p)| p.y.atan2(p.x));
-    let (phi_min, phi_max) = (angle(lowest, f64::INFINITY), angle(highest, f64::NEG_INFINITY));
+    let angle = |e: Extreme, none: f64| e.map_or(none, |(_, p)| p.y.atan2(p.x));
+    let (phi_min, phi_max) = (
+        angle(lowest, f64::INFINITY),
+        angle(highest, f64::NEG_INFINITY),
+    );
     let in_reach = phi_min.is_finite();
     // The moving finger may already press on it (it pushes the object towards the fixed one).
     let between_fingers = in_reach
@@ -270,12 +273,20 @@ mod tests {
     fn pseudo_angle_orders_directions_as_atan2() {
         let mut dirs: Vec<(f64, f64)> = (0..2000)
             .map(|i| {
-                let a = -std::f64::consts::PI + (f64::from(i) + 0.5) * std::f64::consts::TAU / 2000.0;
+                let a =
+                    -std::f64::consts::PI + (f64::from(i) + 0.5) * std::f64::consts::TAU / 2000.0;
                 let r = 0.01 + 0.1 * f64::from(i % 7);
                 (r * a.sin(), r * a.cos())
             })
             .collect();
-        dirs.extend([(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0)]);
+        dirs.extend([
+            (0.0, 1.0),
+            (-0.0, 1.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+        ]);
         for &(y1, x1) in &dirs {
             for &(y2, x2) in dirs.iter().step_by(7) {
                 let (a1, a2) = (y1.atan2(x1), y2.atan2(x2));
