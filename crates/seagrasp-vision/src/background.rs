@@ -498,9 +498,26 @@ impl CellModel {
 
     /// The background's `[br, gm, median ln L, env]` at pixel `(u, v)` (bilinear), for the few
     /// pixels that need them.
+    #[cfg(test)]
     pub fn at(&self, u: usize, v: usize) -> [f32; 4] {
-        let (x0, x1, wx) = self.axis(u, self.nx);
-        let (y0, y1, wy) = self.axis(v, self.ny);
+        self.at_axes(self.x_axis(u), self.y_axis(v))
+    }
+
+    /// The interpolation nodes and weight of column `u` (see [`CellModel::at_axes`]).
+    pub fn x_axis(&self, u: usize) -> (usize, usize, f32) {
+        self.axis(u, self.nx)
+    }
+
+    /// The interpolation nodes and weight of row `v` (see [`CellModel::at_axes`]).
+    pub fn y_axis(&self, v: usize) -> (usize, usize, f32) {
+        self.axis(v, self.ny)
+    }
+
+    /// [`CellModel::at`] from a column's and a row's interpolation nodes (computed once for
+    /// many pixels).
+    #[inline]
+    pub fn at_axes(&self, x: (usize, usize, f32), y: (usize, usize, f32)) -> [f32; 4] {
+        let ((x0, x1, wx), (y0, y1, wy)) = (x, y);
         let lerp = |m: &[f32]| {
             let a = m[y0 * self.nx + x0] + wx * (m[y0 * self.nx + x1] - m[y0 * self.nx + x0]);
             let b = m[y1 * self.nx + x0] + wx * (m[y1 * self.nx + x1] - m[y1 * self.nx + x0]);

@@ -788,9 +788,11 @@ fn subsample(planes: &Planes, model: &CellModel) -> (Planes, CellModel) {
     let (w, h) = (planes.width, planes.height);
     let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
     let pick = |src: &[f32]| -> Vec<f32> {
-        let mut out = Vec::with_capacity(cw * ch);
-        for row in src.chunks_exact(w).step_by(2) {
-            out.extend(row.iter().step_by(2));
+        let mut out = vec![0.0; cw * ch];
+        for (o, row) in out.chunks_exact_mut(cw).zip(src.chunks_exact(w).step_by(2)) {
+            for (o, pair) in o.iter_mut().zip(row.chunks(2)) {
+                *o = pair[0];
+            }
         }
         out
     };
@@ -838,9 +840,46 @@ fn fast_ln(x: f32) -> f32 {
     e as f32 * 0.693_145_75 + (2.0 * s + 2.0 * s * series + e as f32 * 1.428_606_8e-6)
 }
 
-/// Dilation of the non-zero pixels of `px` by a `(2r + 1)²` square (L∞ radius `r`), by
-/// running counts along rows then columns: O(pixels) whatever `r`.
+/// Dilation of the non-zero pixels of `px` by a `(2r + 1)²` square (L∞ radius `r`), as 0/1.
+/// Small radii OR shifted copies of whole rows, then of whole images (`4r` vectorised passes,
+/// separable); larger ones use running counts, O(pixels) whatever `r`.
 fn dilate_square(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    if r <= 8 {
+        return dilate_square_shifted(px, w, h, r);
+    }
+    dilate_square_counts(px, w, h, r)
+}
+
+/// [`dilate_square`] by ORing shifted copies (rows, then columns), clipped at the border.
+fn dilate_square_shifted(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    let src: Vec<u8> = px.iter().map(|&p| u8::from(p != 0)).collect();
+    let mut rows = src.clone();
+    for (dst, b) in rows.chunks_exact_mut(w).zip(src.chunks_exact(w)) {
+        for k in 1..=r.min(w.saturating_sub(1)) {
+            for (d, &s) in dst[..w - k].iter_mut().zip(&b[k..]) {
+                *d |= s;
+            }
+            for (d, &s) in dst[k..].iter_mut().zip(&b[..w - k]) {
+                *d |= s;
+            }
+        }
+    }
+    let mut out = rows.clone();
+    let n = w * h;
+    for k in 1..=r.min(h.saturating_sub(1)) {
+        let off = k * w;
+        for (d, &s) in out[..n - off].iter_mut().zip(&rows[off..]) {
+            *d |= s;
+        }
+        for (d, &s) in out[off..].iter_mut().zip(&rows[..n - off]) {
+            *d |= s;
+        }
+    }
+    out
+}
+
+/// [`dilate_square`] by running counts along rows then columns.
+fn dilate_square_counts(px: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
     let mut rows = vec![0u8; w * h];
     for v in 0..h {
         let src = &px[v * w..(v + 1) * w];
@@ -1000,8 +1039,10 @@ impl ClassicalDetector {
         let (runs, n_labels) = label_runs(&closed, cw, ch);
         let mut stats: Vec<CompStats> = (0..=n_labels).map(|_| CompStats::new()).collect();
         // Runs are in raster order, so pixels are visited in raster order, as a scan would.
+        let x_axes: Vec<_> = (x0..=x1).map(|u| model.x_axis(u)).collect();
         for run in &runs {
             let v = y0 + run.v as usize;
+            let y_axis = model.y_axis(v);
             for u in x0 + run.u0 as usize..=x0 + run.u1 as usize {
                 let i = v * w + u;
                 let (l, p) = (run.label as usize, px[i]);
@@ -1032,7 +1073,7 @@ impl ClassicalDetector {
                 s.suu += uf * uf;
                 s.svv += vf * vf;
                 s.suv += uf * vf;
-                let [bg_br, bg_gm, bg_ln_l, env] = model.at(u, v);
+                let [bg_br, bg_gm, bg_ln_l, env] = model.at_axes(x_axes[u - x0], y_axis);
                 let e_b = planes.br[i] - bg_br;
                 let e_l = planes.ln_l[i] - env;
                 s.sum_blue += f64::from(e_b);
@@ -1216,8 +1257,13 @@ mod tests {
         let px: Vec<u8> = (0..w * h)
             .map(|_| u8::from(rng.random::<f64>() < 0.03))
             .collect();
-        for r in [0usize, 1, 3, 8] {
+        for r in [0usize, 1, 3, 8, 9, 12, 40] {
             let ours = dilate_square(&px, w, h, r);
+            assert_eq!(
+                ours,
+                dilate_square_counts(&px, w, h, r),
+                "r {r}: the two methods"
+            );
             let mut theirs = binary_image(w as u32, h as u32, &px);
             imageproc::morphology::dilate_mut(&mut theirs, Norm::LInf, r as u8);
             for (i, (a, b)) in ours.iter().zip(theirs.as_raw()).enumerate() {
