@@ -441,16 +441,16 @@ impl ClassicalDetector {
                 let (bp, wp) = (bright.max(0.0), warm.max(0.0));
                 *zw_out = (bp * bp + wp * wp).sqrt();
             }
-            for (u, (&zb, &zw)) in z_blue.iter().zip(&z_bone).enumerate() {
-                // The pixel's class is the stronger score's (blue on a tie).
+            // Branch-free too: the pixel's class is the stronger score's (blue on a tie), kept
+            // if at least weak, flagged if strong.
+            for (p, (&zb, &zw)) in px[v * w..(v + 1) * w]
+                .iter_mut()
+                .zip(z_blue.iter().zip(&z_bone))
+            {
                 let z = zb.max(zw);
-                if z >= c.weak_sigma {
-                    let i = v * w + u;
-                    px[i] = if zb >= zw { PX_BLUE } else { PX_BONE };
-                    if z >= c.strong_sigma {
-                        px[i] |= PX_STRONG;
-                    }
-                }
+                let class = if zb >= zw { PX_BLUE } else { PX_BONE };
+                let flag = if z >= c.strong_sigma { PX_STRONG } else { 0 };
+                *p = if z >= c.weak_sigma { class | flag } else { 0 };
             }
         }
         // Hysteresis: keep weak pixels 8-connected to a strong one through weak pixels of the
