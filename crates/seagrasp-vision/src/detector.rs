@@ -989,7 +989,12 @@ impl ClassicalDetector {
             let px1 = self.classify_pixels(planes, &model1);
             dilate_square(&px1, w, h, cell / 2)
         };
-        let model = CellModel::re_estimate(planes, &model1, &exclude).unwrap_or(model1);
+        // With nothing to exclude the second estimate would reproduce the first exactly.
+        let model = if exclude.iter().any(|&e| e != 0) {
+            CellModel::re_estimate(planes, &model1, &exclude).unwrap_or(model1)
+        } else {
+            model1
+        };
         let px = self.classify_pixels(planes, &model);
 
         // Everything from here on works in the foreground's bounding box, grown by twice the
