@@ -101,9 +101,6 @@ struct ChunkGeometry {
     // Gathered inputs. `z` holds 1/z as gathered from the canvas, z after the arithmetic pass.
     z: [f32; CHUNK],
     n: [[f32; CHUNK]; 3],
-    rx: [f32; CHUNK],
-    ry: [f32; CHUNK],
-    rl: [f32; CHUNK],
 }
 
 impl Default for ChunkGeometry {
@@ -122,9 +119,6 @@ impl Default for ChunkGeometry {
             nh: [0.0; CHUNK],
             z: [0.0; CHUNK],
             n: [[0.0; CHUNK]; 3],
-            rx: [0.0; CHUNK],
-            ry: [0.0; CHUNK],
-            rl: [1.0; CHUNK],
         }
     }
 }
@@ -138,9 +132,18 @@ struct CanvasView<'a> {
     material: &'a [u16],
 }
 
+/// One full chunk of output pixels' lines of sight (see [`Rays`]).
+#[derive(Clone, Copy)]
+struct RayChunk<'a> {
+    x: &'a [f32; CHUNK],
+    y: &'a [f32; CHUNK],
+    len: &'a [f32; CHUNK],
+    canvas_idx: &'a [u32; CHUNK],
+}
+
 impl ChunkGeometry {
-    /// Geometry of the chunk of output pixels `rays` (at most [`CHUNK`]).
-    fn compute(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+    /// Geometry of the chunk of output pixels `rays`.
+    fn compute(&mut self, rays: RayChunk<'_>, canvas: CanvasView<'_>, c: &ShadeContext) {
         #[cfg(target_arch = "x86_64")]
         if dispatch::avx2() {
             // SAFETY: the CPU supports AVX2 (checked at run time just above).
@@ -153,64 +156,45 @@ impl ChunkGeometry {
     /// [`ChunkGeometry::compute`] compiled for AVX2 (bit-identical: no FMA).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn compute_avx2(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+    fn compute_avx2(&mut self, rays: RayChunk<'_>, canvas: CanvasView<'_>, c: &ShadeContext) {
         self.compute_impl(rays, canvas, c);
     }
 
     #[inline(always)]
-    fn compute_impl(&mut self, rays: &[PixelRay], canvas: CanvasView<'_>, c: &ShadeContext) {
+    fn compute_impl(&mut self, rays: RayChunk<'_>, canvas: CanvasView<'_>, c: &ShadeContext) {
         let CanvasView {
             depth,
-            normal,
+            normal: [nx, ny, nz],
             material,
         } = canvas;
-        // Gather (scalar); a short last chunk is padded with invalid pixels so the arithmetic
-        // below always runs over the whole fixed-size chunk (constant trip count: it vectorises).
-        let mut canvas_idx = [u32::MAX; CHUNK];
-        let mut padded = [PixelRay {
-            x: 0.0,
-            y: 0.0,
-            len: 1.0,
-            canvas_idx: u32::MAX,
-        }; CHUNK];
-        let full: &[PixelRay; CHUNK] = match rays.try_into() {
-            Ok(full) => full,
-            Err(_) => {
-                let n = rays.len().min(CHUNK);
-                padded[..n].copy_from_slice(&rays[..n]);
-                &padded
-            }
-        };
-        // A fixed-size de-interleave, which vectorises.
-        for (k, ray) in full.iter().enumerate() {
-            self.rx[k] = ray.x;
-            self.ry[k] = ray.y;
-            self.rl[k] = ray.len;
-            canvas_idx[k] = ray.canvas_idx;
-        }
-        for (k, &idx) in canvas_idx.iter().enumerate() {
+        // Gather (scalar, but without branches: every index is in bounds, pixels outside the
+        // distortion model's field index the canvas's sentinel pixel, which nothing is ever
+        // drawn into). Misses are replaced by constants in the arithmetic pass below.
+        for (k, &idx) in rays.canvas_idx.iter().enumerate() {
             let idx = idx as usize;
-            let [nx, ny, nz] = normal;
-            match (depth.get(idx), material.get(idx)) {
-                (Some(&iz), Some(&m)) if iz > 0.0 && idx < nx.len().min(ny.len()).min(nz.len()) => {
-                    let n = [nx[idx], ny[idx], nz[idx]];
-                    self.valid[k] = true;
-                    self.mat[k] = m;
-                    self.z[k] = iz;
-                    self.n[0][k] = n[0];
-                    self.n[1][k] = n[1];
-                    self.n[2][k] = n[2];
-                }
-                _ => {
-                    self.valid[k] = false;
-                    self.mat[k] = u16::MAX;
-                    self.z[k] = 1.0;
-                    self.n[0][k] = 0.0;
-                    self.n[1][k] = 0.0;
-                    self.n[2][k] = -1.0;
-                }
-            }
+            self.z[k] = depth[idx];
+            self.n[0][k] = nx[idx];
+            self.n[1][k] = ny[idx];
+            self.n[2][k] = nz[idx];
+            self.mat[k] = material[idx];
         }
+        // Where nothing was hit (1/z = 0): z = 1, normal (0, 0, −1), no material (branch-free
+        // selects, vectorisable).
+        for k in 0..CHUNK {
+            let valid = self.z[k] > 0.0;
+            self.valid[k] = valid;
+            self.mat[k] = if valid { self.mat[k] } else { u16::MAX };
+            self.z[k] = if valid { self.z[k] } else { 1.0 };
+            self.n[0][k] = if valid { self.n[0][k] } else { 0.0 };
+            self.n[1][k] = if valid { self.n[1][k] } else { 0.0 };
+            self.n[2][k] = if valid { self.n[2][k] } else { -1.0 };
+        }
+        let RayChunk {
+            x: rx,
+            y: ry,
+            len: rl,
+            ..
+        } = rays;
         // Branch-free arithmetic over the chunk.
         let beam2 = match c.beam_int {
             Some(2) => 2,
@@ -220,8 +204,8 @@ impl ChunkGeometry {
         for k in 0..CHUNK {
             let z = 1.0 / self.z[k];
             self.z[k] = z;
-            let p = [self.rx[k] * z, self.ry[k] * z, z];
-            let range = z * self.rl[k];
+            let p = [rx[k] * z, ry[k] * z, z];
+            let range = z * rl[k];
             let (mut nx, mut ny, mut nz) = (self.n[0][k], self.n[1][k], self.n[2][k]);
             let inv_n = 1.0 / (nx * nx + ny * ny + nz * nz).max(1e-30).sqrt();
             // Face the camera.
@@ -265,16 +249,11 @@ impl ChunkGeometry {
             let inv_h = 1.0 / (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).max(1e-30).sqrt();
             self.nh[k] = ((nx * h[0] + ny * h[1] + nz * h[2]) * inv_h).max(0.0);
         }
-        let len = rays.len().min(CHUNK);
         // Beam profiles other than cos^0..2 (rare: configured lamps).
         if !matches!(c.beam_int, Some(0..=2)) {
-            for k in 0..len {
+            for k in 0..CHUNK {
                 let z = self.z[k];
-                let l = [
-                    c.lamp[0] - self.rx[k] * z,
-                    c.lamp[1] - self.ry[k] * z,
-                    c.lamp[2] - z,
-                ];
+                let l = [c.lamp[0] - rx[k] * z, c.lamp[1] - ry[k] * z, c.lamp[2] - z];
                 let dl = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).max(1e-12).sqrt();
                 let beam = (-l[2] / dl).max(0.0).powf(c.beam_m);
                 self.e_lamp[k] *= beam;
@@ -679,15 +658,38 @@ impl ScreenTri {
     }
 }
 
-/// An output pixel's line of sight: undistorted normalised coordinates `(x, y)` (the ray is
-/// `(x, y, 1)` in the optical frame), `√(1 + x² + y²)`, and the nearest canvas pixel
-/// (`u32::MAX` outside the distortion model's valid field).
-#[derive(Debug, Clone, Copy)]
-struct PixelRay {
-    x: f32,
-    y: f32,
-    len: f32,
-    canvas_idx: u32,
+/// Every output pixel's line of sight, structure-of-arrays: undistorted normalised coordinates
+/// `(x, y)` (the ray is `(x, y, 1)` in the optical frame), `√(1 + x² + y²)`, and the nearest
+/// canvas pixel (the canvas's sentinel pixel, never drawn into, outside the distortion model's
+/// valid field). Padded with such misses to a whole number of [`CHUNK`]s, so shading only
+/// ever sees full chunks.
+#[derive(Debug, Clone, Default)]
+struct Rays {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    len: Vec<f32>,
+    canvas_idx: Vec<u32>,
+}
+
+impl Rays {
+    /// Appends one ray.
+    fn push(&mut self, x: f32, y: f32, len: f32, canvas_idx: u32) {
+        self.x.push(x);
+        self.y.push(y);
+        self.len.push(len);
+        self.canvas_idx.push(canvas_idx);
+    }
+
+    /// The full chunk of rays starting at pixel `start` (`None` past the end).
+    fn chunk(&self, start: usize) -> Option<RayChunk<'_>> {
+        let end = start.checked_add(CHUNK)?;
+        Some(RayChunk {
+            x: self.x.get(start..end)?.try_into().ok()?,
+            y: self.y.get(start..end)?.try_into().ok()?,
+            len: self.len.get(start..end)?.try_into().ok()?,
+            canvas_idx: self.canvas_idx.get(start..end)?.try_into().ok()?,
+        })
+    }
 }
 
 /// Renders camera frames of a [`Scene`]. Holds its buffers, so one renderer per camera and
@@ -697,8 +699,10 @@ pub struct Renderer {
     config: CameraConfig,
     canvas: Canvas,
     /// For each output pixel: its undistorted ray and the canvas pixel it samples.
-    rays: Vec<PixelRay>,
-    /// Canvas inverse depth 1/z (0 where nothing was hit).
+    rays: Rays,
+    /// Canvas inverse depth 1/z (0 where nothing was hit), then one sentinel pixel (always 0:
+    /// rasterisation covers only the canvas before it) that output pixels outside the
+    /// distortion model's field sample.
     depth: Vec<f32>,
     /// Canvas normals (x, y, z planes; unnormalised).
     normal: [Vec<f32>; 3],
@@ -769,9 +773,15 @@ impl Renderer {
             cx: ((-xmin * k.fx_px + 1.0).ceil() + k.cx_px.rem_euclid(1.0)) as f32,
             cy: ((-ymin * k.fy_px + 1.0).ceil() + k.cy_px.rem_euclid(1.0)) as f32,
         };
-        let rays = und
-            .into_iter()
-            .map(|r| match r {
+        let n = canvas.w * canvas.h;
+        let sentinel = u32::try_from(n).map_err(|_| SimError::InvalidParameter {
+            name: "camera.model.intrinsics".into(),
+            value: format!("{} × {} canvas pixels", canvas.w, canvas.h),
+            reason: "the renderer's canvas needs fewer than 2³² pixels".into(),
+        })?;
+        let mut rays = Rays::default();
+        for r in und {
+            match r {
                 Some((x, y)) => {
                     let cu = (x * k.fx_px + f64::from(canvas.cx)).round();
                     let cv = (y * k.fy_px + f64::from(canvas.cy)).round();
@@ -779,26 +789,23 @@ impl Renderer {
                         && cv >= 0.0
                         && (cu as usize) < canvas.w
                         && (cv as usize) < canvas.h;
-                    PixelRay {
-                        x: x as f32,
-                        y: y as f32,
-                        len: (1.0 + x * x + y * y).sqrt() as f32,
-                        canvas_idx: if inside {
+                    rays.push(
+                        x as f32,
+                        y as f32,
+                        (1.0 + x * x + y * y).sqrt() as f32,
+                        if inside {
                             (cv as usize * canvas.w + cu as usize) as u32
                         } else {
-                            u32::MAX
+                            sentinel
                         },
-                    }
+                    );
                 }
-                None => PixelRay {
-                    x: 0.0,
-                    y: 0.0,
-                    len: 1.0,
-                    canvas_idx: u32::MAX,
-                },
-            })
-            .collect();
-        let n = canvas.w * canvas.h;
+                None => rays.push(0.0, 0.0, 1.0, sentinel),
+            }
+        }
+        while rays.x.len() % CHUNK != 0 {
+            rays.push(0.0, 0.0, 1.0, sentinel);
+        }
         let srgb = Box::new(std::array::from_fn(|i| {
             let l = i as f64 / 4095.0;
             let s = if l <= 0.003_130_8 {
@@ -812,9 +819,9 @@ impl Renderer {
             config,
             canvas,
             rays,
-            depth: vec![0.0; n],
-            normal: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            material: vec![0; n],
+            depth: vec![0.0; n + 1],
+            normal: [vec![0.0; n + 1], vec![0.0; n + 1], vec![0.0; n + 1]],
+            material: vec![0; n + 1],
             output: LinearImage {
                 width: k.width_px,
                 height: k.height_px,
@@ -921,7 +928,7 @@ impl Renderer {
     /// Renders the noise-free linear radiance image seen from `world_from_optical`.
     pub fn render_linear(&mut self, scene: &Scene, world_from_optical: &Pose) -> &LinearImage {
         self.rasterize(scene, world_from_optical);
-        self.shade(scene, world_from_optical);
+        self.shade(scene, world_from_optical, None);
         if self.config.blur_sigma_px > 0.0 {
             self.blur();
             self.meter_from_output();
@@ -929,10 +936,19 @@ impl Renderer {
         &self.output
     }
 
-    /// Renders a full 8-bit sRGB frame with sensor noise drawn from `seed`.
+    /// Renders a full 8-bit sRGB frame with sensor noise drawn from `seed`: the frame
+    /// [`Renderer::render_linear`] followed by noise and encoding gives, bit for bit. Without
+    /// blur the linear image is encoded block by block as it is shaded and not kept (the
+    /// renderer's linear image is then the one of the last [`Renderer::render_linear`]).
     pub fn render(&mut self, scene: &Scene, world_from_optical: &Pose, seed: u64) -> RgbImage {
-        self.render_linear(scene, world_from_optical);
-        self.encode(seed)
+        if self.config.blur_sigma_px > 0.0 {
+            self.render_linear(scene, world_from_optical);
+            return self.encode(seed);
+        }
+        self.rasterize(scene, world_from_optical);
+        let mut img = RgbImage::new(self.output.width, self.output.height);
+        self.shade(scene, world_from_optical, Some((seed, &mut img)));
+        img
     }
 
     /// Optical-frame depth (z, metres) of the canvas pixel nearest the undistorted projection
@@ -1013,14 +1029,15 @@ impl Renderer {
         };
         let tris = &self.tris;
         let band_len = band_rows * w;
+        // The canvas without its sentinel pixel.
+        let n = w * self.canvas.h;
         let [nx, ny, nz] = &mut self.normal;
-        let bands = self
-            .depth
+        let bands = self.depth[..n]
             .chunks_mut(band_len)
-            .zip(nx.chunks_mut(band_len))
-            .zip(ny.chunks_mut(band_len))
-            .zip(nz.chunks_mut(band_len))
-            .zip(self.material.chunks_mut(band_len))
+            .zip(nx[..n].chunks_mut(band_len))
+            .zip(ny[..n].chunks_mut(band_len))
+            .zip(nz[..n].chunks_mut(band_len))
+            .zip(self.material[..n].chunks_mut(band_len))
             .map(|((((depth, x), y), z), material)| CanvasBand {
                 depth,
                 normal: [x, y, z],
@@ -1205,7 +1222,16 @@ impl Renderer {
         });
     }
 
-    fn shade(&mut self, scene: &Scene, world_from_optical: &Pose) {
+    /// Shades every output pixel into the linear image (`frame` = `None`), or, with
+    /// `frame` = `Some((seed, image))`, straight into the 8-bit `image` (sensor noise from
+    /// `seed`, as [`Renderer::encode`] would add it), block by block, leaving the linear image
+    /// as it was. Fills `meter` either way.
+    fn shade(
+        &mut self,
+        scene: &Scene,
+        world_from_optical: &Pose,
+        frame: Option<(u64, &mut RgbImage)>,
+    ) {
         let water = &scene.water;
         let beta_d = to_f32(water.beta_d_per_m);
         let beta_b = to_f32(water.beta_b_per_m);
@@ -1273,33 +1299,35 @@ impl Renderer {
             beam_int,
             surface_z,
         };
-        let all_rays = &self.rays;
+        let rays = &self.rays;
         let canvas = CanvasView {
             depth: &self.depth,
             normal: [&self.normal[0], &self.normal[1], &self.normal[2]],
             material: &self.material,
         };
-        // Blocks of output pixels (whole chunks), shaded independently: on one thread or many.
-        // (A multiple of 5, so each block meters its own slice of `meter`.)
-        let block = CHUNK * 80;
+        // Blocks of output pixels, shaded independently: on one thread or many. Whole rows (so
+        // a block can be encoded as soon as it is shaded), whole chunks, and a multiple of 5
+        // pixels (so each block meters its own slice of `meter`); about 5000 pixels.
+        let w = self.output.width as usize;
+        let unit = w / gcd(w, 5 * CHUNK) * (5 * CHUNK);
+        let block = unit * (5120 / unit).max(1);
         self.meter.resize(self.output.data.len().div_ceil(5), 0.0);
-        let work = |(b, (outs, meter)): (usize, (&mut [[f32; 3]], &mut [f32]))| {
+        let shade_block = |b: usize, outs: &mut [[f32; 3]], meter: &mut [f32]| {
             let mut geo = ChunkGeometry::default();
             let mut sh = ChunkShading::default();
             let start = b * block;
-            let rays_block = &all_rays[start..start + outs.len()];
-            for (c, (outs, rays)) in outs
-                .chunks_mut(CHUNK)
-                .zip(rays_block.chunks(CHUNK))
-                .enumerate()
-            {
+            for (c, outs) in outs.chunks_mut(CHUNK).enumerate() {
+                let off = c * CHUNK;
+                // (Rays are padded to whole chunks, so this always finds them.)
+                let Some(rays) = rays.chunk(start + off) else {
+                    break;
+                };
                 // Pass 1 (branch-free, vectorisable): geometry of every pixel in the chunk.
                 geo.compute(rays, canvas, &ctx);
                 // Pass 2: gather the materials (scalar), then colour (vectorisable).
                 sh.gather(&geo, &mats);
                 sh.colour(&geo, &cctx, outs);
                 // Every fifth pixel of the image (block offsets are multiples of 5).
-                let off = c * CHUNK;
                 for i in (off.div_ceil(5) * 5..off + outs.len()).step_by(5) {
                     let k = (i - off).min(CHUNK - 1);
                     if let Some(m) = meter.get_mut(i / 5) {
@@ -1309,20 +1337,64 @@ impl Renderer {
                 }
             }
         };
-        if self.parallel {
-            self.output
-                .data
-                .par_chunks_mut(block)
-                .zip(self.meter.par_chunks_mut(block / 5))
-                .enumerate()
-                .for_each(work);
-        } else {
-            self.output
-                .data
-                .chunks_mut(block)
-                .zip(self.meter.chunks_mut(block / 5))
-                .enumerate()
-                .for_each(work);
+        match frame {
+            None => {
+                let work = |(b, (outs, meter)): (usize, (&mut [[f32; 3]], &mut [f32]))| {
+                    shade_block(b, outs, meter);
+                };
+                if self.parallel {
+                    self.output
+                        .data
+                        .par_chunks_mut(block)
+                        .zip(self.meter.par_chunks_mut(block / 5))
+                        .enumerate()
+                        .for_each(work);
+                } else {
+                    self.output
+                        .data
+                        .chunks_mut(block)
+                        .zip(self.meter.chunks_mut(block / 5))
+                        .enumerate()
+                        .for_each(work);
+                }
+            }
+            Some((seed, img)) => {
+                // Each block is encoded while it is in cache, from a block-sized buffer: the
+                // linear image never goes through memory.
+                let noise = self.sensor_noise();
+                let srgb = &self.srgb;
+                let work = |(b, (dst, meter)): (usize, (&mut [u8], &mut [f32]))| {
+                    let mut outs = vec![[0.0f32; 3]; dst.len() / 3];
+                    shade_block(b, &mut outs, meter);
+                    let rows = outs.as_flattened().chunks(3 * w).zip(dst.chunks_mut(3 * w));
+                    for (r, (src, dst)) in rows.enumerate() {
+                        let row = (b * block / w + r) as u64;
+                        noise.encode_row(NoiseRng::new(seed, row), src, dst, srgb);
+                    }
+                };
+                if self.parallel {
+                    img.par_chunks_mut(3 * block)
+                        .zip(self.meter.par_chunks_mut(block / 5))
+                        .enumerate()
+                        .for_each(work);
+                } else {
+                    img.chunks_mut(3 * block)
+                        .zip(self.meter.chunks_mut(block / 5))
+                        .enumerate()
+                        .for_each(work);
+                }
+            }
+        }
+    }
+
+    /// The sensor's noise parameters.
+    fn sensor_noise(&self) -> SensorNoise {
+        let read2 = (self.config.read_noise * self.config.read_noise) as f32;
+        let shot = self.config.shot_noise as f32;
+        SensorNoise {
+            read2,
+            shot,
+            noisy: read2 > 0.0 || shot > 0.0,
         }
     }
 
@@ -1364,16 +1436,13 @@ impl Renderer {
     }
 
     fn encode(&self, seed: u64) -> RgbImage {
-        let read2 = (self.config.read_noise * self.config.read_noise) as f32;
-        let shot = self.config.shot_noise as f32;
-        let noisy = read2 > 0.0 || shot > 0.0;
+        let noise = self.sensor_noise();
         let srgb = &self.srgb;
         let mut img = RgbImage::new(self.output.width, self.output.height);
         let row_len = 3 * self.output.width as usize;
         let src = self.output.data.as_flattened();
         // Each row has its own generator seeded from the frame seed and the row, so rows can be
         // encoded in any order on any number of threads with identical results.
-        let noise = SensorNoise { read2, shot, noisy };
         let work = |(row, (src, dst)): (usize, (&[f32], &mut [u8]))| {
             noise.encode_row(NoiseRng::new(seed, row as u64), src, dst, srgb);
         };
@@ -1539,6 +1608,15 @@ fn unit_noise(bits: u32) -> f32 {
 fn round_to_index(x: f32) -> i32 {
     const MAGIC: f32 = 8_388_608.0; // 2²³
     ((x + MAGIC).to_bits() & 0x007f_ffff) as i32
+}
+
+/// Greatest common divisor (Euclid).
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
 }
 
 /// Decodes an 8-bit sRGB value to linear [0, 1] (for measurements on rendered frames).
@@ -1714,7 +1792,7 @@ mod tests {
                 .iter()
                 .map(|x| x.to_bits())
                 .collect();
-            (linear, r.encode(11))
+            (linear, r.encode(11), r.render(&scene, &pose, 11))
         };
         let wide = render(&mut r);
         dispatch::FORCE_PORTABLE.with(|f| f.set(true));
@@ -1722,6 +1800,43 @@ mod tests {
         dispatch::FORCE_PORTABLE.with(|f| f.set(false));
         assert!(wide.0 == portable.0, "linear images differ");
         assert!(wide.1 == portable.1, "encoded frames differ");
+        assert!(wide.2 == portable.2, "rendered frames differ");
+    }
+
+    #[test]
+    fn render_encodes_exactly_what_render_linear_shades() {
+        // `render` shades and encodes block by block; `render_linear` + `encode` go through
+        // the whole linear image. Same frames and same meter, serial and parallel, for the
+        // default camera and for an odd size (blocks and rows not multiples of the chunk, rays
+        // padded), with and without blur; the linear image is left as `render_linear` made it.
+        let scene = Scene::builtin("pool-both").unwrap();
+        let pose = Isometry3::new(Vector3::new(0.2, 0.05, 0.35), Vector3::new(0.3, 1.7, 0.2));
+        let mut odd = scene.camera;
+        let k = &mut odd.model.intrinsics;
+        (k.width_px, k.height_px, k.cx_px, k.cy_px) = (333, 251, 165.3, 124.8);
+        for camera in [scene.camera, odd] {
+            for blur in [0.0, 0.8] {
+                for parallel in [false, true] {
+                    let mut camera = camera;
+                    camera.blur_sigma_px = blur;
+                    let mut r = Renderer::new(camera).unwrap();
+                    r.set_parallel(parallel);
+                    let linear = r.render_linear(&scene, &pose).clone();
+                    let meter = r.meter.clone();
+                    let expected = r.encode(7);
+                    let what = format!(
+                        "{} px wide, blur {blur}, parallel {parallel}",
+                        camera.model.intrinsics.width_px
+                    );
+                    assert!(
+                        r.render(&scene, &pose, 7) == expected,
+                        "{what}: frames differ"
+                    );
+                    assert!(r.meter == meter, "{what}: meters differ");
+                    assert!(r.output == linear, "{what}: linear image changed");
+                }
+            }
+        }
     }
 
     #[test]
