@@ -98,7 +98,11 @@ struct ChunkGeometry {
     e_lamp: [f32; CHUNK],
     hemi: [f32; CHUNK],
     nh: [f32; CHUNK],
-    // Gathered inputs. `z` holds 1/z as gathered from the canvas, z after the arithmetic pass.
+    /// Nearest triangle of each pixel, as gathered from the visibility buffer.
+    tri: [u32; CHUNK],
+    /// Its planes' coefficients (see [`ScreenTri::plane`]): `coef[plane][coefficient][pixel]`.
+    coef: [[[f32; CHUNK]; 3]; 4],
+    /// 1/z, then z after the arithmetic pass.
     z: [f32; CHUNK],
     n: [[f32; CHUNK]; 3],
 }
@@ -117,20 +121,30 @@ impl Default for ChunkGeometry {
             e_lamp: [0.0; CHUNK],
             hemi: [0.0; CHUNK],
             nh: [0.0; CHUNK],
+            tri: [MISS; CHUNK],
+            coef: [[[0.0; CHUNK]; 3]; 4],
             z: [0.0; CHUNK],
             n: [[0.0; CHUNK]; 3],
         }
     }
 }
 
-/// The rasterised canvas as shading reads it.
+/// The rasterised canvas as shading reads it: a visibility buffer. Each canvas pixel holds the
+/// index of the nearest triangle ([`MISS`] where nothing was hit); shading evaluates that
+/// triangle's planes at the pixel, which gives exactly the values the rasteriser compared and
+/// would have stored (same operations in the same order), from 4 bytes per pixel instead of
+/// the 18 of 1/z, normal and material.
 #[derive(Clone, Copy)]
 struct CanvasView<'a> {
-    /// 1/z (0 where nothing was hit).
-    depth: &'a [f32],
-    normal: [&'a [f32]; 3],
-    material: &'a [u16],
+    /// Canvas width, pixels.
+    w: usize,
+    /// Nearest triangle per canvas pixel, then the sentinel pixel (always [`MISS`]).
+    tri: &'a [u32],
+    tris: &'a [ScreenTri],
 }
+
+/// The visibility buffer's value where no triangle was hit.
+const MISS: u32 = u32::MAX;
 
 /// One full chunk of output pixels' lines of sight (see [`Rays`]).
 #[derive(Clone, Copy)]
@@ -138,7 +152,7 @@ struct RayChunk<'a> {
     x: &'a [f32; CHUNK],
     y: &'a [f32; CHUNK],
     len: &'a [f32; CHUNK],
-    canvas_idx: &'a [u32; CHUNK],
+    canvas_uv: &'a [u32; CHUNK],
 }
 
 impl ChunkGeometry {
@@ -162,32 +176,59 @@ impl ChunkGeometry {
 
     #[inline(always)]
     fn compute_impl(&mut self, rays: RayChunk<'_>, canvas: CanvasView<'_>, c: &ShadeContext) {
-        let CanvasView {
-            depth,
-            normal: [nx, ny, nz],
-            material,
-        } = canvas;
-        // Gather (scalar, but without branches: every index is in bounds, pixels outside the
-        // distortion model's field index the canvas's sentinel pixel, which nothing is ever
-        // drawn into). Misses are replaced by constants in the arithmetic pass below.
-        for (k, &idx) in rays.canvas_idx.iter().enumerate() {
-            let idx = idx as usize;
-            self.z[k] = depth[idx];
-            self.n[0][k] = nx[idx];
-            self.n[1][k] = ny[idx];
-            self.n[2][k] = nz[idx];
-            self.mat[k] = material[idx];
+        let CanvasView { w, tri, tris } = canvas;
+        // Gather the nearest triangles (scalar, but without branches: every index is in
+        // bounds, pixels outside the distortion model's field index the canvas's sentinel
+        // pixel, which nothing is ever drawn into).
+        for (k, &uv) in rays.canvas_uv.iter().enumerate() {
+            let idx = (uv >> 16) as usize * w + (uv & 0xffff) as usize;
+            self.tri[k] = tri.get(idx).copied().unwrap_or(MISS);
         }
+        // Their planes and materials: broadcast where the chunk sees one triangle (most
+        // chunks: the pool's quads are two triangles each), else per pixel. A miss has all-zero
+        // planes, so 1/z = 0 there as for the rasteriser's cleared canvas.
+        let lookup = |t: u32| {
+            tris.get(t as usize)
+                .map_or(([[0.0; 3]; 4], u16::MAX), |s| (s.plane, s.id))
+        };
+        let first = self.tri[0];
+        if self.tri.iter().fold(true, |u, &t| u & (t == first)) {
+            let (plane, id) = lookup(first);
+            for (coef, p) in self.coef.iter_mut().zip(&plane) {
+                for (c, &v) in coef.iter_mut().zip(p) {
+                    *c = [v; CHUNK];
+                }
+            }
+            self.mat = [id; CHUNK];
+        } else {
+            for k in 0..CHUNK {
+                let (plane, id) = lookup(self.tri[k]);
+                for (coef, p) in self.coef.iter_mut().zip(&plane) {
+                    for (c, &v) in coef.iter_mut().zip(p) {
+                        c[k] = v;
+                    }
+                }
+                self.mat[k] = id;
+            }
+        }
+        // 1/z and the perspective-weighted normal, evaluated as `ScreenTri::raster_impl` does
+        // (`A x + (B y + C)`: the same operations in the same order, so bit-identical).
         // Where nothing was hit (1/z = 0): z = 1, normal (0, 0, −1), no material (branch-free
         // selects, vectorisable).
         for k in 0..CHUNK {
-            let valid = self.z[k] > 0.0;
+            let uv = rays.canvas_uv[k];
+            let fx = (uv & 0xffff) as i32 as f32;
+            let fy = (uv >> 16) as i32 as f32;
+            let [iz, nx, ny, nz] = &self.coef;
+            let eval = |c: &[[f32; CHUNK]; 3]| c[0][k] * fx + (c[1][k] * fy + c[2][k]);
+            let (iz, nx, ny, nz) = (eval(iz), eval(nx), eval(ny), eval(nz));
+            let valid = iz > 0.0;
             self.valid[k] = valid;
             self.mat[k] = if valid { self.mat[k] } else { u16::MAX };
-            self.z[k] = if valid { self.z[k] } else { 1.0 };
-            self.n[0][k] = if valid { self.n[0][k] } else { 0.0 };
-            self.n[1][k] = if valid { self.n[1][k] } else { 0.0 };
-            self.n[2][k] = if valid { self.n[2][k] } else { -1.0 };
+            self.z[k] = if valid { iz } else { 1.0 };
+            self.n[0][k] = if valid { nx } else { 0.0 };
+            self.n[1][k] = if valid { ny } else { 0.0 };
+            self.n[2][k] = if valid { nz } else { -1.0 };
         }
         let RayChunk {
             x: rx,
@@ -549,13 +590,12 @@ struct Vert {
     n: [f32; 3],
 }
 
-/// One band of canvas rows: depth, normal and material slices.
+/// One band of canvas rows: depth and visibility slices.
 struct CanvasBand<'a> {
     /// 1/z.
     depth: &'a mut [f32],
-    /// x, y and z components of the (unnormalised) normal.
-    normal: [&'a mut [f32]; 3],
-    material: &'a mut [u16],
+    /// Index of the nearest triangle.
+    tri: &'a mut [u32],
 }
 
 /// A triangle set up for rasterisation: the three edge functions (each equal to one
@@ -577,25 +617,25 @@ struct ScreenTri {
 impl ScreenTri {
     /// Rasterises the rows `y0..y1` of this triangle into a band of the canvas whose first row
     /// is `y0` (depth test, perspective-correct normal, material id).
-    fn raster(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
+    fn raster(&self, index: u32, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
         #[cfg(target_arch = "x86_64")]
         if dispatch::avx2() {
             // SAFETY: the CPU supports AVX2 (checked at run time just above).
-            unsafe { self.raster_avx2(w, y0, y1, band) };
+            unsafe { self.raster_avx2(index, w, y0, y1, band) };
             return;
         }
-        self.raster_impl(w, y0, y1, band);
+        self.raster_impl(index, w, y0, y1, band);
     }
 
     /// [`ScreenTri::raster`] compiled for AVX2 (bit-identical: no FMA).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn raster_avx2(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
-        self.raster_impl(w, y0, y1, band);
+    fn raster_avx2(&self, index: u32, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
+        self.raster_impl(index, w, y0, y1, band);
     }
 
     #[inline(always)]
-    fn raster_impl(&self, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
+    fn raster_impl(&self, index: u32, w: usize, y0: usize, y1: usize, band: &mut CanvasBand<'_>) {
         let [minx, maxx, miny, maxy] = self.bounds;
         let ya = (miny as usize).max(y0);
         let yb = (maxy as usize + 1).min(y1);
@@ -620,39 +660,18 @@ impl ScreenTri {
                 continue;
             }
             let (x0, x1) = (lo as i32 as usize, hi as i32 as usize);
-            let base = plane.map(|p| p[1] * fy + p[2]);
+            let base = plane[0][1] * fy + plane[0][2];
             let row = (y - y0) * w;
             let span = row + x0..row + x1 + 1;
-            let [nx, ny, nz] = &mut band.normal;
-            let fragments = band.depth[span.clone()]
-                .iter_mut()
-                .zip(&mut nx[span.clone()])
-                .zip(&mut ny[span.clone()])
-                .zip(&mut nz[span.clone()])
-                .zip(&mut band.material[span]);
+            let fragments = band.depth[span.clone()].iter_mut().zip(&mut band.tri[span]);
             // Branch-free (selects), so it vectorises.
-            for (i, ((((d, nx), ny), nz), m)) in fragments.enumerate() {
+            for (i, (d, t)) in fragments.enumerate() {
                 let fx = (x0 + i) as i32 as f32;
-                let iz = plane[0][0] * fx + base[0];
+                let iz = plane[0][0] * fx + base;
                 // Larger 1/z is nearer.
                 let nearer = iz > *d;
                 *d = if nearer { iz } else { *d };
-                *nx = if nearer {
-                    plane[1][0] * fx + base[1]
-                } else {
-                    *nx
-                };
-                *ny = if nearer {
-                    plane[2][0] * fx + base[2]
-                } else {
-                    *ny
-                };
-                *nz = if nearer {
-                    plane[3][0] * fx + base[3]
-                } else {
-                    *nz
-                };
-                *m = if nearer { self.id } else { *m };
+                *t = if nearer { index } else { *t };
             }
         }
     }
@@ -660,24 +679,24 @@ impl ScreenTri {
 
 /// Every output pixel's line of sight, structure-of-arrays: undistorted normalised coordinates
 /// `(x, y)` (the ray is `(x, y, 1)` in the optical frame), `√(1 + x² + y²)`, and the nearest
-/// canvas pixel (the canvas's sentinel pixel, never drawn into, outside the distortion model's
-/// valid field). Padded with such misses to a whole number of [`CHUNK`]s, so shading only
+/// canvas pixel `(u, v)` packed as `u | v << 16` (the canvas's sentinel pixel `(0, h)`, never
+/// drawn into, outside the distortion model's valid field). Padded with such misses to a whole number of [`CHUNK`]s, so shading only
 /// ever sees full chunks.
 #[derive(Debug, Clone, Default)]
 struct Rays {
     x: Vec<f32>,
     y: Vec<f32>,
     len: Vec<f32>,
-    canvas_idx: Vec<u32>,
+    canvas_uv: Vec<u32>,
 }
 
 impl Rays {
     /// Appends one ray.
-    fn push(&mut self, x: f32, y: f32, len: f32, canvas_idx: u32) {
+    fn push(&mut self, x: f32, y: f32, len: f32, canvas_uv: u32) {
         self.x.push(x);
         self.y.push(y);
         self.len.push(len);
-        self.canvas_idx.push(canvas_idx);
+        self.canvas_uv.push(canvas_uv);
     }
 
     /// The full chunk of rays starting at pixel `start` (`None` past the end).
@@ -687,7 +706,7 @@ impl Rays {
             x: self.x.get(start..end)?.try_into().ok()?,
             y: self.y.get(start..end)?.try_into().ok()?,
             len: self.len.get(start..end)?.try_into().ok()?,
-            canvas_idx: self.canvas_idx.get(start..end)?.try_into().ok()?,
+            canvas_uv: self.canvas_uv.get(start..end)?.try_into().ok()?,
         })
     }
 }
@@ -701,12 +720,11 @@ pub struct Renderer {
     /// For each output pixel: its undistorted ray and the canvas pixel it samples.
     rays: Rays,
     /// Canvas inverse depth 1/z (0 where nothing was hit), then one sentinel pixel (always 0:
-    /// rasterisation covers only the canvas before it) that output pixels outside the
-    /// distortion model's field sample.
+    /// rasterisation covers only the canvas before it).
     depth: Vec<f32>,
-    /// Canvas normals (x, y, z planes; unnormalised).
-    normal: [Vec<f32>; 3],
-    material: Vec<u16>,
+    /// Visibility buffer: index into `tris` of the nearest triangle ([`MISS`] where nothing was
+    /// hit), then the sentinel pixel (always [`MISS`]).
+    tri: Vec<u32>,
     output: LinearImage,
     /// 12-bit linear value → 8-bit sRGB.
     srgb: Box<[u8; 4096]>,
@@ -774,11 +792,14 @@ impl Renderer {
             cy: ((-ymin * k.fy_px + 1.0).ceil() + k.cy_px.rem_euclid(1.0)) as f32,
         };
         let n = canvas.w * canvas.h;
-        let sentinel = u32::try_from(n).map_err(|_| SimError::InvalidParameter {
-            name: "camera.model.intrinsics".into(),
-            value: format!("{} × {} canvas pixels", canvas.w, canvas.h),
-            reason: "the renderer's canvas needs fewer than 2³² pixels".into(),
-        })?;
+        if canvas.w > 0xffff || canvas.h >= 0xffff {
+            return Err(SimError::InvalidParameter {
+                name: "camera.model.intrinsics".into(),
+                value: format!("{} × {} canvas pixels", canvas.w, canvas.h),
+                reason: "the renderer's canvas is limited to 65535 × 65534 pixels".into(),
+            });
+        }
+        let sentinel = (canvas.h as u32) << 16;
         let mut rays = Rays::default();
         for r in und {
             match r {
@@ -794,7 +815,7 @@ impl Renderer {
                         y as f32,
                         (1.0 + x * x + y * y).sqrt() as f32,
                         if inside {
-                            (cv as usize * canvas.w + cu as usize) as u32
+                            cu as u32 | (cv as u32) << 16
                         } else {
                             sentinel
                         },
@@ -820,8 +841,7 @@ impl Renderer {
             canvas,
             rays,
             depth: vec![0.0; n + 1],
-            normal: [vec![0.0; n + 1], vec![0.0; n + 1], vec![0.0; n + 1]],
-            material: vec![0; n + 1],
+            tri: vec![MISS; n + 1],
             output: LinearImage {
                 width: k.width_px,
                 height: k.height_px,
@@ -1031,25 +1051,19 @@ impl Renderer {
         let band_len = band_rows * w;
         // The canvas without its sentinel pixel.
         let n = w * self.canvas.h;
-        let [nx, ny, nz] = &mut self.normal;
         let bands = self.depth[..n]
             .chunks_mut(band_len)
-            .zip(nx[..n].chunks_mut(band_len))
-            .zip(ny[..n].chunks_mut(band_len))
-            .zip(nz[..n].chunks_mut(band_len))
-            .zip(self.material[..n].chunks_mut(band_len))
-            .map(|((((depth, x), y), z), material)| CanvasBand {
-                depth,
-                normal: [x, y, z],
-                material,
-            })
+            .zip(self.tri[..n].chunks_mut(band_len))
+            .map(|(depth, tri)| CanvasBand { depth, tri })
             .enumerate();
         let work = |(b, mut band): (usize, CanvasBand<'_>)| {
             band.depth.fill(0.0);
+            band.tri.fill(MISS);
             let y0 = b * band_rows;
             let y1 = y0 + band.depth.len() / w;
-            for t in tris {
-                t.raster(w, y0, y1, &mut band);
+            // (Fewer than 2³² triangles: each takes far more than a byte of memory.)
+            for (i, t) in tris.iter().enumerate() {
+                t.raster(i as u32, w, y0, y1, &mut band);
             }
         };
         if self.parallel {
@@ -1301,9 +1315,9 @@ impl Renderer {
         };
         let rays = &self.rays;
         let canvas = CanvasView {
-            depth: &self.depth,
-            normal: [&self.normal[0], &self.normal[1], &self.normal[2]],
-            material: &self.material,
+            w: self.canvas.w,
+            tri: &self.tri,
+            tris: &self.tris,
         };
         // Blocks of output pixels, shaded independently: on one thread or many. Whole rows (so
         // a block can be encoded as soon as it is shaded), whole chunks, and a multiple of 5
