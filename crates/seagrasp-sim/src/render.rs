@@ -7,16 +7,18 @@
 //!
 //! Pipeline per frame:
 //! 1. Rasterise every triangle (near-plane clipped) into an *ideal pinhole canvas* with the
-//!    camera's focal lengths, large enough to cover the distorted image: depth test, perspective-
-//!    correct normals, material ids.
-//! 2. Shade each canvas pixel: Lambert + Blinn–Phong from the lamp (inverse-square fall-off,
-//!    `cos^m` beam, attenuation `exp(−β^D d)` from lamp to surface), hemispherical ambient light
-//!    attenuated by the water above the surface, then the Akkaynak–Treibitz model
-//!    ([`crate::water`]) along the line of sight.
-//! 3. Resample into the distorted output image through a precomputed map (each output pixel's
-//!    undistorted ray → canvas position, bilinear), so a scene point lands exactly where
-//!    [`CameraModel::project`](seagrasp_geometry::CameraModel::project) puts it.
-//! 4. Optional Gaussian blur, then shot + read noise (seeded), sRGB encoding to 8 bits.
+//!    camera's focal lengths, large enough to cover the distorted image: depth test into a
+//!    *visibility buffer* (the nearest triangle per canvas pixel).
+//! 2. For each output pixel, through a precomputed map (its undistorted ray → nearest canvas
+//!    pixel), so a scene point lands exactly where
+//!    [`CameraModel::project`](seagrasp_geometry::CameraModel::project) puts it: evaluate the
+//!    visible triangle's planes there (1/z, perspective-correct normal, material), then shade:
+//!    Lambert + Blinn–Phong from the lamp (inverse-square fall-off, `cos^m` beam, attenuation
+//!    `exp(−β^D d)` from lamp to surface), hemispherical ambient light attenuated by the water
+//!    above the surface, then the Akkaynak–Treibitz model ([`crate::water`]) along the line of
+//!    sight.
+//! 3. Optional Gaussian blur, then shot + read noise (seeded), sRGB encoding to 8 bits (without
+//!    blur, block by block as the pixels are shaded).
 //!
 //! Speed: the per-pixel loops work on fixed-size structure-of-arrays chunks, branch-free, so
 //! the compiler vectorises them (SSE2 at the x86-64 baseline; the same code compiled for AVX2
