@@ -1379,25 +1379,30 @@ impl Renderer {
                 // linear image never goes through memory.
                 let noise = self.sensor_noise();
                 let srgb = &self.srgb;
-                let work = |(b, (dst, meter)): (usize, (&mut [u8], &mut [f32]))| {
-                    let mut outs = vec![[0.0f32; 3]; dst.len() / 3];
-                    shade_block(b, &mut outs, meter);
-                    let rows = outs.as_flattened().chunks(3 * w).zip(dst.chunks_mut(3 * w));
-                    for (r, (src, dst)) in rows.enumerate() {
-                        let row = (b * block / w + r) as u64;
-                        noise.encode_row(NoiseRng::new(seed, row), src, dst, srgb);
-                    }
-                };
+                // (The buffer is allocated once per thread and frame, not per block.)
+                let work =
+                    |outs: &mut Vec<[f32; 3]>,
+                     (b, (dst, meter)): (usize, (&mut [u8], &mut [f32]))| {
+                        let outs = &mut outs[..dst.len() / 3];
+                        shade_block(b, outs, meter);
+                        let rows = outs.as_flattened().chunks(3 * w).zip(dst.chunks_mut(3 * w));
+                        for (r, (src, dst)) in rows.enumerate() {
+                            let row = (b * block / w + r) as u64;
+                            noise.encode_row(NoiseRng::new(seed, row), src, dst, srgb);
+                        }
+                    };
+                let buffer = || vec![[0.0f32; 3]; block];
                 if self.parallel {
                     img.par_chunks_mut(3 * block)
                         .zip(self.meter.par_chunks_mut(block / 5))
                         .enumerate()
-                        .for_each(work);
+                        .for_each_init(buffer, work);
                 } else {
+                    let mut outs = buffer();
                     img.chunks_mut(3 * block)
                         .zip(self.meter.chunks_mut(block / 5))
                         .enumerate()
-                        .for_each(work);
+                        .for_each(|item| work(&mut outs, item));
                 }
             }
         }
