@@ -102,7 +102,8 @@ struct ChunkGeometry {
     nh: [f32; CHUNK],
     /// Nearest triangle of each pixel, as gathered from the visibility buffer.
     tri: [u32; CHUNK],
-    /// Its planes' coefficients (see [`ScreenTri::plane`]): `coef[plane][coefficient][pixel]`.
+    /// Its planes' coefficients (see [`ScreenTri::plane`]): `coef[plane][coefficient][pixel]`
+    /// (filled only for chunks that see more than one triangle).
     coef: [[[f32; CHUNK]; 3]; 4],
     /// 1/z, then z after the arithmetic pass.
     z: [f32; CHUNK],
@@ -176,6 +177,27 @@ impl ChunkGeometry {
         self.compute_impl(rays, canvas, c);
     }
 
+    /// 1/z, normal and validity of every pixel of the chunk from the plane coefficients
+    /// `coef(plane, coefficient, pixel)`. Where nothing was hit (1/z = 0): z = 1, normal
+    /// (0, 0, −1), no material (branch-free selects, vectorisable).
+    #[inline(always)]
+    fn planes_at(&mut self, rays: RayChunk<'_>, coef: impl Fn(usize, usize, usize) -> f32) {
+        for k in 0..CHUNK {
+            let uv = rays.canvas_uv[k];
+            let fx = (uv & 0xffff) as i32 as f32;
+            let fy = (uv >> 16) as i32 as f32;
+            let eval = |p: usize| coef(p, 0, k) * fx + (coef(p, 1, k) * fy + coef(p, 2, k));
+            let (iz, nx, ny, nz) = (eval(0), eval(1), eval(2), eval(3));
+            let valid = iz > 0.0;
+            self.valid[k] = valid;
+            self.mat[k] = if valid { self.mat[k] } else { u16::MAX };
+            self.z[k] = if valid { iz } else { 1.0 };
+            self.n[0][k] = if valid { nx } else { 0.0 };
+            self.n[1][k] = if valid { ny } else { 0.0 };
+            self.n[2][k] = if valid { nz } else { -1.0 };
+        }
+    }
+
     #[inline(always)]
     fn compute_impl(&mut self, rays: RayChunk<'_>, canvas: CanvasView<'_>, c: &ShadeContext) {
         let CanvasView { w, tri, tris } = canvas;
@@ -186,22 +208,21 @@ impl ChunkGeometry {
             let idx = (uv >> 16) as usize * w + (uv & 0xffff) as usize;
             self.tri[k] = tri.get(idx).copied().unwrap_or(MISS);
         }
-        // Their planes and materials: broadcast where the chunk sees one triangle (most
-        // chunks: the pool's quads are two triangles each), else per pixel. A miss has all-zero
-        // planes, so 1/z = 0 there as for the rasteriser's cleared canvas.
+        // Their planes and materials. A miss has all-zero planes, so 1/z = 0 there as for the
+        // rasteriser's cleared canvas.
         let lookup = |t: u32| {
             tris.get(t as usize)
                 .map_or(([[0.0; 3]; 4], u16::MAX), |s| (s.plane, s.id))
         };
+        // 1/z and the perspective-weighted normal, evaluated as `ScreenTri::raster_impl` does
+        // (`A x + (B y + C)`: the same operations in the same order, so bit-identical), with
+        // the planes of one triangle where the chunk sees only that one (most chunks: the
+        // pool's quads are two triangles each), else per pixel.
         let first = self.tri[0];
         if self.tri.iter().fold(true, |u, &t| u & (t == first)) {
             let (plane, id) = lookup(first);
-            for (coef, p) in self.coef.iter_mut().zip(&plane) {
-                for (c, &v) in coef.iter_mut().zip(p) {
-                    *c = [v; CHUNK];
-                }
-            }
             self.mat = [id; CHUNK];
+            self.planes_at(rays, |p, c, _| plane[p][c]);
         } else {
             for k in 0..CHUNK {
                 let (plane, id) = lookup(self.tri[k]);
@@ -212,25 +233,9 @@ impl ChunkGeometry {
                 }
                 self.mat[k] = id;
             }
-        }
-        // 1/z and the perspective-weighted normal, evaluated as `ScreenTri::raster_impl` does
-        // (`A x + (B y + C)`: the same operations in the same order, so bit-identical).
-        // Where nothing was hit (1/z = 0): z = 1, normal (0, 0, −1), no material (branch-free
-        // selects, vectorisable).
-        for k in 0..CHUNK {
-            let uv = rays.canvas_uv[k];
-            let fx = (uv & 0xffff) as i32 as f32;
-            let fy = (uv >> 16) as i32 as f32;
-            let [iz, nx, ny, nz] = &self.coef;
-            let eval = |c: &[[f32; CHUNK]; 3]| c[0][k] * fx + (c[1][k] * fy + c[2][k]);
-            let (iz, nx, ny, nz) = (eval(iz), eval(nx), eval(ny), eval(nz));
-            let valid = iz > 0.0;
-            self.valid[k] = valid;
-            self.mat[k] = if valid { self.mat[k] } else { u16::MAX };
-            self.z[k] = if valid { iz } else { 1.0 };
-            self.n[0][k] = if valid { nx } else { 0.0 };
-            self.n[1][k] = if valid { ny } else { 0.0 };
-            self.n[2][k] = if valid { nz } else { -1.0 };
+            // (A copy, so that `planes_at` may write the other fields.)
+            let coef = self.coef;
+            self.planes_at(rays, |p, c, k| coef[p][c][k]);
         }
         let RayChunk {
             x: rx,
