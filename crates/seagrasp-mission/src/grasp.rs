@@ -65,7 +65,9 @@ pub struct GraspConfig {
     pub centre_tolerance_px: f64,
     /// Centring gain, 1/s.
     pub centre_gain_per_s: f64,
-    /// Standing still before sampling, seconds.
+    /// Standing still before sampling, seconds. The mission does not use the camera while
+    /// the arm settles: no frames are captured or perceived then (unless
+    /// `capture_when_blind`), and sampling starts with the first frame after it.
     pub settle_s: f64,
     /// Frames whose median box makes one sample.
     pub frames_per_sample: usize,
@@ -115,8 +117,9 @@ pub struct GraspConfig {
     pub stop_after_distance: bool,
     /// Tolerance of joint-space moves, radians.
     pub move_tolerance_rad: f64,
-    /// Capture and perceive frames in the modes that do not use the camera (Base, Grasp,
-    /// Retrieve), for a log or a live view; `false` saves the rendering and detection time.
+    /// Capture and perceive frames in the modes and phases that do not use the camera (Base,
+    /// Grasp, Retrieve, and the settling before each Distance sample), for a log or a live
+    /// view; `false` saves the rendering and detection time.
     pub capture_when_blind: bool,
 }
 
@@ -269,6 +272,8 @@ struct Runner<'a, P, V, F> {
     last_sightings: Vec<Sighting>,
     camera_frame: usize,
     gripper_frame: usize,
+    /// The arm is settling before a sample (the camera is not used).
+    settling: bool,
 }
 
 impl<P, V, F> Runner<'_, P, V, F>
@@ -313,9 +318,10 @@ where
         self.log.telemetry.push(telemetry);
         self.log.gripper_rad.push(g.angle_rad);
         let mut fresh = false;
-        let blind = matches!(mode, Mode::Base | Mode::Grasp | Mode::Retrieve);
+        let blind = self.settling || matches!(mode, Mode::Base | Mode::Grasp | Mode::Retrieve);
         if blind && !self.config.capture_when_blind {
-            // Base, Grasp and Retrieve move on joint targets and encoders alone: no frames.
+            // Base, Grasp and Retrieve move on joint targets and encoders alone, and settling
+            // waits: no frames.
             while self.platform.now_s() + 1e-9 >= self.next_frame_s {
                 self.next_frame_s += 1.0 / self.config.search.camera_rate_hz;
             }
@@ -458,6 +464,7 @@ where
         last_sightings: Vec::new(),
         camera_frame,
         gripper_frame,
+        settling: false,
     };
     let result = mission(&mut r, estimator);
     let stop = vec![0.0; model.dof()];
@@ -610,7 +617,10 @@ where
                 )
             })?;
         }
-        r.hold_still(Mode::Distance, cfg.settle_s)?;
+        r.settling = true;
+        let settled = r.hold_still(Mode::Distance, cfg.settle_s);
+        r.settling = false;
+        settled?;
         // Sample: median box of a few fresh frames, camera pose from the encoders' FK.
         let mut boxes = Vec::new();
         let mut angles = Vec::new();
