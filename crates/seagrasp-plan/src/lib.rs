@@ -17,28 +17,24 @@
 //! - [`path`]: shortcutting and interpolation; [`trajectory`]: a trapezoidal time
 //!   parameterisation within joint velocity and acceleration limits.
 //! - [`execute`]: stepping the arm along the trajectory while scans ([`ScanSource`]) update the
-//!   map, stopping and replanning when the rest of the path becomes invalid (paper 2, Fig. 14);
-//!   [`laser`] is paper 2's laser scanner on a pan-tilt head (simulated frames, extracted
-//!   peaks, cone triangulation); [`sensor`] a simpler depth sensor that ray-casts the scene's
-//!   true meshes.
-//! - [`waypoints`]: the §5.2 experiment (8-DoF gantry + arm, tank, box / cup / sphere);
-//!   [`problems`]: the benchmark problems shared with the OMPL + FCL peer.
+//!   map, stopping and replanning when the rest of the path becomes invalid (paper 2, Fig. 14).
+//!
+//! The scan sources of the simulator (paper 2's laser scanner on a pan-tilt head, a ray-casting
+//! depth sensor), the §5.2 way-point experiment and the benchmark problems shared with the
+//! OMPL + FCL peer are experiments: they live in `seagrasp-experiments` (`waypoints`,
+//! `problems`), since this crate never depends on the simulator.
 
 #![warn(missing_docs)]
 
 pub mod collision;
 pub mod execute;
-pub mod laser;
 pub mod path;
 pub mod planner;
-pub mod problems;
 pub mod robot;
 pub mod rrt_connect;
-pub mod sensor;
 pub mod space;
 pub mod trajectory;
 pub mod validity;
-pub mod waypoints;
 
 pub use collision::{ArmCollisionChecker, Capsule, Obb, VoxelGrid, VoxelGridOptions};
 pub use execute::{ExecutionConfig, ExecutionReport, Executor, Scan, ScanSource};
@@ -148,7 +144,7 @@ pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Pla
 }
 
 /// Checks a state's length and finiteness.
-pub(crate) fn check_state(what: &'static str, q: &[f64], dim: usize) -> Result<(), PlanError> {
+pub fn check_state(what: &'static str, q: &[f64], dim: usize) -> Result<(), PlanError> {
     if q.len() != dim {
         return Err(PlanError::Dimension {
             what,

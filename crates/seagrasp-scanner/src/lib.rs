@@ -16,6 +16,7 @@
 //!   the step's cone.
 //! * [`peaks`]: line extraction — per image row, sub-pixel peak estimators (centre of mass,
 //!   Gaussian three-point log fit, Blais–Rioux) with thresholds against backscatter.
+//! * [`measure`]: a recorded stripe frame to points — peaks, camera rays, triangulation.
 //! * [`cloud`]: point clouds with intensity, step and pixel, written as PLY (ASCII and binary)
 //!   and PCD.
 //! * [`planes`]: robust plane fits (MSAC + least-squares refinement) for measuring objects in
@@ -27,6 +28,7 @@
 
 pub mod cloud;
 pub mod cone;
+pub mod measure;
 pub mod model;
 pub mod peaks;
 pub mod planes;
@@ -35,6 +37,7 @@ pub mod triangulate;
 
 pub use cloud::{CloudPoint, PointCloud};
 pub use cone::EllipticCone;
+pub use measure::{measure_frame, FramePoints, Triangulation};
 pub use model::{
     CameraPath, LaserLine, LaserPath, Media, MirrorGalvo, PoseRpy, Scanner, ScannerModel,
     StepRange, Viewport,

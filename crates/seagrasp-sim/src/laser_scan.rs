@@ -31,10 +31,7 @@ use rand::{RngCore, SeedableRng};
 use rand_distr::{Distribution, Gamma};
 use rayon::prelude::*;
 use seagrasp_geometry::{Point2, Pose, Ray};
-use seagrasp_scanner::cloud::CloudPoint;
-use seagrasp_scanner::peaks::{extract_rows, ExtractConfig};
-use seagrasp_scanner::triangulate::triangulate_ray_ray;
-use seagrasp_scanner::{ConeTable, PointCloud, Scanner, StepRange};
+use seagrasp_scanner::Scanner;
 use serde::{Deserialize, Serialize};
 
 /// Image formation settings of the scanner camera.
@@ -111,26 +108,6 @@ pub struct ScanSimulator {
     world_from_camera: Pose,
     config: StripeConfig,
     seed: u64,
-}
-
-/// How the points of a scan are triangulated.
-#[derive(Debug, Clone)]
-pub enum Triangulation {
-    /// Method (a): ray–ray minimisation over `α`.
-    RayRay,
-    /// Method (b): the fitted elliptic cones.
-    Cones(ConeTable),
-}
-
-/// A simulated scan.
-#[derive(Debug, Clone)]
-pub struct Scan {
-    /// The cloud in the camera frame `{C}`.
-    pub cloud: PointCloud,
-    /// Frames rendered.
-    pub frames: usize,
-    /// Detections that could not be triangulated.
-    pub failed: usize,
 }
 
 impl ScanSimulator {
@@ -425,78 +402,6 @@ impl ScanSimulator {
             });
         GrayImage::from_raw(w as u32, h as u32, out).unwrap_or_default()
     }
-
-    /// Runs a whole scan: renders every step's frame, extracts the line and triangulates it.
-    /// `on_frame` sees every frame (to save them or count progress); frames are processed in
-    /// parallel and the cloud is in step order.
-    pub fn scan(
-        &self,
-        steps: &StepRange,
-        extract: &ExtractConfig,
-        method: &Triangulation,
-        on_frame: &(dyn Fn(i32, &GrayImage) + Sync),
-    ) -> Scan {
-        self.scan_measured(steps, extract, method, &self.scanner, on_frame)
-    }
-
-    /// As [`Self::scan`], but the frames (rendered with the simulator's true scanner) are
-    /// measured with `measure` — a calibrated model, whose camera rays and laser light are what
-    /// the triangulation believes (paper 2, §4.1, then §5.1).
-    pub fn scan_measured(
-        &self,
-        steps: &StepRange,
-        extract: &ExtractConfig,
-        method: &Triangulation,
-        measure: &Scanner,
-        on_frame: &(dyn Fn(i32, &GrayImage) + Sync),
-    ) -> Scan {
-        let all: Vec<i32> = steps.steps().collect();
-        let w = self.scanner.camera().intrinsics.width_px as usize;
-        let per_step: Vec<(Vec<CloudPoint>, usize)> = all
-            .par_iter()
-            .map(|&step| {
-                let frame = self.render_frame(step);
-                on_frame(step, &frame);
-                let dets = extract_rows(frame.as_raw(), w, extract);
-                let mut pts = Vec::with_capacity(dets.len());
-                let mut failed = 0;
-                for d in dets {
-                    let px = Point2::new(d.column_px, f64::from(d.row));
-                    let Ok(path) = measure.trace_pixel(&px) else {
-                        failed += 1;
-                        continue;
-                    };
-                    let ray = path.in_water();
-                    let r = match method {
-                        Triangulation::RayRay => triangulate_ray_ray(measure, step, ray),
-                        Triangulation::Cones(t) => t.triangulate(step, ray),
-                    };
-                    match r {
-                        Ok(t) => pts.push(CloudPoint {
-                            xyz: [t.point.x, t.point.y, t.point.z],
-                            intensity: d.amplitude_dn as f32,
-                            step,
-                            u_px: d.column_px as f32,
-                            v_px: d.row as f32,
-                        }),
-                        Err(_) => failed += 1,
-                    }
-                }
-                (pts, failed)
-            })
-            .collect();
-        let mut cloud = PointCloud::default();
-        let mut failed = 0;
-        for (p, f) in per_step {
-            cloud.points.extend(p);
-            failed += f;
-        }
-        Scan {
-            cloud,
-            frames: all.len(),
-            failed,
-        }
-    }
 }
 
 /// The scanner's optical frame `{C}` at `eye` looking at `target`, rolled so that its `x`
@@ -629,33 +534,6 @@ mod tests {
             let r = *sim.scanner().trace_pixel(&p.pixel).unwrap().in_water();
             assert!(r.distance_to_point(&p.point_c) < 1e-9);
         }
-    }
-
-    #[test]
-    fn floor_scan_is_flat_and_at_the_right_height() {
-        let sim = above_floor();
-        let steps = StepRange {
-            first: -600,
-            stride: 450,
-            count: 3,
-        };
-        let scan = sim.scan(
-            &steps,
-            &ExtractConfig::default(),
-            &Triangulation::RayRay,
-            &|_, _| {},
-        );
-        assert!(scan.cloud.len() > 2500, "{}", scan.cloud.len());
-        let mut worst = 0.0f64;
-        let mut sum = 0.0;
-        for p in &scan.cloud.points {
-            let w = sim.world_from_camera() * Point3::from(p.xyz);
-            worst = worst.max(w.z.abs());
-            sum += w.z;
-        }
-        let mean = sum / scan.cloud.len() as f64;
-        assert!(mean.abs() < 1e-4, "mean height {mean:e}");
-        assert!(worst < 3e-3, "worst {worst:e}");
     }
 
     #[test]

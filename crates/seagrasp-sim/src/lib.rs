@@ -13,26 +13,28 @@
 //!   sensor noise and blur;
 //! * [`laser_scan`]: the laser scanner of paper 2 in a scene — laser/mesh intersection
 //!   ([`raycast`]), occlusion along the refracted line of sight, forward projection through the
-//!   flat port, stripe frames with attenuation, backscatter, speckle and noise, whole scans;
-//!   [`prism`]: the accuracy test of paper 2, §5.1;
+//!   flat port, stripe frames with attenuation, backscatter, speckle and noise;
+//! * [`board`]: chessboards and markers rendered as a camera sees them, in air or through the
+//!   scanner's flat port (the raw material of the calibration data sets);
 //! * [`world`]: all of it on a simulated clock, implementing the `seagrasp-hal` traits, with
 //!   ground truth of every pose (the papers' motion capture).
+//!
+//! The simulator renders what sensors record and stops there: peaks, triangulation, plane fits
+//! and the experiments that score them against ground truth live in `seagrasp-scanner` and
+//! `seagrasp-experiments`.
 //!
 //! Every random quantity takes a seed.
 
 pub mod arm;
 pub mod board;
-pub mod calibration;
 pub mod camera;
 pub mod config;
 pub mod grasp;
 pub mod gripper;
 pub mod laser_scan;
 pub mod mesh;
-pub mod prism;
 pub mod raycast;
 pub mod render;
-pub mod scanner_calibration;
 pub mod scene;
 pub mod water;
 pub mod world;

@@ -31,7 +31,7 @@ use seagrasp_calib::{
 };
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_sim::board::BoardImaging;
-use seagrasp_sim::calibration::{
+use seagrasp_experiments::calibration::{
     calibration_board, calibration_camera, camera_views, hand_eye_dataset, Mount,
 };
 use serde::{Deserialize, Serialize};

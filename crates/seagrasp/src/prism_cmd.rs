@@ -7,8 +7,9 @@ use seagrasp_scanner::peaks::{measure_estimators, ExtractConfig};
 use seagrasp_scanner::timing::FrameRateModel;
 use seagrasp_scanner::Scanner;
 use seagrasp_scanner::StepRange;
-use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig, Triangulation};
-use seagrasp_sim::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
+use seagrasp_scanner::Triangulation;
+use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
+use seagrasp_experiments::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -69,7 +70,7 @@ fn calibrate_for_prism(
 )> {
     use crate::scanner_calib_cmd::{data_config, data_from_sim, reports_json, ScannerDataSpec};
     use seagrasp_calib::scanner::{calibrate_scanner, ScannerCalibOptions};
-    use seagrasp_sim::scanner_calibration::{as_built, scanner_calibration_data};
+    use seagrasp_experiments::scanner_calibration::{as_built, scanner_calibration_data};
     let t0 = Instant::now();
     let truth = as_built(design, seed);
     let spec = ScannerDataSpec {
@@ -187,7 +188,7 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
             stripe,
             args.seed,
         )?;
-        let scan = sim.scan_measured(&steps, &extract, &method, &measure, &|_, _| {});
+        let scan = seagrasp_experiments::scan::scan_measured(&sim, &steps, &extract, &method, &measure, &|_, _| {});
         cloud_png(
             &scan.cloud,
             &scanner,

@@ -13,8 +13,9 @@ use seagrasp_scanner::peaks::{ExtractConfig, PeakEstimator};
 use seagrasp_scanner::planes::{msac_plane, MsacConfig};
 use seagrasp_scanner::timing::FrameRateModel;
 use seagrasp_scanner::{ConeTable, PointCloud, Scanner, ScannerModel, StepRange};
-use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig, Triangulation};
-use seagrasp_sim::prism::prism_setup;
+use seagrasp_scanner::Triangulation;
+use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig};
+use seagrasp_experiments::prism::prism_setup;
 use seagrasp_sim::Scene;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -202,7 +203,7 @@ pub fn run(args: ScanArgs) -> Result<()> {
     let pb = bar(u64::from(args.steps), args.json, "frames");
     let frame_errors = std::sync::Mutex::new(Vec::<String>::new());
     let t1 = Instant::now();
-    let scan = sim.scan(&steps, &extract, &method, &|step, frame| {
+    let scan = seagrasp_experiments::scan::scan(&sim, &steps, &extract, &method, &|step, frame| {
         if let Some(dir) = &args.frames {
             let path = dir.join(format!("frame_{:+05}.png", step));
             if let Err(e) = frame.save(&path) {

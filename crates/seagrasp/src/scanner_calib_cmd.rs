@@ -28,8 +28,8 @@ use seagrasp_calib::scanner::{
 use seagrasp_calib::{BoardSpec, DetectorConfig};
 use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::ScannerModel;
-use seagrasp_sim::calibration::BoardView;
-use seagrasp_sim::scanner_calibration::{
+use seagrasp_experiments::calibration::BoardView;
+use seagrasp_experiments::scanner_calibration::{
     as_built, scanner_calibration_data, LaserTargetView, ScannerCalibrationData, ScannerDataConfig,
 };
 use serde_json::json;

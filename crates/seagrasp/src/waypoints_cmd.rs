@@ -7,7 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use seagrasp_map::render::render_top_view;
-use seagrasp_plan::waypoints::{
+use seagrasp_experiments::waypoints::{
     gantry_arm, run_waypoints, waypoints, LegRecord, SensorKind, WaypointsRun,
 };
 use serde_json::json;

@@ -2,7 +2,7 @@
 
 use seagrasp_geometry::Pose;
 use seagrasp_sim::board::{BoardImaging, BoardRenderer};
-use seagrasp_sim::calibration::{calibration_board, calibration_camera, camera_views};
+use seagrasp_experiments::calibration::{calibration_board, calibration_camera, camera_views};
 use std::path::{Path, PathBuf};
 mod common;
 

@@ -1,0 +1,31 @@
+//! # seagrasp-experiments
+//!
+//! Everything that wires the simulator (`seagrasp-sim`) to seagrasp's algorithms and scores the
+//! result against the simulator's ground truth (the papers' motion capture). The algorithms never
+//! see that truth; only the scoring here does. The CLI's `experiment`, `scan`, `bench` and
+//! `sim calibration-data` commands call this crate; the end-to-end tests and the whole-pipeline
+//! benchmarks live here.
+//!
+//! * [`scan`]: whole simulated laser scans — the simulator renders each mirror step's stripe
+//!   frame, `seagrasp-scanner` measures it (peaks, camera rays, triangulation).
+//! * [`prism`]: paper 2's §5.1 accuracy test (the prism's 200 mm edge and 64° angle from
+//!   automatic plane fits).
+//! * [`calibration`] and [`scanner_calibration`]: the simulated calibration data sets of paper 2
+//!   §4 (chessboard views, the wrist marker over arm poses, the scanner's in-air and underwater
+//!   boards and stripes), with their truth.
+//! * [`detection`]: seeded camera views of a fish or a skeleton in the simulated pool with their
+//!   ground-truth boxes, to score the detector and the tracker (`tests/detector.rs`,
+//!   `tests/tracking.rs`, `examples/evaluate_detector.rs`).
+//! * [`waypoints`]: paper 2's §5.2 way-point experiment (8-DoF gantry + arm among unknown
+//!   obstacles, the laser scanner on a pan-tilt head or a ray-casting depth sensor as scan
+//!   sources); [`problems`]: the planning problems shared with the OMPL + FCL peer.
+
+#![warn(missing_docs)]
+
+pub mod calibration;
+pub mod detection;
+pub mod prism;
+pub mod problems;
+pub mod scan;
+pub mod scanner_calibration;
+pub mod waypoints;
