@@ -10,7 +10,9 @@
 //!   p1, p2, OpenCV's convention), `project` and an iterative `unproject` that reports
 //!   non-convergence,
 //! * ray casting primitives ([`raycast`]): the ray–box slab test and Möller–Trumbore
-//!   ray–triangle intersection.
+//!   ray–triangle intersection,
+//! * run-time selection of AVX2 for vectorised loops ([`simd`]), shared by the renderer and
+//!   the detector.
 //!
 //! All lengths are metres, all angles radians.
 
@@ -20,6 +22,7 @@ pub mod image_box;
 pub mod optics;
 pub mod ray;
 pub mod raycast;
+pub mod simd;
 
 pub use camera::{BrownConrady, CameraModel, PinholeIntrinsics};
 pub use image_box::BoxPx;
