@@ -6,8 +6,8 @@ use seagrasp_calib::{
     calibrate_camera, detect_chessboard, estimate_planar_pose, BoardSpec, CalibrationOptions,
     DetectorConfig, View,
 };
-use seagrasp_sim::board::BoardImaging;
 use seagrasp_experiments::calibration::{calibration_board, calibration_camera, camera_views};
+use seagrasp_sim::board::BoardImaging;
 use std::sync::OnceLock;
 
 fn main() {

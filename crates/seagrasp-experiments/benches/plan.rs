@@ -5,8 +5,8 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
-use seagrasp_plan::path::shortcut;
 use seagrasp_experiments::waypoints::{known_map_setup, waypoints};
+use seagrasp_plan::path::shortcut;
 use seagrasp_plan::{
     ArmCollisionChecker, DiscreteMotionValidator, GoalState, JointSpace, Planner, RrtConnect,
     StateSpace, StateValidityChecker, Termination,

@@ -2,12 +2,12 @@
 //! resolution (226 lines): rendering, line extraction and cone triangulation of every frame,
 //! on all cores; and one frame on one core.
 
+use seagrasp_experiments::prism::prism_setup;
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
-use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
 use seagrasp_scanner::Triangulation;
+use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
-use seagrasp_experiments::prism::prism_setup;
 
 fn main() {
     divan::main();
@@ -41,9 +41,15 @@ fn prism_scan_226_lines(bencher: divan::Bencher) {
     let method = Triangulation::Cones(ConeTable::from_fitted(fitted));
     bencher.bench_local(|| {
         divan::black_box(
-            seagrasp_experiments::scan::scan(&sim, &steps, &ExtractConfig::default(), &method, &|_, _| {})
-                .cloud
-                .len(),
+            seagrasp_experiments::scan::scan(
+                &sim,
+                &steps,
+                &ExtractConfig::default(),
+                &method,
+                &|_, _| {},
+            )
+            .cloud
+            .len(),
         )
     });
 }

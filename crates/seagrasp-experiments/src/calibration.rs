@@ -6,15 +6,15 @@
 //! readings (quantised and noisy as [`crate::arm::SimArm`]'s). The truth is returned beside it
 //! for scoring only.
 
-use seagrasp_sim::arm::{ServoConfig, SimArm};
-use seagrasp_sim::board::{random_board_pose, BoardImaging, BoardRenderer, ChessboardTarget};
-use seagrasp_sim::SimError;
 use image::GrayImage;
 use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use seagrasp_arm::{ArmModel, DhRow, JointSpec};
 use seagrasp_geometry::{BrownConrady, CameraModel, PinholeIntrinsics, Point3, Pose};
+use seagrasp_sim::arm::{ServoConfig, SimArm};
+use seagrasp_sim::board::{random_board_pose, BoardImaging, BoardRenderer, ChessboardTarget};
+use seagrasp_sim::SimError;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -2,7 +2,6 @@
 //! simulated pool, and their ground-truth boxes from the simulator's meshes and poses (used
 //! only to score the detector, never by it).
 
-
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -6,6 +6,7 @@
 //! `sim calibration-data` commands call this crate; the end-to-end tests and the whole-pipeline
 //! benchmarks live here.
 //!
+//! * [`case_study`]: paper 1's case studies 1 (distance) and 2 (grasp) with the referee.
 //! * [`scan`]: whole simulated laser scans — the simulator renders each mirror step's stripe
 //!   frame, `seagrasp-scanner` measures it (peaks, camera rays, triangulation).
 //! * [`prism`]: paper 2's §5.1 accuracy test (the prism's 200 mm edge and 64° angle from
@@ -23,9 +24,38 @@
 #![warn(missing_docs)]
 
 pub mod calibration;
+pub mod case_study;
 pub mod detection;
 pub mod prism;
 pub mod problems;
 pub mod scan;
 pub mod scanner_calibration;
 pub mod waypoints;
+
+/// Errors of the experiments: what could not be set up, with its cause.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExperimentError {
+    /// An experiment parameter out of its range.
+    #[error("{field} = {value}: {reason}")]
+    InvalidArgument {
+        /// The parameter.
+        field: &'static str,
+        /// The value given.
+        value: String,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// The simulated world could not be built.
+    #[error("simulator")]
+    Sim(#[from] seagrasp_sim::SimError),
+    /// An estimator could not be built.
+    #[error("ranging")]
+    Ranging(#[from] seagrasp_ranging::RangingError),
+    /// The detector could not be built.
+    #[error("detector")]
+    Vision(#[from] seagrasp_vision::VisionError),
+    /// The mission's perception could not be built.
+    #[error("perception")]
+    Perception(#[source] Box<dyn std::error::Error + Send + Sync>),
+}

@@ -12,11 +12,6 @@
 //! The angle is `180° − ∠(n_A, n_B)`; the edge is the distance between the corners
 //! `A ∩ E ∩ F` and `B ∩ E ∩ F`.
 
-use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig};
-use seagrasp_scanner::Triangulation;
-use seagrasp_sim::TriMesh;
-use seagrasp_sim::scene::{Material, ObjectClass, Scene, SceneObject};
-use seagrasp_sim::SimError;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,7 +20,12 @@ use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::planes::{
     extract_planes, intersect_three, refine_exclusive, FittedPlane, MsacConfig,
 };
+use seagrasp_scanner::Triangulation;
 use seagrasp_scanner::{Scanner, StepRange};
+use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig};
+use seagrasp_sim::scene::{Material, ObjectClass, Scene, SceneObject};
+use seagrasp_sim::SimError;
+use seagrasp_sim::TriMesh;
 use serde::Serialize;
 use std::sync::Arc;
 

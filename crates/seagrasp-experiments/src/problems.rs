@@ -8,9 +8,9 @@ use seagrasp_arm::{ArmModel, DhVariable};
 use seagrasp_geometry::Pose;
 use seagrasp_map::OccupancyOcTree;
 
+use crate::waypoints::{known_map_setup, waypoints};
 use seagrasp_plan::collision::{ArmCollisionChecker, Obb, VoxelGrid, VoxelGridOptions};
 use seagrasp_plan::robot::PlanningRobot;
-use crate::waypoints::{known_map_setup, waypoints};
 use seagrasp_plan::PlanError;
 
 /// A planning problem: robot, known static boxes, the map, a checker on both, and queries.

@@ -19,13 +19,7 @@
 //! uniformly white plane (the renderer does not modulate the stripe by the printed squares). The
 //! true model and poses are returned beside the data for scoring only.
 
-use seagrasp_sim::board::{random_board_pose, BoardImaging, BoardRenderer, ChessboardTarget};
 use crate::calibration::{calibration_board, BoardView};
-use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig};
-use seagrasp_sim::TriMesh;
-use seagrasp_sim::scene::{Material, ObjectClass, Scene, SceneObject};
-use seagrasp_sim::WaterOptics;
-use seagrasp_sim::SimError;
 use image::GrayImage;
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -33,6 +27,12 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_scanner::{PoseRpy, Scanner, ScannerModel};
+use seagrasp_sim::board::{random_board_pose, BoardImaging, BoardRenderer, ChessboardTarget};
+use seagrasp_sim::laser_scan::{look_at, ScanSimulator, StripeConfig};
+use seagrasp_sim::scene::{Material, ObjectClass, Scene, SceneObject};
+use seagrasp_sim::SimError;
+use seagrasp_sim::TriMesh;
+use seagrasp_sim::WaterOptics;
 use std::sync::Arc;
 
 /// What to render.

@@ -6,11 +6,11 @@ use seagrasp_calib::scanner::{
     LaserView, ScannerCalibOptions, ScannerData, StepReport,
 };
 use seagrasp_calib::{BoardSpec, CalibError, DetectorConfig};
-use seagrasp_scanner::peaks::ExtractConfig;
-use seagrasp_scanner::{ScannerModel, StepRange};
 use seagrasp_experiments::scanner_calibration::{
     as_built, scanner_calibration_data, LaserTargetView, ScannerDataConfig,
 };
+use seagrasp_scanner::peaks::ExtractConfig;
+use seagrasp_scanner::{ScannerModel, StepRange};
 use std::sync::OnceLock;
 
 /// The reference scanner at half resolution (640 × 512, fx = 700 px): the same fields of view,
@@ -56,11 +56,12 @@ fn data(config: &ScannerDataConfig, truth: &ScannerModel, seed: u64) -> ScannerD
         rows: d.board.rows,
         square_m: d.board.square_m,
     };
-    let imgs = |v: &[seagrasp_experiments::calibration::BoardView]| -> Vec<(String, image::GrayImage)> {
-        v.iter()
-            .map(|b| (b.name.clone(), b.image.clone()))
-            .collect()
-    };
+    let imgs =
+        |v: &[seagrasp_experiments::calibration::BoardView]| -> Vec<(String, image::GrayImage)> {
+            v.iter()
+                .map(|b| (b.name.clone(), b.image.clone()))
+                .collect()
+        };
     let (air_camera, _) =
         detect_board_views(&imgs(&d.air_camera), &board, &DetectorConfig::default());
     let (water_camera, _) =

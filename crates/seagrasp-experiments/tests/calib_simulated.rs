@@ -8,11 +8,11 @@ use seagrasp_calib::{
     calibrate_fixed_mount, calibrate_pan_tilt, detect_chessboard, estimate_planar_pose, BoardSpec,
     CalibrationOptions, CameraCalibration, DetectorConfig, HandEyeObservation,
 };
-use seagrasp_geometry::CameraModel;
-use seagrasp_sim::board::BoardImaging;
 use seagrasp_experiments::calibration::{
     calibration_board, calibration_camera, camera_views, hand_eye_dataset, HandEyeDataset, Mount,
 };
+use seagrasp_geometry::CameraModel;
+use seagrasp_sim::board::BoardImaging;
 use std::sync::OnceLock;
 
 fn calibrated() -> &'static CameraCalibration {

@@ -2,13 +2,13 @@
 //! and the two triangulation methods on the same detections.
 
 use nalgebra::Point3;
+use seagrasp_experiments::prism::{prism_setup, run_prism_pose, EDGE_M};
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::triangulate::triangulate_ray_ray;
-use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
 use seagrasp_scanner::Triangulation;
+use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
-use seagrasp_experiments::prism::{prism_setup, run_prism_pose, EDGE_M};
 
 fn cones(s: &Scanner, steps: &StepRange) -> ConeTable {
     let fitted = steps

@@ -3,8 +3,8 @@
 //! is the simulator's ray caster against the true meshes (used here only to judge).
 
 use nalgebra::Point3;
-use seagrasp_geometry::Ray;
 use seagrasp_experiments::waypoints::{gantry_arm, head_laser, waypoints, TankScene};
+use seagrasp_geometry::Ray;
 use seagrasp_plan::ScanSource;
 use seagrasp_sim::raycast::SceneRaycaster;
 use seagrasp_sim::TriMesh;

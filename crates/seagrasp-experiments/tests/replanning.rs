@@ -9,9 +9,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
+use seagrasp_experiments::waypoints::sensor::MeshDepthSensor;
 use seagrasp_geometry::Pose;
 use seagrasp_map::OccupancyOcTree;
-use seagrasp_experiments::waypoints::sensor::MeshDepthSensor;
 use seagrasp_plan::{
     ArmCollisionChecker, DiscreteMotionValidator, ExecutionConfig, Executor, Obb,
     StateValidityChecker, VoxelGridOptions,

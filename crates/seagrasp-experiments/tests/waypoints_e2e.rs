@@ -29,8 +29,8 @@ fn one_cycle_reaches_every_waypoint_replans_and_never_touches_the_true_scene() {
 fn known_map_planning_succeeds_for_every_seed_and_is_truly_collision_free() {
     use std::time::Duration;
 
-    use seagrasp_plan::path::{interpolate, shortcut};
     use seagrasp_experiments::waypoints::{execution_config, known_map_setup, waypoints};
+    use seagrasp_plan::path::{interpolate, shortcut};
     use seagrasp_plan::{DiscreteMotionValidator, GoalState, Planner, RrtConnect, Termination};
 
     let (robot, scene, _, mut checker) = known_map_setup().unwrap();

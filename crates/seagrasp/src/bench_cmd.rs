@@ -82,7 +82,8 @@ fn bench_grasp(a: GraspBenchArgs) -> Result<()> {
     let mut rows = Vec::new();
     for k in 0..a.trials {
         let (cpu0, wall0) = (process_cpu_s(), Instant::now());
-        let (sim_s, frames, success) = crate::experiment::bench_grasp_trial(a.seed, k)?;
+        let (sim_s, frames, success) =
+            seagrasp_experiments::case_study::bench_grasp_trial(a.seed, k)?;
         let cpu_s = process_cpu_s() - cpu0;
         let wall_s = wall0.elapsed().as_secs_f64();
         rows.push(json!({

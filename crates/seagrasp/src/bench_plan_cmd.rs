@@ -11,9 +11,9 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use seagrasp_arm::DhVariable;
+use seagrasp_experiments::problems::{seaarm2_4dof, tank_8dof, PlanningProblem};
 use seagrasp_geometry::Pose;
 use seagrasp_plan::path::{path_length, shortcut};
-use seagrasp_experiments::problems::{seaarm2_4dof, tank_8dof, PlanningProblem};
 use seagrasp_plan::{
     DiscreteMotionValidator, GoalState, Planner, PlanningRobot, RrtConnect, StateSpace, Termination,
 };

@@ -29,11 +29,11 @@ use seagrasp_calib::{
     calibrate_fixed_mount, calibrate_pan_tilt, detect_chessboard, estimate_planar_pose, BoardSpec,
     CalibrationOptions, CameraCalibration, DetectorConfig, HandEyeObservation,
 };
-use seagrasp_geometry::{CameraModel, Pose};
-use seagrasp_sim::board::BoardImaging;
 use seagrasp_experiments::calibration::{
     calibration_board, calibration_camera, camera_views, hand_eye_dataset, Mount,
 };
+use seagrasp_geometry::{CameraModel, Pose};
+use seagrasp_sim::board::BoardImaging;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};

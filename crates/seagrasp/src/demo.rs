@@ -186,8 +186,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .and_then(|_| nearest_object(&initial, &log, &base));
     let mut distance_rows = Vec::new();
     if let Some(p_true) = target_truth {
-        distance_rows =
-            crate::experiment::distance_series(&camera, &est_cfg, &log.samples, &p_true);
+        distance_rows = seagrasp_experiments::case_study::distance_series(
+            &camera,
+            &est_cfg,
+            &log.samples,
+            &p_true,
+        );
         plot::distances(&a.out.join("distance.png"), &distance_rows)?;
     }
     let held = world.held_object();

@@ -3,13 +3,13 @@
 use crate::scan_cmd::{bar, cloud_png, fit_cones, load_scanner, Estimator, Method};
 use anyhow::{bail, Result};
 use clap::Args;
+use seagrasp_experiments::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
 use seagrasp_scanner::peaks::{measure_estimators, ExtractConfig};
 use seagrasp_scanner::timing::FrameRateModel;
 use seagrasp_scanner::Scanner;
 use seagrasp_scanner::StepRange;
 use seagrasp_scanner::Triangulation;
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
-use seagrasp_experiments::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -188,7 +188,14 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
             stripe,
             args.seed,
         )?;
-        let scan = seagrasp_experiments::scan::scan_measured(&sim, &steps, &extract, &method, &measure, &|_, _| {});
+        let scan = seagrasp_experiments::scan::scan_measured(
+            &sim,
+            &steps,
+            &extract,
+            &method,
+            &measure,
+            &|_, _| {},
+        );
         cloud_png(
             &scan.cloud,
             &scanner,

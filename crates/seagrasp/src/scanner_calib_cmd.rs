@@ -26,12 +26,12 @@ use seagrasp_calib::scanner::{
     ScannerCalibration, ScannerData, StepReport,
 };
 use seagrasp_calib::{BoardSpec, DetectorConfig};
-use seagrasp_scanner::peaks::ExtractConfig;
-use seagrasp_scanner::ScannerModel;
 use seagrasp_experiments::calibration::BoardView;
 use seagrasp_experiments::scanner_calibration::{
     as_built, scanner_calibration_data, LaserTargetView, ScannerCalibrationData, ScannerDataConfig,
 };
+use seagrasp_scanner::peaks::ExtractConfig;
+use seagrasp_scanner::ScannerModel;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -6,10 +6,10 @@ use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
-use seagrasp_map::render::render_top_view;
 use seagrasp_experiments::waypoints::{
     gantry_arm, run_waypoints, waypoints, LegRecord, SensorKind, WaypointsRun,
 };
+use seagrasp_map::render::render_top_view;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 

@@ -1,8 +1,8 @@
 //! `seagrasp calibrate …` and `seagrasp sim calibration-data`, run as a user would.
 
+use seagrasp_experiments::calibration::{calibration_board, calibration_camera, camera_views};
 use seagrasp_geometry::Pose;
 use seagrasp_sim::board::{BoardImaging, BoardRenderer};
-use seagrasp_experiments::calibration::{calibration_board, calibration_camera, camera_views};
 use std::path::{Path, PathBuf};
 mod common;
 

@@ -17,9 +17,9 @@ use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{CameraModel, PinholeIntrinsics, Pose};
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
+use seagrasp_scanner::Triangulation;
 use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
-use seagrasp_scanner::Triangulation;
 use seagrasp_sim::Scene;
 
 use seagrasp_plan::execute::{Scan, ScanSource};
@@ -291,7 +291,13 @@ impl ScanSource for LaserScanSource {
             self.seed
                 .wrapping_add((self.stats.scans as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
         );
-        let scan = crate::scan::scan(&self.sim, &self.steps, &self.extract, &self.cones, &|_, _| {});
+        let scan = crate::scan::scan(
+            &self.sim,
+            &self.steps,
+            &self.extract,
+            &self.cones,
+            &|_, _| {},
+        );
         let origin = Point3::from(pose.translation.vector);
         let points: Vec<Point3<f64>> = scan
             .cloud

@@ -45,11 +45,13 @@ use seagrasp_map::OccupancyOcTree;
 use seagrasp_sim::scene::{Material, ObjectClass, SceneObject};
 use seagrasp_sim::{Scene, TriMesh};
 
-use seagrasp_plan::collision::{Capsule, Obb, VoxelGridOptions};
-use seagrasp_plan::execute::{ExecutionConfig, ExecutionReport, Executor, PlanRecord, Scan, ScanSource};
 use crate::waypoints::laser::{LaserScanSource, LaserScannerConfig, PanTiltHead};
-use seagrasp_plan::robot::{PlanningRobot, PrismaticAxis, RobotData};
 use crate::waypoints::sensor::MeshDepthSensor;
+use seagrasp_plan::collision::{Capsule, Obb, VoxelGridOptions};
+use seagrasp_plan::execute::{
+    ExecutionConfig, ExecutionReport, Executor, PlanRecord, Scan, ScanSource,
+};
+use seagrasp_plan::robot::{PlanningRobot, PrismaticAxis, RobotData};
 use seagrasp_plan::PlanError;
 
 /// Height of the gantry head above the tank floor, m.
@@ -232,8 +234,9 @@ impl TankScene {
                 let hit = match shape {
                     TrueShape::Box(b) => c.intersects_obb(b),
                     TrueShape::Sphere(center, r) => {
-                        seagrasp_plan::collision::segment_aabb_distance_sq(&c.a, &c.b, center, center)
-                            <= (c.radius_m + r) * (c.radius_m + r)
+                        seagrasp_plan::collision::segment_aabb_distance_sq(
+                            &c.a, &c.b, center, center,
+                        ) <= (c.radius_m + r) * (c.radius_m + r)
                     }
                     TrueShape::Cylinder(base, r, h) => {
                         let min = Point3::new(base.x - r, base.y - r, base.z);

@@ -1,0 +1,377 @@
+//! Paper 1's case studies on the simulator (§VI, Tables III and V): case study 1 (distance
+//! estimation, half fish with a marker, half skeletons) and case study 2 (the whole grasp
+//! mission), reproducible by seed. The mission runs on what the simulated camera renders; the
+//! referee ([`Referee`]) and the scores read the simulator's ground truth, which the mission
+//! never sees.
+
+use crate::ExperimentError;
+use rand::{Rng, SeedableRng};
+use seagrasp_arm::ArmModel;
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, NoObserver};
+use seagrasp_mission::perception::VisionPerception;
+use seagrasp_ranging::{
+    paper_estimate, seagrasp_estimate, NoiseModel, ObjectModel, PaperConfig, SeagraspConfig,
+    SeagraspEstimator,
+};
+use seagrasp_sim::{ObjectClass, Scene, SimConfig, SimWorld, WaterOptics};
+use seagrasp_vision::{
+    ClassicalConfig, ClassicalDetector, FaultConfig, FaultInjector, TrackerConfig,
+};
+use serde::Serialize;
+use std::sync::Arc;
+
+/// What a case-study run draws its trials from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseConfig {
+    /// Number of trials.
+    pub trials: usize,
+    /// Seed of the whole experiment (trial k uses seed·1000 + k).
+    pub seed: u64,
+    /// Largest water turbidity drawn per trial (0 = the clean lab pool).
+    pub turbidity_max: f64,
+    /// Fault injection in the detector (dropouts, false positives, inflated boxes).
+    pub faults: bool,
+}
+
+impl CaseConfig {
+    /// Checks the numbers.
+    ///
+    /// # Errors
+    /// [`ExperimentError::InvalidArgument`] for no trials or a turbidity outside [0, 3].
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        if self.trials == 0 {
+            return Err(ExperimentError::InvalidArgument {
+                field: "trials",
+                value: self.trials.to_string(),
+                reason: "must be at least 1".into(),
+            });
+        }
+        if !(self.turbidity_max.is_finite() && (0.0..=3.0).contains(&self.turbidity_max)) {
+            return Err(ExperimentError::InvalidArgument {
+                field: "turbidity_max",
+                value: self.turbidity_max.to_string(),
+                reason: "must be in [0, 3]".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// After one sample: (true distance, paper estimate, seagrasp estimate), metres.
+pub type DistanceRow = (f64, Option<f64>, Option<f64>);
+
+/// One trial's record.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialRecord {
+    /// Trial index `k`.
+    pub trial: usize,
+    /// The object's class name (`fish`, `fish_skeleton`).
+    pub class: &'static str,
+    /// The object's true length, metres.
+    pub length_m: f64,
+    /// The trial's water turbidity.
+    pub turbidity: f64,
+    /// The mission ran to its end without an error.
+    pub ok: bool,
+    /// Case study 2: grasped and retrieved (closed on something, the object moved > 0.15 m).
+    pub success: bool,
+    /// The mission's error, when it failed.
+    pub error: Option<String>,
+    /// Stationary samples taken.
+    pub samples: usize,
+    /// The samples, as `seagrasp estimate` reads them: `t_s, x, y, z, qw, qx, qy, qz, u, v, w, h`
+    /// (camera pose in the base frame, frame-8 axes; box in the undistorted image, pixels).
+    pub sample_rows: Vec<[f64; 12]>,
+    /// (true distance, paper estimate, seagrasp estimate) after each sample from the second on.
+    pub distances_m: Vec<DistanceRow>,
+    /// Simulated time of the trial, seconds.
+    pub sim_time_s: f64,
+    /// Camera frames rendered and perceived.
+    pub frames: u64,
+    /// Grasp diagnostics from the referee (ground truth): the target the mission aimed at minus
+    /// the object's true centre (base frame, metres), its heading error (radians, mod π), and
+    /// what lay in the jaws when they started closing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub referee: Option<Referee>,
+    /// seagrasp's final footprint of the object (the on-the-floor model) against the truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub footprint: Option<FootprintRecord>,
+}
+
+/// The fitted footprint against the object's true length and heading.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootprintRecord {
+    /// Fitted length, metres.
+    pub length_m: f64,
+    /// Fitted width, metres.
+    pub width_m: f64,
+    /// Estimated minus true length (the mesh's extent along its axis), metres.
+    pub length_error_m: f64,
+    /// Angle between the fitted long axis and the object's true axis (mod π), radians.
+    pub heading_error_rad: f64,
+}
+
+/// The referee's view of one grasp (ground truth; the mission never sees it).
+#[derive(Debug, Clone, Serialize)]
+pub struct Referee {
+    /// The target the mission aimed at minus the object's true centre (base frame), metres.
+    pub target_error_m: Option<[f64; 3]>,
+    /// Grasp heading error (mod π), radians.
+    pub yaw_error_rad: Option<f64>,
+    /// The object was within the jaws' reach when they started closing.
+    pub in_reach: Option<bool>,
+    /// The object lay between the fingers then.
+    pub between_fingers: Option<bool>,
+    /// Angle between the hinge and the object's axis then, radians.
+    pub misalignment_rad: Option<f64>,
+    /// The object's position in the gripper frame, metres.
+    pub object_in_gripper_m: Option<[f64; 3]>,
+    /// The object was held after closing.
+    pub held: bool,
+}
+
+/// The angle between two axes (headings mod π), radians in [0, π/2].
+pub fn axial_error_rad(a: f64, b: f64) -> f64 {
+    let e = (a - b).rem_euclid(std::f64::consts::PI);
+    e.min(std::f64::consts::PI - e)
+}
+
+/// Over the trials with a fitted footprint: the RMSE of its length and the median heading
+/// error.
+pub fn footprint_summary(records: &[TrialRecord]) -> serde_json::Value {
+    let fp: Vec<&FootprintRecord> = records
+        .iter()
+        .filter_map(|r| r.footprint.as_ref())
+        .collect();
+    if fp.is_empty() {
+        return serde_json::Value::Null;
+    }
+    let rmse = (fp.iter().map(|f| f.length_error_m.powi(2)).sum::<f64>() / fp.len() as f64).sqrt();
+    let mut heading: Vec<f64> = fp.iter().map(|f| f.heading_error_rad).collect();
+    heading.sort_by(f64::total_cmp);
+    serde_json::json!({
+        "trials": fp.len(),
+        "length_rmse_m": rmse,
+        "heading_median_error_rad": heading[heading.len() / 2],
+    })
+}
+
+/// Distance RMSE over the trials of `class` (all when `None`) for one estimator, picked from
+/// each [`DistanceRow`] by `pick`; `None` when no estimate exists.
+pub fn distance_rmse(
+    records: &[TrialRecord],
+    pick: fn(&DistanceRow) -> Option<f64>,
+    class: Option<&str>,
+) -> Option<f64> {
+    let errs: Vec<f64> = records
+        .iter()
+        .filter(|r| class.is_none_or(|c| c == r.class))
+        .flat_map(|r| {
+            r.distances_m
+                .iter()
+                .filter_map(|d| pick(d).map(|e| e - d.0))
+        })
+        .collect();
+    (!errs.is_empty()).then(|| (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt())
+}
+
+/// One case-study-2 trial (grasp, no faults, turbidity up to 0.2) of experiment seed `seed`, for
+/// `seagrasp bench grasp`: its simulated time, the frames it rendered and whether it succeeded.
+///
+/// # Errors
+/// As [`run_trial`].
+pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), ExperimentError> {
+    let cfg = CaseConfig {
+        trials: k + 1,
+        seed,
+        turbidity_max: 0.2,
+        faults: false,
+    };
+    let r = run_trial(&cfg, true, k)?;
+    Ok((r.sim_time_s, r.frames, r.success))
+}
+
+/// Runs trial `k` of a case study: case study 2 (`grasp`: the whole mission) or case study 1
+/// (estimation only, the mission stops after Distance). Trial `k` depends only on the seed and
+/// `k`: object class (fish for even `k`, skeleton for odd), length, position, yaw and turbidity
+/// are drawn from seed·1000 + k.
+///
+/// # Errors
+/// A scene, world, estimator or detector that cannot be built.
+pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord, ExperimentError> {
+    let seed = args.seed.wrapping_mul(1000).wrapping_add(k as u64);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let skeleton = k % 2 == 1;
+    let length = rng.random_range(0.15..0.22);
+    // Case study 2 places objects within grasping reach; case study 1 (estimation only) also
+    // farther out in the pool, where the paper's detector merged the fish's marker into the box
+    // from afar and not close up.
+    let radius = if grasp {
+        rng.random_range(0.29..0.37)
+    } else {
+        rng.random_range(0.29..0.5)
+    };
+    let bearing: f64 = rng.random_range(-0.35..0.35);
+    let yaw = rng.random_range(0.0..std::f64::consts::PI);
+    let turbidity = rng.random_range(0.0..=args.turbidity_max);
+    let mut scene = Scene::empty(&format!("trial {k}"));
+    scene.water = WaterOptics::with_turbidity(turbidity);
+    // Objects carry a marker, as in the paper (on the fish's tail, behind the skeleton).
+    let (x, y) = (radius * bearing.cos(), radius * bearing.sin());
+    if skeleton {
+        scene.add_skeleton("skeleton", length, x, y, yaw, true)?;
+    } else {
+        scene.add_fish("fish", length, x, y, yaw, true)?;
+    }
+    let model = Arc::new(ArmModel::seaarm2());
+    let mut cfg = GraspConfig {
+        stop_after_distance: !grasp,
+        ..GraspConfig::default()
+    };
+    // Each trial starts from its own configuration near the base position.
+    let start: Vec<f64> = cfg
+        .search
+        .base_q_rad
+        .iter()
+        .map(|q| q + rng.random_range(-0.2..0.2))
+        .collect();
+    cfg.search.camera_rate_hz = 10.0;
+    let sim = SimConfig {
+        seed,
+        initial_q_rad: start,
+        parallel_render: false,
+        ..SimConfig::default()
+    };
+    let mut world = SimWorld::new(scene, model.clone(), sim)?;
+    let camera = world.scene().camera.model;
+    let est_cfg = SeagraspConfig {
+        noise: NoiseModel::isotropic(4.0),
+        object_model: ObjectModel::on_base_floor(),
+        ..SeagraspConfig::default()
+    };
+    let mut est = SeagraspEstimator::new(&camera, est_cfg)?;
+    let detector = ClassicalDetector::new(ClassicalConfig::default())?;
+    let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
+        let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)?;
+        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)
+            .map_err(|e| ExperimentError::Perception(e.into()))?;
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
+    } else {
+        let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)
+            .map_err(|e| ExperimentError::Perception(e.into()))?;
+        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
+    };
+    let (ok, error, log) = match result {
+        Ok(log) => (true, None, log),
+        Err(f) => (false, Some(f.error.to_string()), f.log),
+    };
+    // Ground truth (the papers' motion capture): the object's centre at the start, in the base
+    // frame; the camera poses of the samples come from the encoders (errors ≈ 0.5 mrad).
+    let gt = world.ground_truth();
+    let obj = &world.scene().objects[0];
+    let centre_obj = {
+        let b = obj.mesh.aabb();
+        nalgebra::Point3::from((b.min.coords + b.max.coords) / 2.0)
+    };
+    let start_pose = nalgebra::Isometry3::new(
+        nalgebra::Vector3::new(x, y, 0.0),
+        nalgebra::Vector3::z() * yaw,
+    );
+    let p_true = gt.world_from_base.inverse() * (start_pose * centre_obj);
+    let distances = distance_series(&camera, &est_cfg, &log.samples, &p_true)
+        .into_iter()
+        .map(|(_, truth, paper, ours)| (truth, paper, ours))
+        .collect();
+    let referee = grasp.then(|| {
+        let attempt = world.grasp_attempts().first();
+        let check = attempt.and_then(|a| a.check.as_ref());
+        Referee {
+            target_error_m: log
+                .grasp_target_base_m
+                .map(|t| [t[0] - p_true.x, t[1] - p_true.y, t[2] - p_true.z]),
+            yaw_error_rad: log.grasp_yaw_rad.map(|g| {
+                let base_yaw = {
+                    let r = gt.world_from_base.rotation * nalgebra::Vector3::x();
+                    r.y.atan2(r.x)
+                };
+                axial_error_rad(g + base_yaw, yaw)
+            }),
+            in_reach: check.map(|c| c.in_reach),
+            between_fingers: check.map(|c| c.between_fingers),
+            misalignment_rad: check.map(|c| c.misalignment_rad),
+            object_in_gripper_m: attempt.and_then(|a| a.object_in_gripper_m),
+            held: attempt.is_some_and(|a| a.held),
+        }
+    });
+    let footprint = est.estimate().ok().and_then(|e| e.footprint).map(|f| {
+        let axis = gt.world_from_base.rotation * f.long_axis_base;
+        FootprintRecord {
+            length_m: f.length_m.value,
+            width_m: f.width_m.value,
+            length_error_m: f.length_m.value - length,
+            heading_error_rad: axial_error_rad(axis.y.atan2(axis.x), yaw),
+        }
+    });
+    let moved = {
+        let p = obj.pose.translation.vector;
+        ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
+    };
+    let class = match obj.class {
+        ObjectClass::Fish => "fish",
+        ObjectClass::FishSkeleton => "fish_skeleton",
+        ObjectClass::Other => "other",
+    };
+    Ok(TrialRecord {
+        trial: k,
+        class,
+        length_m: length,
+        turbidity,
+        ok,
+        success: grasp && ok && log.closed_at_rad.is_some_and(|g| g > 0.05) && moved > 0.15,
+        error,
+        samples: log.samples.len(),
+        sample_rows: log
+            .samples
+            .iter()
+            .map(|s| {
+                let t = s.base_from_camera.translation.vector;
+                let q = s.base_from_camera.rotation;
+                let b = s.box_px;
+                [
+                    s.t_s, t.x, t.y, t.z, q.w, q.i, q.j, q.k, b.u_px, b.v_px, b.w_px, b.h_px,
+                ]
+            })
+            .collect(),
+        distances_m: distances,
+        sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
+        frames: log.frames_captured,
+        referee,
+        footprint,
+    })
+}
+
+/// After each sample from the second on: (time, true distance along the latest sample's
+/// optical axis to `p_true` (base frame), the paper's estimate, seagrasp's estimate) — both
+/// estimators on the same sample prefixes.
+pub fn distance_series(
+    camera: &seagrasp_geometry::CameraModel,
+    est_cfg: &SeagraspConfig,
+    samples: &[seagrasp_ranging::Sample],
+    p_true: &nalgebra::Point3<f64>,
+) -> Vec<(f64, f64, Option<f64>, Option<f64>)> {
+    (2..=samples.len())
+        .map(|n| {
+            let s = &samples[..n];
+            let last = &s[n - 1];
+            let axis = last.base_from_camera.rotation * nalgebra::Vector3::x();
+            let truth = (p_true.coords - last.base_from_camera.translation.vector).dot(&axis);
+            let paper = paper_estimate(camera, &PaperConfig::default(), s)
+                .ok()
+                .map(|e| e.distance_m);
+            let ours = seagrasp_estimate(camera, est_cfg, s)
+                .ok()
+                .map(|e| e.distance_m.value);
+            (last.t_s, truth, paper, ours)
+        })
+        .collect()
+}
