@@ -1,6 +1,7 @@
 //! Hot-path timings of SeaArm-2 kinematics into preallocated buffers.
 //!
 //! Run with `cargo bench -p seagrasp-arm`.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use divan::{black_box, Bencher};
 use nalgebra::{Matrix6xX, Vector3};

@@ -1,5 +1,6 @@
 //! TOML arm configurations: the shipped SeaArm-2 file, round trips, and error messages that name
 //! the source, the field path and the value.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::path::{Path, PathBuf};
 

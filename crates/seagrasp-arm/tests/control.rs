@@ -1,5 +1,6 @@
 //! Damped least squares (Eq. (19) of paper 1), the velocity controller (Eqs. (18), (20)) and a
 //! closed-loop simulation of the camera position task.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use approx::assert_relative_eq;
 use nalgebra::{DMatrix, Matrix6xX, UnitQuaternion, Vector3, Vector6};

@@ -1,5 +1,6 @@
 //! Forward kinematics and Jacobians of SeaArm-2 against hand-derived values (Table II of
 //! paper 1), the literal Eq. (14) matrix, finite differences and invariants.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -1,6 +1,7 @@
 //! Calibration benchmarks on rendered 1280 × 960 chessboards (the `sim calibration-data`
 //! camera): detecting one board, calibrating from 20 views' corners (closed form + LM), and
 //! the planar pose of one view. `bench/opencv/calibrate.sh` compares with OpenCV.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_calib::{
     calibrate_camera, detect_chessboard, estimate_planar_pose, BoardSpec, CalibrationOptions,

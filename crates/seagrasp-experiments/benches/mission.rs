@@ -1,6 +1,7 @@
 //! The whole Base + Search run of `seagrasp demo` on the simulator, rendering every camera frame
 //! (10 Hz) but writing nothing to disk: its simulated time over wall time is the demo's
 //! real-time factor.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_arm::ArmModel;
 use seagrasp_mission::{run_base_and_search, FrameAction, SearchConfig};

@@ -1,5 +1,6 @@
 //! Collision checks and planning on the §5.2 tank, the map surveyed by the simulated sensor.
 //! `cargo bench -p seagrasp-plan`.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::sync::OnceLock;
 use std::time::Duration;

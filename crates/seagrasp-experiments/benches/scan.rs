@@ -1,6 +1,7 @@
 //! A whole simulated scan of the prism (paper 2, §5.1, pose 0) at the CLI's default
 //! resolution (226 lines): rendering, line extraction and cone triangulation of every frame,
 //! on all cores; and one frame on one core.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::prism::prism_setup;
 use seagrasp_scanner::cone::ConeFitConfig;

@@ -1,6 +1,7 @@
 //! Benchmarks: the classical detector on one 640 × 480 rendered frame of `pool-fish` seen by
 //! the arm's camera (at a joint configuration that has the fish in view), and one tracker
 //! update with five tracks.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
 

@@ -6,6 +6,7 @@
 //! ```
 //!
 //! Set `SEAGRASP_VISION_DUMP=dir` to save each missed view and its foreground mask as PNGs.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
 

@@ -11,6 +11,7 @@
 //! without the marker) with IoU ≥ 0.5, clutter otherwise (a lone marker, fragments, floor
 //! artefacts). A multinomial logistic regression (clutter's logit fixed at 0, L2 penalty) is
 //! fitted by gradient descent on standardised features and mapped back to raw features.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
 

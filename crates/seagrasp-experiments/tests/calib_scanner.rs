@@ -1,5 +1,6 @@
 //! The scanner's four-step calibration (paper 2, §4.1) on simulated data: rendered chessboards
 //! and stripe frames with noise, a scanner "as built" that differs from its design.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_calib::scanner::{
     calibrate_scanner, camera_port, detect_board_views, in_air_laser, laser_port, laser_view,

@@ -1,6 +1,7 @@
 //! End-to-end calibration on what the simulator renders: chessboard images → detection →
 //! Zhang + Levenberg–Marquardt, scored against the simulator's true camera; marker images +
 //! encoder readings → hand-eye calibration, scored against the true mounting transforms.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_calib::camera::calibrate_from_images;
 use seagrasp_calib::handeye::pose_error;

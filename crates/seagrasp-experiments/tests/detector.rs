@@ -1,5 +1,6 @@
 //! The classical detector on rendered frames, scored against ground truth projected from the
 //! simulator's meshes (ground truth is used only here, never by the detector).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
 

@@ -1,6 +1,7 @@
 //! The whole grasp mission on the simulator, with a minimal pixel-based perception (saturated
 //! blue blob → box and principal axis) standing in for seagrasp-vision, and seagrasp's range
 //! estimator. Judged by the simulator's geometric grasp rule.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_arm::ArmModel;
 use seagrasp_geometry::CameraModel;

@@ -1,5 +1,6 @@
 //! End-to-end tests of the laser scanner on simulated frames: the prism test of paper 2, §5.1,
 //! and the two triangulation methods on the same detections.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::Point3;
 use seagrasp_experiments::prism::{prism_setup, run_prism_pose, EDGE_M};

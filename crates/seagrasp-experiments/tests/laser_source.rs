@@ -1,6 +1,7 @@
 //! The laser scanner as the map's scan source: its points — rendered stripe frames, extracted
 //! peaks, cone triangulation, the pan-tilt head's pose — lie on the true surfaces. The oracle
 //! is the simulator's ray caster against the true meshes (used here only to judge).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::Point3;
 use seagrasp_experiments::waypoints::{gantry_arm, head_laser, waypoints, TankScene};

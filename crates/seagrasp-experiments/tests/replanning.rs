@@ -1,6 +1,7 @@
 //! Execution among an obstacle the map does not know at the start (paper 2, Fig. 14): the first
 //! path goes straight through it; the simulated depth sensor discovers it while the robot moves;
 //! the executor stops and replans; the executed motion never touches the true wall.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 #[path = "../../seagrasp-plan/tests/common/mod.rs"]
 mod common;

@@ -1,4 +1,5 @@
 //! Base + Search on the simulator, judged by the simulator's ground truth.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_arm::ArmModel;
 use seagrasp_mission::{run_base_and_search, FrameAction, MissionError, Mode, SearchConfig};

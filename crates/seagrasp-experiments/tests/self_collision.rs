@@ -1,5 +1,6 @@
 //! Self-collision of the arm's link capsules, on configurations worked out by hand from the DH
 //! tables (standard DH, `T = Rz(θ) Tz(d) Tx(a) Rx(α)`; positions in the arm's frame 0).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::f64::consts::FRAC_PI_2;
 use std::sync::Arc;

@@ -1,5 +1,6 @@
 //! The tracker on synthetic detection sequences, its camera-motion compensation against boxes
 //! projected from 3-D geometry, and the MOT writer.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
 

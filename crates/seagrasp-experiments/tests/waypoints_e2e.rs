@@ -1,4 +1,5 @@
 //! End to end: one cycle of paper 2's §5.2 experiment in the simulator, map empty at the start.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::waypoints::{run_waypoints, SensorKind};
 

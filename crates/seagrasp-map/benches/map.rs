@@ -1,5 +1,6 @@
 //! `cargo bench -p seagrasp-map`: insertion of the 100,489-point seabed-and-pipe scan at
 //! 1, 2 and 5 cm (the peer comparison with OctoMap is `bench/octomap/run.sh`), ray casting.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_geometry::{Point3, Vector3};
 use seagrasp_map::synthetic::SeabedPipeScan;

@@ -5,6 +5,7 @@
 //! whose node count does not match its data).
 //!
 //! The tools missing is a loud skip on a developer machine and a failure under CI.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_map::io::{write_scan_graph, GraphScan};
 use seagrasp_map::synthetic::SeabedPipeScan;

@@ -1,6 +1,7 @@
 //! Scan insertion, ray casting, pruning and file round trips against independent expectations:
 //! hand-built maps, hand-derived voxel sets, and a naive reference (OctoMap's algorithm with
 //! hash sets and one root-to-leaf update per voxel).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use proptest::prelude::*;
 use seagrasp_geometry::{Point3, Vector3};

@@ -1,4 +1,5 @@
 //! Collision checks of capsules against hand-built octree maps, with hand-derived distances.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

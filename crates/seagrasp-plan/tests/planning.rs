@@ -1,4 +1,5 @@
 //! RRT-Connect, shortcutting and time parameterisation on hand-built problems.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

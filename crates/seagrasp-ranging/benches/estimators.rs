@@ -2,6 +2,7 @@
 //! the object-on-the-floor model on 4 and 8.
 //!
 //! Run with `cargo bench -p seagrasp-ranging`.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use divan::{black_box, Bencher};
 use nalgebra::{Translation3, UnitQuaternion};

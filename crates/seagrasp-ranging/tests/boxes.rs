@@ -1,4 +1,5 @@
 //! The undistortion helper against the geometry crate's forward distortion model.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! Every degenerate input gives its typed error (never a NaN), for both estimators, the bound
 //! and the helpers.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! Monte Carlo on a realistic approach (paper 1's Distance mode): seagrasp's estimator reaches
 //! the Cramér–Rao bound, reports calibrated standard deviations and beats the paper's estimator.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! Paper 1's estimator (§IV): hand-computed numbers, Eqs. (10)–(13) against a projection,
 //! incremental = batch, and exactness on exact boxes (proptest).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

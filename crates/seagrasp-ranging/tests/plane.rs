@@ -2,6 +2,7 @@
 //! independently (dense points of its outline through the geometry crate's pinhole), are
 //! explained exactly; the facing-camera model on the same boxes is biased; noise gives
 //! calibrated standard deviations.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

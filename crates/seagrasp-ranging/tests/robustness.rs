@@ -1,6 +1,7 @@
 //! Outliers like paper 1's §VI–VII failure: the motion-capture marker merging into the fish's
 //! box inflates some boxes. The paper's estimator degrades a lot (often to a negative size);
 //! seagrasp's rejects the inflated boxes.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

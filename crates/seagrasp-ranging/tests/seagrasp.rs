@@ -1,5 +1,6 @@
 //! seagrasp's estimator on exact data: hand-computed numbers, exactness from general poses
 //! (proptest), lateral-only motion, determinism and the incremental API.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 mod common;
 

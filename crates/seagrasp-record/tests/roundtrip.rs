@@ -1,5 +1,6 @@
 //! Logs written by `McapRecorder` read back with the `mcap` crate (an independent reader):
 //! topics, schemas, timestamps and decoded contents.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::{Isometry3, Vector3};
 use prost::Message as _;

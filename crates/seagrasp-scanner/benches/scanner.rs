@@ -1,6 +1,7 @@
 //! Scanner benchmarks: triangulation by elliptic cone (closed form) against ray–ray
 //! minimisation over α, per point; line extraction on 1280 × 1024 8-bit frames, per frame.
 //! Run on one core (`DIVAN_THREADS=1` is divan's default for these, no rayon inside).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_geometry::{Point2, Ray};
 use seagrasp_scanner::cone::{ConeFitConfig, EllipticCone};

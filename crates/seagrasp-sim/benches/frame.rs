@@ -1,5 +1,6 @@
 //! Rendering benchmarks: one 640 × 480 frame of the default scene (`pool-fish`) seen from the
 //! mission's base pose, on one core and on all cores, with and without noise encoding.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_arm::ArmModel;
 use seagrasp_sim::{Renderer, Scene, SimConfig, SimWorld};

@@ -1,6 +1,7 @@
 //! The simulated camera's automatic exposure: a lamp-lit object close to the lens saturates a
 //! fixed-exposure frame; the metering loop turns exposure down until it does not, and opens
 //! back up to the camera's limit when the view is dark again.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::{Point3, Translation3, Vector3};
 use seagrasp_arm::ArmModel;

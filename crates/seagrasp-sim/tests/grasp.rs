@@ -1,4 +1,5 @@
 //! Picking up, carrying and dropping an object in the simulated world, judged by geometry.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_arm::ArmModel;

@@ -1,4 +1,5 @@
 //! End-to-end tests of the camera renderer against the camera model and the water model.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{frames, Pose};

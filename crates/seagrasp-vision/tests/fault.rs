@@ -1,5 +1,6 @@
 //! The fault injector: its fault rates match the configured probabilities (fixed seed), and the
 //! same seed gives the same faults.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use image::RgbImage;
 use seagrasp_vision::{

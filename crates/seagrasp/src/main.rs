@@ -3,6 +3,8 @@
 //! Every command takes `--json` for machine-readable output on stdout; human-readable output
 //! and progress bars go to stdout/stderr otherwise.
 
+#![allow(clippy::print_stdout)] // the CLI is the one crate that prints
+
 mod arm_cmd;
 mod bench_cmd;
 mod bench_plan_cmd;

@@ -1,4 +1,5 @@
 //! `seagrasp calibrate …` and `seagrasp sim calibration-data`, run as a user would.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::calibration::{calibration_board, calibration_camera, camera_views};
 use seagrasp_geometry::Pose;

@@ -1,4 +1,5 @@
 //! The `seagrasp` binary, run as a user would.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use serde_json::Value;
 use std::path::PathBuf;

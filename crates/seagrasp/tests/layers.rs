@@ -2,6 +2,7 @@
 //! (normal, dev or build) must be allowed by the table under "## Layers", and every workspace
 //! crate must have a row. The simulator may use the arm's and scanner's models, never their
 //! estimators.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

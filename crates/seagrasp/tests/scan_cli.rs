@@ -1,4 +1,5 @@
 //! `seagrasp scan` and `seagrasp experiment prism|peaks|framerate`, run as a user would.
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_scanner::PointCloud;
 use serde_json::Value;

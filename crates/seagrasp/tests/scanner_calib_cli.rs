@@ -1,5 +1,6 @@
 //! `seagrasp sim calibration-data --scanner-only` and `seagrasp calibrate scanner`, run as a
 //! user would (paper 2, §4.1).
+#![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_scanner::ScannerModel;
 use std::path::{Path, PathBuf};
