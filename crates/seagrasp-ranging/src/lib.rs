@@ -161,6 +161,7 @@ mod error;
 mod model;
 mod paper;
 mod plane;
+mod samples;
 mod seagrasp;
 mod types;
 
@@ -172,6 +173,7 @@ pub use model::{predict_box, NoiseModel, ObjectParams};
 pub use paper::{
     paper_estimate, paper_estimate_for_sample, PaperConfig, PaperEstimate, PaperEstimator,
 };
+pub use samples::SampleBuffer;
 pub use seagrasp::{
     seagrasp_estimate, Footprint, Measured, ObjectModel, SeagraspConfig, SeagraspEstimate,
     SeagraspEstimator, CHI2_4DOF_999,

@@ -2,7 +2,8 @@
 //! the documented fixes of its known slips.
 
 use crate::model::Pinhole;
-use crate::types::{validate_next, validate_samples};
+use crate::samples::SampleBuffer;
+use crate::types::validate_samples;
 use crate::{ObjectEstimate, RangeEstimator, RangingError, Sample};
 use seagrasp_geometry::{CameraModel, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -213,7 +214,7 @@ fn finish(
 pub struct PaperEstimator {
     pin: Pinhole,
     config: PaperConfig,
-    samples: Vec<Sample>,
+    samples: SampleBuffer,
     sums: PairSums,
 }
 
@@ -227,7 +228,7 @@ impl PaperEstimator {
         Ok(Self {
             pin: Pinhole::from_camera(camera)?,
             config,
-            samples: Vec::new(),
+            samples: SampleBuffer::new(),
             sums: PairSums::default(),
         })
     }
@@ -237,18 +238,18 @@ impl PaperEstimator {
     /// # Errors
     /// [`RangingError::InvalidSample`] or [`RangingError::TimeNotIncreasing`].
     pub fn push(&mut self, sample: Sample) -> Result<(), RangingError> {
-        let index = self.samples.len();
-        validate_next(&sample, index, self.samples.last().map(|s| s.t_s))?;
-        for earlier in &self.samples {
-            self.sums.add(&self.pin, &self.config, earlier, &sample);
+        self.samples.push(sample)?;
+        if let Some((latest, earlier)) = self.samples.split_last() {
+            for e in earlier {
+                self.sums.add(&self.pin, &self.config, e, latest);
+            }
         }
-        self.samples.push(sample);
         Ok(())
     }
 
     /// The samples pushed so far.
     pub fn samples(&self) -> &[Sample] {
-        &self.samples
+        self.samples.as_slice()
     }
 
     /// Number of samples pushed.
@@ -287,7 +288,13 @@ impl PaperEstimator {
     /// # Errors
     /// As [`Self::estimate`], and [`RangingError::SampleIndexOutOfRange`].
     pub fn estimate_for_sample(&self, index: usize) -> Result<PaperEstimate, RangingError> {
-        finish(&self.pin, &self.config, &self.sums, &self.samples, index)
+        finish(
+            &self.pin,
+            &self.config,
+            &self.sums,
+            self.samples.as_slice(),
+            index,
+        )
     }
 }
 

@@ -5,7 +5,8 @@ use crate::model::{eval, NoiseModel, ObjectParams, Pinhole, Pre};
 use crate::plane::{
     eval_plane, plane_chi2, plane_derived, plane_normal_equations, PlaneBasis, Theta6,
 };
-use crate::types::{validate_next, validate_samples};
+use crate::samples::SampleBuffer;
+use crate::types::validate_samples;
 use crate::{ObjectEstimate, RangeEstimator, RangingError, Sample};
 use nalgebra::{Cholesky, Matrix3, Matrix5, SMatrix, SVector, Vector5};
 use rand::{Rng, SeedableRng};
@@ -272,7 +273,7 @@ impl SeagraspEstimate {
 pub struct SeagraspEstimator {
     pin: Pinhole,
     config: SeagraspConfig,
-    samples: Vec<Sample>,
+    samples: SampleBuffer,
 }
 
 impl SeagraspEstimator {
@@ -285,7 +286,7 @@ impl SeagraspEstimator {
         Ok(Self {
             pin: Pinhole::from_camera(camera)?,
             config,
-            samples: Vec::new(),
+            samples: SampleBuffer::new(),
         })
     }
 
@@ -294,18 +295,12 @@ impl SeagraspEstimator {
     /// # Errors
     /// [`RangingError::InvalidSample`] or [`RangingError::TimeNotIncreasing`].
     pub fn push(&mut self, sample: Sample) -> Result<(), RangingError> {
-        validate_next(
-            &sample,
-            self.samples.len(),
-            self.samples.last().map(|s| s.t_s),
-        )?;
-        self.samples.push(sample);
-        Ok(())
+        self.samples.push(sample)
     }
 
     /// The samples pushed so far.
     pub fn samples(&self) -> &[Sample] {
-        &self.samples
+        self.samples.as_slice()
     }
 
     /// Number of samples pushed.
@@ -336,7 +331,7 @@ impl SeagraspEstimator {
     /// [`RangingError::ObjectBehindCamera`], [`RangingError::TooFewInliers`],
     /// [`RangingError::IllConditioned`].
     pub fn estimate(&self) -> Result<SeagraspEstimate, RangingError> {
-        fit(&self.pin, &self.config, &self.samples)
+        fit(&self.pin, &self.config, self.samples.as_slice())
     }
 }
 
