@@ -60,3 +60,43 @@ impl SampleBuffer {
         self.samples.clear();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::SampleBuffer;
+    use crate::{BoxPx, RangingError, Sample};
+    use seagrasp_geometry::Pose;
+
+    fn sample(t_s: f64, w_px: f64) -> Sample {
+        let b = BoxPx {
+            u_px: 320.0,
+            v_px: 240.0,
+            w_px,
+            h_px: 40.0,
+        };
+        Sample::new(t_s, Pose::translation(t_s, 0.0, 0.0), b)
+    }
+
+    #[test]
+    fn a_rejected_sample_leaves_the_buffer_unchanged() {
+        let mut buf = SampleBuffer::new();
+        assert!(buf.split_last().is_none());
+        assert!(buf.push(sample(1.0, 50.0)).is_ok());
+        assert!(buf.push(sample(2.0, 60.0)).is_ok());
+        let before = buf.clone();
+        assert!(matches!(
+            buf.push(sample(1.5, 70.0)),
+            Err(RangingError::TimeNotIncreasing { index: 2, .. })
+        ));
+        assert!(matches!(
+            buf.push(sample(3.0, -1.0)),
+            Err(RangingError::InvalidSample { .. })
+        ));
+        assert_eq!(buf, before);
+        assert_eq!(buf.len(), 2);
+        let (latest, earlier) = buf.split_last().unwrap();
+        assert_eq!((latest.t_s, earlier.len()), (2.0, 1));
+        buf.clear();
+        assert!(buf.is_empty());
+    }
+}
