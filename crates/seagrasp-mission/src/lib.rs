@@ -83,6 +83,13 @@ pub enum MissionError {
         /// What it said.
         message: String,
     },
+    /// The vision pipeline could not be built (an invalid detector or tracker configuration).
+    #[error("vision: {source}")]
+    Vision {
+        /// The vision crate's error.
+        #[from]
+        source: seagrasp_vision::VisionError,
+    },
     /// The controller failed (kinematics, pseudo-inverse).
     #[error("control: {message}")]
     Control {

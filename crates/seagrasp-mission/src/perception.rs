@@ -3,6 +3,7 @@
 //! image orientation from the second moments of its foreground pixels (for the grasp angle).
 
 use crate::grasp::{Perception, Sighting};
+use crate::MissionError;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
 use seagrasp_ranging::{undistort_box, BoxPx as RangeBox};
@@ -22,10 +23,9 @@ impl VisionPerception<ClassicalDetector> {
     /// The default pipeline: [`ClassicalDetector`] with its defaults and the default tracker.
     ///
     /// # Errors
-    /// A description of an invalid configuration.
-    pub fn classical() -> Result<Self, String> {
-        let detector =
-            ClassicalDetector::new(ClassicalConfig::default()).map_err(|e| e.to_string())?;
+    /// [`MissionError::Vision`] for an invalid detector or tracker configuration.
+    pub fn classical() -> Result<Self, MissionError> {
+        let detector = ClassicalDetector::new(ClassicalConfig::default())?;
         Self::new(detector, TrackerConfig::default(), true)
     }
 }
@@ -34,15 +34,15 @@ impl<D: Detector> VisionPerception<D> {
     /// Wraps any detector.
     ///
     /// # Errors
-    /// A description of an invalid tracker configuration.
+    /// [`MissionError::Vision`] for an invalid tracker configuration.
     pub fn new(
         detector: D,
         tracker: TrackerConfig,
         orientation_from_mask: bool,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, MissionError> {
         Ok(Self {
             detector,
-            tracker: Tracker::new(tracker).map_err(|e| e.to_string())?,
+            tracker: Tracker::new(tracker)?,
             orientation_from_mask,
         })
     }

@@ -87,7 +87,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         ..SeagraspConfig::default()
     };
     let mut estimator = SeagraspEstimator::new(&camera, est_cfg)?;
-    let mut perception = VisionPerception::classical().map_err(|e| anyhow::anyhow!(e))?;
+    let mut perception = VisionPerception::classical()?;
     let bar = if a.json {
         ProgressBar::hidden()
     } else {

@@ -349,12 +349,10 @@ fn trial(args: &CaseArgs, grasp: bool, k: usize) -> Result<TrialRecord> {
     let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
         let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)?;
         run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
     } else {
-        let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)?;
         run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
     };
     let (ok, error, log) = match result {
