@@ -10,10 +10,12 @@
 //! Every control tick is logged ([`Telemetry`]): desired (commanded) and measured joint
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
+mod control;
 pub mod grasp;
 pub mod perception;
 pub mod servo;
 
+use control::{ControlLoop, TickHooks};
 use seagrasp_arm::ArmModel;
 use seagrasp_hal::{ArmDriver, CameraSource, Clock, Frame, HalError};
 use serde::Serialize;
@@ -242,83 +244,27 @@ pub enum FrameAction {
     Stop(String),
 }
 
-struct Runner<'a, P, F> {
-    platform: &'a mut P,
-    config: &'a SearchConfig,
-    model: &'a ArmModel,
+/// The Base and Search mission's part of the control tick ([`control::TickHooks`]): it logs
+/// every tick and hands every frame to the caller's callback.
+struct SearchHooks<F> {
     on_frame: F,
     log: MissionLog,
-    next_frame_s: f64,
 }
 
-impl<P, F> Runner<'_, P, F>
+impl<P, F> TickHooks<P> for SearchHooks<F>
 where
-    P: ArmDriver + Clock + CameraSource,
     F: FnMut(&Frame, Mode) -> FrameAction,
 {
-    /// One control tick: read, compute with `law`, command, log, maybe capture, sleep.
-    fn tick(
-        &mut self,
-        mode: Mode,
-        law: &mut dyn FnMut(&[f64]) -> Vec<f64>,
-    ) -> Result<Vec<f64>, MissionError> {
-        let js = self.platform.read_joints()?;
-        let mut cmd = law(&js.position_rad);
-        // Respect the model's velocity limits (uniform scaling keeps the direction).
-        let mut scale: f64 = 1.0;
-        for (c, j) in cmd.iter().zip(&self.model.joints) {
-            if c.abs() > j.max_velocity_rad_s {
-                scale = scale.min(j.max_velocity_rad_s / c.abs());
-            }
-        }
-        for c in &mut cmd {
-            *c *= scale;
-        }
-        self.platform.command_velocities(&cmd)?;
-        self.log.telemetry.push(Telemetry {
-            t_s: js.t_s,
-            mode,
-            qdot_desired_rad_s: cmd.clone(),
-            qdot_measured_rad_s: js.velocity_rad_s.clone(),
-            q_measured_rad: js.position_rad.clone(),
-        });
-        if self.platform.now_s() + 1e-9 >= self.next_frame_s {
-            let frame = self.platform.capture()?;
-            self.log.frames_captured += 1;
-            self.next_frame_s += 1.0 / self.config.camera_rate_hz;
-            if let FrameAction::Stop(reason) = (self.on_frame)(&frame, mode) {
-                return Err(MissionError::Stopped { reason });
-            }
-        }
-        self.platform.sleep(1.0 / self.config.control_rate_hz)?;
-        Ok(js.position_rad)
+    fn commanded(&mut self, _: &mut P, telemetry: Telemetry) -> Result<(), MissionError> {
+        self.log.telemetry.push(telemetry);
+        Ok(())
     }
 
-    fn run_mode(
-        &mut self,
-        mode: Mode,
-        law: &mut dyn FnMut(&[f64]) -> Vec<f64>,
-        done: &mut dyn FnMut(&[f64]) -> bool,
-    ) -> Result<(), MissionError> {
-        let start = self.platform.now_s();
-        loop {
-            let q = self.tick(mode, law)?;
-            if done(&q) {
-                break;
-            }
-            let elapsed = self.platform.now_s() - start;
-            if elapsed > self.config.mode_timeout_s {
-                return Err(MissionError::Timeout {
-                    mode,
-                    elapsed_s: elapsed,
-                });
-            }
+    fn frame(&mut self, _: &mut P, frame: &Frame, mode: Mode) -> Result<(), MissionError> {
+        self.log.frames_captured += 1;
+        if let FrameAction::Stop(reason) = (self.on_frame)(frame, mode) {
+            return Err(MissionError::Stopped { reason });
         }
-        self.log.modes.push(ModeSpan {
-            mode,
-            start_s: start,
-            end_s: self.platform.now_s(),
-        });
         Ok(())
     }
 }
@@ -343,39 +289,59 @@ where
     if let Err(e) = config.validate(model.dof()) {
         return Err((e, MissionLog::default()));
     }
-    let now = platform.now_s();
-    let mut r = Runner {
-        platform,
-        config,
-        model,
+    let mut ctl = ControlLoop::new(platform, model, config);
+    let mut hooks = SearchHooks {
         on_frame,
         log: MissionLog::default(),
-        next_frame_s: now,
     };
-    let result = run_modes(&mut r);
+    let result = run_modes(&mut ctl, &mut hooks, config);
     // Whatever happened, stop the joints.
-    let stop = vec![0.0; model.dof()];
-    let stopped = r.platform.command_velocities(&stop);
-    let log = std::mem::take(&mut r.log);
+    let stopped = ctl.stop();
+    let log = hooks.log;
     match (result, stopped) {
         (Ok(()), Ok(())) => Ok(log),
-        (Err(e), _) => Err((e, log)),
-        (Ok(()), Err(e)) => Err((e.into(), log)),
+        (Err(e), _) | (Ok(()), Err(e)) => Err((e, log)),
     }
 }
 
-fn run_modes<P, F>(r: &mut Runner<'_, P, F>) -> Result<(), MissionError>
+/// One mode of [`run_base_and_search`]: ticks with `law` until `done`, then logs the span.
+fn run_mode<P, F>(
+    ctl: &mut ControlLoop<'_, P>,
+    hooks: &mut SearchHooks<F>,
+    mode: Mode,
+    law: &mut dyn FnMut(&[f64]) -> Vec<f64>,
+    done: &mut dyn FnMut(&[f64]) -> bool,
+) -> Result<(), MissionError>
 where
     P: ArmDriver + Clock + CameraSource,
     F: FnMut(&Frame, Mode) -> FrameAction,
 {
-    let cfg = r.config.clone();
+    let start_s = ctl.run_until(hooks, mode, &mut |q, _| Ok(law(q)), done)?;
+    hooks.log.modes.push(ModeSpan {
+        mode,
+        start_s,
+        end_s: ctl.platform.now_s(),
+    });
+    Ok(())
+}
+
+fn run_modes<P, F>(
+    ctl: &mut ControlLoop<'_, P>,
+    hooks: &mut SearchHooks<F>,
+    cfg: &SearchConfig,
+) -> Result<(), MissionError>
+where
+    P: ArmDriver + Clock + CameraSource,
+    F: FnMut(&Frame, Mode) -> FrameAction,
+{
     let k = cfg.joint_gain_per_s;
     let base = cfg.base_q_rad.clone();
     // Mode 1: joint-space proportional move to the base configuration.
     let b = base.clone();
     let tol = cfg.base_tolerance_rad;
-    r.run_mode(
+    run_mode(
+        ctl,
+        hooks,
         Mode::Base,
         &mut |q| q.iter().zip(&b).map(|(qi, bi)| k * (bi - qi)).collect(),
         &mut |q| q.iter().zip(&base).all(|(qi, bi)| (qi - bi).abs() < tol),
@@ -392,7 +358,9 @@ where
         let speed = cfg.search_speed_rad_s;
         // Leg ends when q1 reaches the target; the velocity ramps down over the last 0.05 rad so
         // the servo does not overshoot.
-        r.run_mode(
+        run_mode(
+            ctl,
+            hooks,
             Mode::Search,
             &mut |q| {
                 let mut cmd: Vec<f64> = q.iter().zip(&b).map(|(qi, bi)| k * (bi - qi)).collect();
@@ -404,11 +372,11 @@ where
         )?;
     }
     // Merge the three Search legs into one span.
-    let n = r.log.modes.len();
+    let n = hooks.log.modes.len();
     if n >= 3 {
-        let end = r.log.modes[n - 1].end_s;
-        r.log.modes.truncate(n - 2);
-        if let Some(last) = r.log.modes.last_mut() {
+        let end = hooks.log.modes[n - 1].end_s;
+        hooks.log.modes.truncate(n - 2);
+        if let Some(last) = hooks.log.modes.last_mut() {
             last.end_s = end;
         }
     }

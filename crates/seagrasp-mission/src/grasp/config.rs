@@ -1,0 +1,110 @@
+//! The parameters of the whole grasp mission.
+
+use serde::Serialize;
+
+/// Parameters of the whole mission.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GraspConfig {
+    /// Base and Search parameters (base pose, sweep, rates).
+    pub search: crate::SearchConfig,
+    /// Consecutive frames a track must be seen before Search locks on it.
+    pub lock_frames: usize,
+    /// Only lock on this label (`None`: any).
+    pub target_label: Option<String>,
+    /// Search the whole preset interval and log every object (Table IV's second option), then
+    /// turn back to the first one logged; `false` locks on the first object seen.
+    pub sweep_all: bool,
+    /// Centring tolerance, pixels.
+    pub centre_tolerance_px: f64,
+    /// Centring gain, 1/s.
+    pub centre_gain_per_s: f64,
+    /// Standing still before sampling, seconds. The mission does not use the camera while
+    /// the arm settles: no frames are captured or perceived then (unless
+    /// `capture_when_blind`), and sampling starts with the first frame after it.
+    pub settle_s: f64,
+    /// Frames whose median box makes one sample.
+    pub frames_per_sample: usize,
+    /// Step along the optical axis between samples, metres.
+    pub step_m: f64,
+    /// Approach speed, m/s.
+    pub approach_speed_m_s: f64,
+    /// Most samples in Distance.
+    pub max_steps: usize,
+    /// Stop approaching when the box fills this fraction of the image width or height.
+    pub fill_fraction: f64,
+    /// Stop approaching when the estimated distance is below this, metres.
+    pub stop_distance_m: f64,
+    /// DLS damping λ of Eq. (19).
+    pub damping: f64,
+    /// Weight of the zero-lateral-speed rows of the approach task.
+    pub lateral_weight: f64,
+    /// A step towards the object ends when its box comes this close to the image border,
+    /// pixels (samples need the whole object in view, 2 px clear of the border).
+    pub step_border_margin_px: f64,
+    /// Back away (when the object fills the view before there are enough samples) by rising
+    /// straight up rather than retreating along the optical axis. Off by default: SeaArm-2
+    /// folded at its base position can rarely rise either, and the damped least-squares
+    /// solution then slides the camera sideways, which changes the view rather than the depth
+    /// (on the seven hardest of 200 randomised trials it rescued two grasps but lost one of
+    /// the mission tests' five poses).
+    pub rise_to_back_away: bool,
+    /// Weight of the centring (pan/tilt) rows while stepping along the axis (1 while centring
+    /// at a stop); see [`TwistWeights::turn`](crate::servo::TwistWeights::turn).
+    pub step_turn_weight: f64,
+    /// The point between the jaws that goes to the object, in frame 10, metres (4 cm beyond
+    /// frame 10 along the bisector: 8 cm from the hinge, where the open jaws are 8 cm apart,
+    /// as deep as an object a few centimetres wide can sit and stay within the 10 cm fingers;
+    /// the wider gap there absorbs more of the position estimate's error than 7 cm from the
+    /// hinge did: 40/43 grasps against 37/43 on the first 43 trials of `experiment grasp
+    /// --seed 11 --turbidity-max 0.6`).
+    pub grip_point_m: [f64; 3],
+    /// Height of the pre-grasp point above the object, metres.
+    pub pregrasp_height_m: f64,
+    /// PWM duty closing the gripper (caps the force at this fraction of stall).
+    pub grip_duty: f64,
+    /// Deposit configuration, radians.
+    pub deposit_q_rad: Vec<f64>,
+    /// Joint-space move gain, 1/s, and its tolerance, radians.
+    pub move_gain_per_s: f64,
+    /// End the mission after Distance (case study 1: estimation only).
+    pub stop_after_distance: bool,
+    /// Tolerance of joint-space moves, radians.
+    pub move_tolerance_rad: f64,
+    /// Capture and perceive frames in the modes and phases that do not use the camera (Base,
+    /// Grasp, Retrieve, and the settling before each Distance sample), for a log or a live
+    /// view; `false` saves the rendering and detection time.
+    pub capture_when_blind: bool,
+}
+
+impl Default for GraspConfig {
+    fn default() -> Self {
+        Self {
+            search: crate::SearchConfig::default(),
+            lock_frames: 3,
+            target_label: None,
+            sweep_all: false,
+            centre_tolerance_px: 10.0,
+            centre_gain_per_s: 1.2,
+            settle_s: 0.4,
+            frames_per_sample: 3,
+            step_m: 0.03,
+            approach_speed_m_s: 0.04,
+            max_steps: 8,
+            fill_fraction: 0.8,
+            stop_distance_m: 0.15,
+            damping: 1e-4,
+            lateral_weight: 0.3,
+            rise_to_back_away: false,
+            step_border_margin_px: 12.0,
+            step_turn_weight: 0.3,
+            grip_point_m: [0.04, 0.0, 0.0],
+            pregrasp_height_m: 0.07,
+            grip_duty: 0.4,
+            deposit_q_rad: vec![1.4, 1.35, -1.85, 0.0],
+            move_gain_per_s: 2.0,
+            stop_after_distance: false,
+            move_tolerance_rad: 0.01,
+            capture_when_blind: false,
+        }
+    }
+}

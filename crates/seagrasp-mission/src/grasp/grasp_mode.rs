@@ -1,0 +1,186 @@
+//! Mode 4, Grasp (paper 1, Table IV): the object's position from the estimator, its heading
+//! from the image, inverse kinematics for the jaws around it, open, approach, descend, close.
+
+use super::runner::Runner;
+use super::{GraspObserver, MissionState, Perception};
+use crate::{MissionError, Mode};
+use nalgebra::{Point3, Vector3};
+use seagrasp_arm::ik::{solve_ik, IkGoal, RollGoal};
+use seagrasp_geometry::{CameraModel, Pose};
+use seagrasp_hal::{ArmDriver, CameraSource, Clock, GripperDriver};
+use seagrasp_ranging::{BoxPx, ObjectEstimate};
+
+/// Grasp: the heading is the axial mean of the samples' image orientations back-projected onto
+/// the horizontal plane through `estimate`'s position; inverse kinematics (Eq. (19) iterated,
+/// [`seagrasp_arm::ik`]) puts the jaws around the object with the hinge along it, at the object
+/// and `pregrasp_height_m` above it; open, approach from above, descend, close with a PWM duty
+/// that limits the force. Returns the pre-grasp configuration (Retrieve lifts back to it).
+///
+/// # Errors
+/// [`MissionError::Unreachable`] if no IK solution puts the jaws on the object, and the tick's
+/// errors.
+pub(super) fn grasp<P, V, F>(
+    r: &mut Runner<'_, P, V, F>,
+    st: &MissionState,
+    estimate: &ObjectEstimate,
+) -> Result<Vec<f64>, MissionError>
+where
+    P: ArmDriver + GripperDriver + CameraSource + Clock,
+    V: Perception,
+    F: GraspObserver,
+{
+    let cfg = &st.cfg;
+    let cam = st.cam;
+    // 4) Grasp: heading from the image, back-projected onto the horizontal plane through the
+    // object.
+    let start = r.ctl.platform.now_s();
+    let p_obj = estimate.position_base_m;
+    let last = r.io.log.samples.last().copied();
+    // Every whole view votes: its image orientation, back-projected through its own camera pose
+    // onto the plane through the estimated object, gives a heading; the axial mean of those
+    // headings is robust to one close-up view that sees only part of the object (a skeleton's
+    // tail fan, say). With no sample orientation, fall back to the latest sighting.
+    let headings: Vec<f64> =
+        r.io.log
+            .samples
+            .iter()
+            .zip(&r.io.log.sample_orientations_rad)
+            .filter_map(|(s, theta)| {
+                image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, (*theta)?, p_obj.z)
+            })
+            .collect();
+    let yaw = axial_mean(&headings)
+        .or_else(|| {
+            let theta = r.target_sighting().and_then(|s| s.orientation_rad)?;
+            let s = last?;
+            image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, theta, p_obj.z)
+        })
+        .unwrap_or(0.0);
+    r.io.log.grasp_target_base_m = Some([p_obj.x, p_obj.y, p_obj.z]);
+    r.io.log.grasp_yaw_rad = Some(yaw);
+    let grip = Point3::from(cfg.grip_point_m);
+    let solve = |target: Point3<f64>| -> Result<Vec<f64>, MissionError> {
+        let goal = IkGoal {
+            frame: r.gripper_frame,
+            point_in_frame: grip,
+            target,
+            axes: vec![],
+            rolls: vec![RollGoal {
+                about: Vector3::x(),
+                hinge: Vector3::y(),
+                target: Vector3::new(yaw.cos(), yaw.sin(), 0.0),
+                weight: 0.1,
+            }],
+        };
+        let aim = target.y.atan2(target.x);
+        let mut best: Option<seagrasp_arm::ik::IkSolution> = None;
+        for seed in [
+            [aim, 1.0, -2.0, 0.0],
+            [aim, 0.5, -1.5, 0.0],
+            [aim, 0.2, -1.0, 0.0],
+            [aim, 1.2, -2.3, 1.0],
+            [aim, 0.8, -1.8, -1.0],
+        ] {
+            if let Ok(sol) = solve_ik(r.ctl.model, &goal, &seed, 1.0, 1e-6, 400) {
+                let cost = sol.position_error_m
+                    + 0.05 * sol.roll_errors_rad.first().copied().unwrap_or(0.0);
+                if best.as_ref().is_none_or(|b| {
+                    cost < b.position_error_m
+                        + 0.05 * b.roll_errors_rad.first().copied().unwrap_or(0.0)
+                }) {
+                    best = Some(sol);
+                }
+            }
+        }
+        match best {
+            Some(s) if s.position_error_m < 0.01 => Ok(s.q),
+            Some(s) => Err(MissionError::Unreachable {
+                position_error_m: s.position_error_m,
+            }),
+            None => Err(MissionError::Unreachable {
+                position_error_m: f64::INFINITY,
+            }),
+        }
+    };
+    let q_grasp = solve(p_obj)?;
+    let q_pre = solve(p_obj + Vector3::new(0.0, 0.0, cfg.pregrasp_height_m))?;
+    // Open, approach, descend, close.
+    r.ctl.platform.set_pwm(-1.0)?;
+    r.move_to(Mode::Grasp, &q_pre)?;
+    r.move_to(Mode::Grasp, &q_grasp)?;
+    r.ctl.platform.set_pwm(cfg.grip_duty)?;
+    let t3 = r.ctl.platform.now_s();
+    let mut still = 0.0;
+    loop {
+        r.tick(Mode::Grasp, &mut |q, _, _| Ok(vec![0.0; q.len()]))?;
+        let g = r.ctl.platform.read_gripper()?;
+        still = if g.velocity_rad_s.abs() < 1e-3 {
+            still + 1.0 / cfg.search.control_rate_hz
+        } else {
+            0.0
+        };
+        if still > 0.3 || r.ctl.platform.now_s() - t3 > 5.0 {
+            r.io.log.closed_at_rad = Some(g.angle_rad);
+            break;
+        }
+    }
+    r.span(Mode::Grasp, start);
+    Ok(q_pre)
+}
+
+/// The mean of axial angles (directions modulo π, radians): half the angle of the mean of
+/// `(cos 2θ, sin 2θ)`; `None` for no angles or when they cancel (no preferred axis).
+pub fn axial_mean(angles_rad: &[f64]) -> Option<f64> {
+    let (c, s) = angles_rad.iter().fold((0.0, 0.0), |(c, s), a| {
+        (c + (2.0 * a).cos(), s + (2.0 * a).sin())
+    });
+    let n = angles_rad.len() as f64;
+    (n > 0.0 && c.hypot(s) > 1e-6 * n).then(|| 0.5 * s.atan2(c))
+}
+
+/// The base-frame yaw of an image direction: two points along `theta_rad` through the box
+/// centre, back-projected onto the horizontal plane `z = plane_z_m`.
+pub fn image_direction_to_yaw(
+    camera: &CameraModel,
+    base_from_camera: &Pose,
+    b: &BoxPx,
+    theta_rad: f64,
+    plane_z_m: f64,
+) -> Option<f64> {
+    let k = &camera.intrinsics;
+    let d = 0.25 * b.w_px.max(b.h_px);
+    let ray = |u: f64, v: f64| -> Option<Point3<f64>> {
+        // Frame 8: x forward, y along u, z along v.
+        let dir = base_from_camera.rotation
+            * Vector3::new(1.0, (u - k.cx_px) / k.fx_px, (v - k.cy_px) / k.fy_px);
+        let o = base_from_camera.translation.vector;
+        if dir.z.abs() < 1e-9 {
+            return None;
+        }
+        let t = (plane_z_m - o.z) / dir.z;
+        (t > 0.0).then(|| Point3::from(o + dir * t))
+    };
+    let a = ray(b.u_px - d * theta_rad.cos(), b.v_px - d * theta_rad.sin())?;
+    let c = ray(b.u_px + d * theta_rad.cos(), b.v_px + d * theta_rad.sin())?;
+    let v = c - a;
+    (v.xy().norm() > 1e-9).then(|| v.y.atan2(v.x))
+}
+
+#[cfg(test)]
+mod axial_tests {
+    use super::axial_mean;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn axial_mean_treats_opposite_directions_as_one_axis() {
+        // 0.1 and 0.1 + π are the same axis; -0.1 and 0.3 average to 0.1.
+        let m = axial_mean(&[0.1, 0.1 + PI, -0.1, 0.3]).unwrap();
+        assert!((m - 0.1).abs() < 1e-12, "{m}");
+        // Across the ±π/2 wrap: 1.5 and -1.5 (= 1.6416 mod π) average to π/2 (mod π).
+        let m = axial_mean(&[1.5, -1.5]).unwrap();
+        assert!(((m.rem_euclid(PI)) - PI / 2.0).abs() < 1e-12, "{m}");
+        // Perpendicular axes cancel; no angles give nothing.
+        assert!(axial_mean(&[0.0, PI / 2.0]).is_none());
+        assert!(axial_mean(&[]).is_none());
+    }
+}
