@@ -79,11 +79,12 @@ pub enum MissionError {
         /// Why.
         reason: String,
     },
-    /// The perception failed.
-    #[error("perception: {message}")]
+    /// The perception failed on a frame.
+    #[error("perception: {source}")]
     Perception {
-        /// What it said.
-        message: String,
+        /// The perception's error.
+        #[source]
+        source: grasp::PerceptionError,
     },
     /// The vision pipeline could not be built (an invalid detector or tracker configuration).
     #[error("vision: {source}")]

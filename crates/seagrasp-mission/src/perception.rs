@@ -2,7 +2,7 @@
 //! real) frame, the SORT/ByteTrack tracker, boxes undistorted for ranging, and each object's
 //! image orientation from the second moments of its foreground pixels (for the grasp angle).
 
-use crate::grasp::{Perception, Sighting};
+use crate::grasp::{Perception, PerceptionError, Sighting};
 use crate::MissionError;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
@@ -110,11 +110,12 @@ impl<D: Detector + HasMask> HasMask for seagrasp_vision::FaultInjector<D> {
 }
 
 impl<D: Detector + HasMask> Perception for VisionPerception<D> {
-    fn perceive(&mut self, frame: &Frame, camera: &CameraModel) -> Result<Vec<Sighting>, String> {
-        let detections: Vec<Detection> = self
-            .detector
-            .detect(&frame.image)
-            .map_err(|e| e.to_string())?;
+    fn perceive(
+        &mut self,
+        frame: &Frame,
+        camera: &CameraModel,
+    ) -> Result<Vec<Sighting>, PerceptionError> {
+        let detections: Vec<Detection> = self.detector.detect(&frame.image)?;
         let tracks = self.tracker.update(&detections);
         let mut out = Vec::with_capacity(tracks.len());
         for t in tracks {

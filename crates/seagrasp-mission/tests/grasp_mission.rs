@@ -5,7 +5,9 @@
 use seagrasp_arm::ArmModel;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
-use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, NoObserver, Perception, Sighting};
+use seagrasp_mission::grasp::{
+    run_grasp_mission, GraspConfig, NoObserver, Perception, PerceptionError, Sighting,
+};
 use seagrasp_ranging::{undistort_box, BoxPx, ObjectModel, SeagraspConfig, SeagraspEstimator};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
 use std::sync::Arc;
@@ -15,7 +17,11 @@ use std::sync::Arc;
 struct BlueBlob;
 
 impl Perception for BlueBlob {
-    fn perceive(&mut self, frame: &Frame, camera: &CameraModel) -> Result<Vec<Sighting>, String> {
+    fn perceive(
+        &mut self,
+        frame: &Frame,
+        camera: &CameraModel,
+    ) -> Result<Vec<Sighting>, PerceptionError> {
         let (mut n, mut su, mut sv, mut suu, mut svv, mut suv) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut umin, mut umax, mut vmin, mut vmax) = (u32::MAX, 0, u32::MAX, 0);
         for (u, v, p) in frame.image.enumerate_pixels() {
@@ -46,7 +52,7 @@ impl Perception for BlueBlob {
             f64::from(umax) + 0.5,
             f64::from(vmax) + 0.5,
         );
-        let box_px = undistort_box(camera, &raw).map_err(|e| e.to_string())?;
+        let box_px = undistort_box(camera, &raw)?;
         Ok(vec![Sighting {
             track_id: 1,
             label: "fish".into(),

@@ -5,7 +5,8 @@ use crate::{FrameAction, MissionError, Mode, ModeSpan, Telemetry};
 use seagrasp_arm::ArmData;
 use seagrasp_geometry::CameraModel;
 use seagrasp_hal::Frame;
-use seagrasp_ranging::{BoxPx, ObjectEstimate, Sample};
+use seagrasp_ranging::{BoxPx, ObjectEstimate, RangingError, Sample};
+use seagrasp_vision::VisionError;
 use serde::Serialize;
 
 /// One object as the perception reports it in one frame.
@@ -28,8 +29,24 @@ pub trait Perception {
     /// Processes one frame; `moved` tells whether the camera moved since the previous frame.
     ///
     /// # Errors
-    /// A description of the failure.
-    fn perceive(&mut self, frame: &Frame, camera: &CameraModel) -> Result<Vec<Sighting>, String>;
+    /// [`PerceptionError`] (the mission stops with [`MissionError::Perception`]).
+    fn perceive(
+        &mut self,
+        frame: &Frame,
+        camera: &CameraModel,
+    ) -> Result<Vec<Sighting>, PerceptionError>;
+}
+
+/// Why a [`Perception`] failed on a frame.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PerceptionError {
+    /// Detection or tracking failed.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+    /// A box could not be brought into the estimators' undistorted pinhole image
+    /// ([`seagrasp_ranging::undistort_box`]).
+    #[error(transparent)]
+    Ranging(#[from] RangingError),
 }
 
 /// Everything a grasp run logged.

@@ -32,7 +32,8 @@ pub use config::GraspConfig;
 pub use distance::touches_border;
 pub use grasp_mode::{axial_mean, image_direction_to_yaw};
 pub use log::{
-    on_frame, GraspFailure, GraspLog, GraspObserver, NoObserver, OnFrame, Perception, Sighting,
+    on_frame, GraspFailure, GraspLog, GraspObserver, NoObserver, OnFrame, Perception,
+    PerceptionError, Sighting,
 };
 
 use crate::{MissionError, Mode};

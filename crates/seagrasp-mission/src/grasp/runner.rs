@@ -64,7 +64,7 @@ where
         self.last_sightings = self
             .perception
             .perceive(frame, &camera)
-            .map_err(|message| MissionError::Perception { message })?;
+            .map_err(|source| MissionError::Perception { source })?;
         if let FrameAction::Stop(reason) = self.observer.on_frame(frame, mode, &self.last_sightings)
         {
             return Err(MissionError::Stopped { reason });
