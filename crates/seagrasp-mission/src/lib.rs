@@ -94,10 +94,11 @@ pub enum MissionError {
         source: seagrasp_vision::VisionError,
     },
     /// The controller failed (kinematics, pseudo-inverse).
-    #[error("control: {message}")]
+    #[error("control: {source}")]
     Control {
-        /// What it said.
-        message: String,
+        /// The kinematics' error.
+        #[source]
+        source: Box<seagrasp_arm::ArmError>,
     },
     /// Search swept its whole interval without locking on an object.
     #[error("Search found no object in a sweep of {swept_rad:.2} rad")]
@@ -112,10 +113,11 @@ pub enum MissionError {
         mode: Mode,
     },
     /// The range estimator gave no estimate.
-    #[error("no size/distance estimate: {message}")]
+    #[error("no size/distance estimate: {source}")]
     Estimate {
-        /// Why.
-        message: String,
+        /// The estimator's error.
+        #[source]
+        source: Box<seagrasp_ranging::RangingError>,
     },
     /// No joint configuration puts the jaws on the object.
     #[error("the grasp is out of reach (best IK position error {position_error_m:.3} m)")]

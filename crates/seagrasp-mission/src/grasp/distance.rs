@@ -91,7 +91,7 @@ where
                             .model
                             .fk(&q, 0.0, cam_frame)
                             .map_err(|e| MissionError::Control {
-                                message: e.to_string(),
+                                source: Box::new(e),
                             })?;
                     pose = Some((r.ctl.platform.now_s(), p * mount));
                 }
@@ -118,7 +118,7 @@ where
                     .model
                     .fk(&js.position_rad, 0.0, cam_frame)
                     .map_err(|e| MissionError::Control {
-                        message: e.to_string(),
+                        source: Box::new(e),
                     })?
                     * mount;
                 let forward = (here.translation.vector - p.translation.vector)
@@ -236,7 +236,7 @@ where
                 .model
                 .fk(&q, 0.0, cam_frame)
                 .map_err(|e| MissionError::Control {
-                    message: e.to_string(),
+                    source: Box::new(e),
                 })?
                 * mount;
             // Stop short of the border (the centring and settling that follow move the box a
@@ -300,7 +300,7 @@ fn centred_twist(
         let cam = data
             .frame(camera_frame)
             .map_err(|e| MissionError::Control {
-                message: e.to_string(),
+                source: Box::new(e),
             })?
             * mount;
         (
@@ -328,7 +328,7 @@ fn centred_twist(
         cfg.damping,
     )
     .map_err(|e| MissionError::Control {
-        message: e.to_string(),
+        source: Box::new(e),
     })
 }
 

@@ -126,7 +126,7 @@ where
     let estimate = estimator
         .object_estimate()
         .map_err(|e| MissionError::Estimate {
-            message: e.to_string(),
+            source: Box::new(e),
         })?;
     let q_pre = grasp_mode::grasp(r, &st, &estimate)?;
     retrieve::retrieve(r, &st, &q_pre)

@@ -38,7 +38,7 @@ where
 {
     fn measured(&mut self, model: &ArmModel, q: &[f64]) -> Result<(), MissionError> {
         forward_kinematics(model, &mut self.data, q, 0.0).map_err(|e| MissionError::Control {
-            message: e.to_string(),
+            source: Box::new(e),
         })?;
         Ok(())
     }
