@@ -65,7 +65,8 @@ pub enum ObjectModel {
     /// exactly from the dual conic of the ellipse's image (module `plane`). The facing-camera
     /// fit, with its outlier rejection, is the starting point; if the plane fit cannot be
     /// made (ill-conditioned, the ellipse crossing the image plane) the facing-camera result is
-    /// reported and [`SeagraspEstimate::object_model`](super::SeagraspEstimate::object_model) says so.
+    /// reported and [`SeagraspEstimate::object_model`](super::SeagraspEstimate::object_model)
+    /// says so.
     OnPlane {
         /// Normal of the plane the object lies on, base frame.
         up_base: [f64; 3],

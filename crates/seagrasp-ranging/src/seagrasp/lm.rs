@@ -131,10 +131,10 @@ fn levenberg_marquardt(
     )
 }
 
-/// Step 3 of [`SeagraspEstimator`] for the facing-camera model: Levenberg–Marquardt on the
-/// inliers of `theta0`, re-classification, repeated until the inlier set is stable. The first
-/// classification is generous (4·thr) because a two-sample start predicts the other boxes only
-/// roughly.
+/// Step 3 of [`SeagraspEstimator`](super::SeagraspEstimator) for the facing-camera model:
+/// Levenberg–Marquardt on the inliers of `theta0`, re-classification, repeated until the inlier
+/// set is stable. The first classification is generous (4·thr) because a two-sample start
+/// predicts the other boxes only roughly.
 pub(super) fn refine_facing(
     pin: &Pinhole,
     cfg: &SeagraspConfig,

@@ -35,7 +35,7 @@ use start::{check_baseline, check_depth_cue, diagnose, hypothesis_pairs, linear_
 ///
 /// The model (crate docs): each box `(u, v, w, h)` is the pinhole projection of an object of
 /// centre P (base frame), width W and height H facing the camera, plus Gaussian noise of the
-/// [`NoiseModel`]. The estimator
+/// [`NoiseModel`](crate::NoiseModel). The estimator
 ///
 /// 1. checks observability (two distinct positions; rays not all parallel or boxes changing
 ///    size),

@@ -12,8 +12,8 @@ use crate::plane::{
 use nalgebra::{Cholesky, Matrix5, SMatrix, Vector5};
 use seagrasp_geometry::Vector3;
 
-/// The plane-model refinement of [`ObjectModel::OnPlane`](super::ObjectModel::OnPlane) from the facing-camera solution
-/// `theta5` and its inliers.
+/// The plane-model refinement of [`ObjectModel::OnPlane`](super::ObjectModel::OnPlane) from the
+/// facing-camera solution `theta5` and its inliers.
 ///
 /// The axis lengths are fitted as logarithms, so they stay positive, and a one-sided penalty
 /// keeps the footprint no thinner than [`MIN_FOOTPRINT_ASPECT`] (a noisy fit of a thin object
