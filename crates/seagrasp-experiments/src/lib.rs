@@ -55,7 +55,7 @@ pub enum ExperimentError {
     /// The detector could not be built.
     #[error("detector")]
     Vision(#[from] seagrasp_vision::VisionError),
-    /// The mission's perception could not be built.
-    #[error("perception")]
-    Perception(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The mission (or its perception) could not be built.
+    #[error("mission")]
+    Mission(#[from] seagrasp_mission::MissionError),
 }
