@@ -7,6 +7,7 @@ use std::path::PathBuf;
 /// Every variant carries named fields so callers can react programmatically, and every `Display`
 /// message names the offending input (file, field path, value, index) so a user can fix it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ArmError {
     /// An arm configuration (TOML) could not be parsed, or parsed but failed validation.
     #[error("arm config '{source_name}': field '{field}': {message}")]

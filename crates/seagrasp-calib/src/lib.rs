@@ -43,6 +43,7 @@ pub type PointPairs = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
 /// Errors of the calibration routines.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum CalibError {
     /// Fewer usable views than the estimation needs.
     #[error(

@@ -46,6 +46,7 @@ pub type Point2 = nalgebra::Point2<f64>;
 
 /// Everything that can go wrong in this crate's functions.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GeometryError {
     /// A ray is parallel to a plane (|cos| below the tolerance), so they do not meet at one point.
     #[error("ray is parallel to the plane (cos of angle to normal = {cos_angle:e})")]

@@ -12,6 +12,7 @@ use seagrasp_geometry::{CameraModel, Pose};
 
 /// Errors a hardware (or simulated) device can report.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum HalError {
     /// A command had the wrong number of joints.
     #[error("expected {expected} joint values, got {got}")]

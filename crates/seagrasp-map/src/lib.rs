@@ -56,6 +56,7 @@ pub(crate) fn check_max_range(max_range_m: Option<f64>) -> Result<(), MapError> 
 
 /// Errors of the map crate.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MapError {
     /// A parameter out of its range.
     #[error("{field} = {value}: {reason}")]

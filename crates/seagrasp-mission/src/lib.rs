@@ -51,6 +51,7 @@ impl Mode {
 
 /// Errors of a mission.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum MissionError {
     /// The platform failed.
     #[error("hardware: {0}")]

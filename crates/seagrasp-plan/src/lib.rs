@@ -50,6 +50,7 @@ use seagrasp_map::MapError;
 
 /// Errors of the planning crate. Every variant names the offending input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanError {
     /// A state or vector of the wrong length.
     #[error("{what}: expected {expected} values, got {got}")]

@@ -7,6 +7,7 @@ use seagrasp_geometry::GeometryError;
 /// Degenerate input (too few samples, no motion, no size change, parallel rays, …) is always
 /// reported as one of these variants, never as a NaN in an estimate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum RangingError {
     /// The camera model is invalid (zero image size, non-positive focal length, …).
     #[error("invalid camera model: {source}")]

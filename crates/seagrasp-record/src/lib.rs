@@ -36,6 +36,7 @@ use std::sync::Arc;
 
 /// Everything that can go wrong while recording.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RecordError {
     /// The MCAP file could not be created, written or finished.
     #[error("MCAP log {path}: {message}")]

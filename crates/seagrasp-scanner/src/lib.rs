@@ -48,6 +48,7 @@ use seagrasp_geometry::GeometryError;
 
 /// Everything that can go wrong in the scanner crate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScannerError {
     /// A model parameter is out of range.
     #[error("scanner model: invalid {field} = {value}: {reason}")]

@@ -48,6 +48,7 @@ pub use world::{GraspAttempt, GroundTruth, SimConfig, SimWorld};
 
 /// Errors of the simulator.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// A configuration file (or text) is malformed.
     #[error("config '{source_name}': field '{field}'{}: {message}", if value.is_empty() { String::new() } else { format!(" = {value}") })]

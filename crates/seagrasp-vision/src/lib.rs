@@ -97,6 +97,7 @@ pub use types::{cosine_distance, BoxPx, Class, Detection, APPEARANCE_LEN, OUTLIN
 
 /// Errors of the vision crate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum VisionError {
     /// The image is too small or too large.
     #[error("image of {width_px} × {height_px} pixels: {reason}")]

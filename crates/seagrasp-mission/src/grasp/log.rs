@@ -39,6 +39,7 @@ pub trait Perception {
 
 /// Why a [`Perception`] failed on a frame.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PerceptionError {
     /// Detection or tracking failed.
     #[error(transparent)]
