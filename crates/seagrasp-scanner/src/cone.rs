@@ -68,6 +68,51 @@ impl Default for ConeFitConfig {
     }
 }
 
+/// Why an elliptic cone could not be fitted (§4.1.5): the fan of rays is degenerate, a ray
+/// could not be traced, or the minimiser failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConeFitError {
+    /// A laser ray of the step could not be traced through the mirror and the laser port.
+    #[error("{source}")]
+    Trace {
+        /// The ray's angle in the laser frame, radians.
+        alpha_rad: f64,
+        /// The tracing failure.
+        #[source]
+        source: Box<ScannerError>,
+    },
+    /// Fewer than three rays.
+    #[error("{rays} rays; need at least 3")]
+    TooFewRays {
+        /// Rays given.
+        rays: usize,
+    },
+    /// The rays are parallel: they have no common (least-squares) vertex.
+    #[error("the rays are parallel: no vertex")]
+    ParallelRays,
+    /// The ray directions sum to (nearly) zero: no axis.
+    #[error("rays cancel out: no axis")]
+    NoAxis,
+    /// The first and last rays have the same direction: the fan has no spread.
+    #[error("the fan has no spread")]
+    NoSpread,
+    /// The minimiser's objective became non-finite.
+    #[error("minimiser diverged: {termination}")]
+    Diverged {
+        /// The minimiser's termination reason (its `Debug` form).
+        termination: String,
+    },
+    /// The fitted apertures are not finite, or `a` is zero.
+    #[error("fitted apertures a = {a}, b = {b}")]
+    BadApertures {
+        /// Aperture along `x_Q`.
+        a: f64,
+        /// Aperture along `y_Q`.
+        b: f64,
+    },
+}
+
 /// Quality of a cone fit: residual offsets of the sampled points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ConeFitStats {
@@ -196,7 +241,10 @@ impl EllipticCone {
                 .trace_laser(step, alpha)
                 .map_err(|e| ScannerError::ConeFit {
                     step,
-                    reason: e.to_string(),
+                    source: ConeFitError::Trace {
+                        alpha_rad: alpha,
+                        source: Box::new(e),
+                    },
                 })?;
             rays.push(*path.in_water());
         }
@@ -207,15 +255,17 @@ impl EllipticCone {
                 points.push(r.at(t));
             }
         }
-        Self::fit(&rays, &points).map_err(|reason| ScannerError::ConeFit { step, reason })
+        Self::fit(&rays, &points).map_err(|source| ScannerError::ConeFit { step, source })
     }
 
     /// Fits a cone to `points`, initialised from the `rays` they were sampled on (ordered
     /// across the fan).
     ///
     /// # Errors
-    /// A reason string when the data are degenerate or the minimiser fails.
-    pub fn fit(rays: &[Ray], points: &[Point3]) -> Result<(Self, ConeFitStats), String> {
+    /// [`ConeFitError`] when the rays are degenerate ([`ConeFitError::TooFewRays`],
+    /// [`ConeFitError::ParallelRays`], [`ConeFitError::NoAxis`], [`ConeFitError::NoSpread`]) or
+    /// the minimiser fails ([`ConeFitError::Diverged`], [`ConeFitError::BadApertures`]).
+    pub fn fit(rays: &[Ray], points: &[Point3]) -> Result<(Self, ConeFitStats), ConeFitError> {
         let init = initial_cone(rays)?;
         let problem = ConeProblem {
             r0: init
@@ -236,13 +286,18 @@ impl EllipticCone {
             .with_tol(1e-15)
             .minimize(problem);
         if !report.objective_function.is_finite() {
-            return Err(format!("minimiser diverged: {:?}", report.termination));
+            return Err(ConeFitError::Diverged {
+                termination: format!("{:?}", report.termination),
+            });
         }
         let mut cone = solved.cone();
         // a enters squared: its sign is immaterial.
         cone.a = cone.a.abs();
         if !(cone.a.is_finite() && cone.a > 0.0 && cone.b.is_finite()) {
-            return Err(format!("fitted apertures a = {}, b = {}", cone.a, cone.b));
+            return Err(ConeFitError::BadApertures {
+                a: cone.a,
+                b: cone.b,
+            });
         }
         let (mut sum, mut max) = (0.0f64, 0.0f64);
         for p in points {
@@ -269,9 +324,9 @@ fn local_offset(q: &Point3, a: f64, b: f64) -> f64 {
 
 /// Initial cone: vertex at the point closest to all rays, axis along their mean direction,
 /// `x` across the fan, `a` twice the fan's half-spread and `b` from the sheet's bow.
-fn initial_cone(rays: &[Ray]) -> Result<EllipticCone, String> {
+fn initial_cone(rays: &[Ray]) -> Result<EllipticCone, ConeFitError> {
     if rays.len() < 3 {
-        return Err(format!("{} rays; need at least 3", rays.len()));
+        return Err(ConeFitError::TooFewRays { rays: rays.len() });
     }
     let mut m = Matrix3::zeros();
     let mut rhs = Vector3::zeros();
@@ -283,19 +338,14 @@ fn initial_cone(rays: &[Ray]) -> Result<EllipticCone, String> {
         rhs += proj * r.origin.coords;
         mean += d;
     }
-    let vertex = m
-        .try_inverse()
-        .ok_or_else(|| "the rays are parallel: no vertex".to_string())?
-        * rhs;
-    let z = mean
-        .try_normalize(1e-12)
-        .ok_or_else(|| "rays cancel out: no axis".to_string())?;
+    let vertex = m.try_inverse().ok_or(ConeFitError::ParallelRays)? * rhs;
+    let z = mean.try_normalize(1e-12).ok_or(ConeFitError::NoAxis)?;
     let first = rays[0].direction.into_inner();
     let last = rays[rays.len() - 1].direction.into_inner();
     let spread = last - first;
     let x = (spread - z * spread.dot(&z))
         .try_normalize(1e-12)
-        .ok_or_else(|| "the fan has no spread".to_string())?;
+        .ok_or(ConeFitError::NoSpread)?;
     let y = z.cross(&x);
     // Slopes of the rays in this frame: X = x/z across, Y = y/z (the bow).
     let slopes: Vec<(f64, f64)> = rays
@@ -307,7 +357,7 @@ fn initial_cone(rays: &[Ray]) -> Result<EllipticCone, String> {
         .collect();
     let x_max = slopes.iter().fold(0.0f64, |m, s| m.max(s.0.abs()));
     if x_max <= 0.0 {
-        return Err("the fan has no spread".into());
+        return Err(ConeFitError::NoSpread);
     }
     // Least-squares parabola Y ≈ c0 + c2 X² gives the bow curvature c2.
     let n = slopes.len() as f64;
@@ -463,6 +513,30 @@ mod tests {
         // Every point of the fan plane near it lies on the cone's lit half.
         let p = apex + v * 1.5 + u * 0.1;
         assert!(c.offset(&p).abs() < 1e-8);
+    }
+
+    #[test]
+    fn degenerate_fans_are_typed_errors() {
+        let apex = Point3::new(0.0, 0.0, 0.0);
+        let ray = Ray::new(apex, Vector3::z()).unwrap();
+        let pts = [apex, Point3::new(0.0, 0.0, 1.0)];
+        assert_eq!(
+            EllipticCone::fit(&[ray, ray], &pts).unwrap_err(),
+            ConeFitError::TooFewRays { rays: 2 }
+        );
+        assert_eq!(
+            EllipticCone::fit(&[ray, ray, ray], &pts).unwrap_err(),
+            ConeFitError::ParallelRays
+        );
+        let err = ScannerError::ConeFit {
+            step: 3,
+            source: ConeFitError::NoSpread,
+        };
+        assert_eq!(
+            err.to_string(),
+            "elliptic cone fit for step 3 failed: the fan has no spread"
+        );
+        assert!(std::error::Error::source(&err).is_some());
     }
 
     #[test]

@@ -34,7 +34,7 @@ pub mod timing;
 pub mod triangulate;
 
 pub use cloud::{CloudPoint, PointCloud};
-pub use cone::EllipticCone;
+pub use cone::{ConeFitError, EllipticCone};
 pub use model::{
     CameraPath, LaserLine, LaserPath, Media, MirrorGalvo, PoseRpy, Scanner, ScannerModel,
     StepRange, Viewport,
@@ -133,13 +133,14 @@ pub enum ScannerError {
         /// Last step of the table.
         last: i32,
     },
-    /// Cone fitting failed.
-    #[error("elliptic cone fit for step {step} failed: {reason}")]
+    /// Cone fitting failed (§4.1.5).
+    #[error("elliptic cone fit for step {step} failed: {source}")]
     ConeFit {
         /// Mirror step.
         step: i32,
         /// Why.
-        reason: String,
+        #[source]
+        source: cone::ConeFitError,
     },
     /// Too few points or a degenerate point set for a fit.
     #[error("degenerate data for {what}: {reason}")]
