@@ -61,9 +61,7 @@ use seagrasp_geometry::{BrownConrady, CameraModel, Point2, Point3, Pose, Ray, Ve
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::{extract_rows, ExtractConfig};
 use seagrasp_scanner::triangulate::triangulate_ray_ray;
-use seagrasp_scanner::{
-    ConeTable, EllipticCone, PoseRpy, Scanner, ScannerModel, StepRange, Viewport,
-};
+use seagrasp_scanner::{ConeTable, PoseRpy, Scanner, ScannerModel, StepRange, Viewport};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -1635,7 +1633,7 @@ pub fn laser_port(
 // §4.1.5
 
 /// §4.1.5: one elliptic cone per step of `steps`, fitted to points sampled on the calibrated
-/// model's laser rays in water (Eqs. 1–2, [`EllipticCone::fit_step`]); in parallel. With the
+/// model's laser rays in water (Eqs. 1–2, [`ConeTable::fit_steps`]); in parallel. With the
 /// truth, the report scores the cones against the **true** light: the offset of points sampled
 /// on the true rays (0.4–1.2 m) from the calibrated cones.
 ///
@@ -1649,11 +1647,7 @@ pub fn fit_cones(
 ) -> Result<(ConeTable, StepReport), CalibError> {
     let t0 = Instant::now();
     let scanner = Scanner::new(*model)?;
-    let all: Vec<i32> = steps.steps().collect();
-    let fitted = all
-        .par_iter()
-        .map(|&s| EllipticCone::fit_step(&scanner, s, config).map(|(c, st)| (s, c, st)))
-        .collect::<Result<Vec<_>, _>>()?;
+    let fitted = ConeTable::fit_steps(&scanner, steps, config)?;
     let n_pts: usize = fitted.iter().map(|f| f.2.points).sum();
     let sq: f64 = fitted
         .iter()

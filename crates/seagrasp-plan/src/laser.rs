@@ -17,7 +17,7 @@ use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{CameraModel, PinholeIntrinsics, Pose};
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
-use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
+use seagrasp_scanner::{ConeTable, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig, Triangulation};
 use seagrasp_sim::Scene;
 
@@ -234,16 +234,10 @@ impl LaserScanSource {
             reason: e.to_string(),
         };
         let scanner = Scanner::new(config.model).map_err(|e| scan_err(&e))?;
-        let fitted = config
-            .steps
-            .steps()
-            .map(|s| {
-                EllipticCone::fit_step(&scanner, s, &ConeFitConfig::default())
-                    .map(|(c, st)| (s, c, st))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| scan_err(&e))?;
-        let cones = Triangulation::Cones(ConeTable::from_fitted(fitted));
+        let cones = Triangulation::Cones(
+            ConeTable::fit(&scanner, &config.steps, &ConeFitConfig::default())
+                .map_err(|e| scan_err(&e))?,
+        );
         let sim = ScanSimulator::new(scanner, scene, Pose::identity(), config.stripe, config.seed)
             .map_err(|e| scan_err(&e))?;
         Ok(Self {

@@ -12,6 +12,7 @@
 use crate::cone::{ConeFitConfig, ConeFitStats, EllipticCone};
 use crate::model::{Scanner, StepRange};
 use crate::ScannerError;
+use rayon::prelude::*;
 use seagrasp_geometry::{Point3, Ray};
 
 /// A triangulated point.
@@ -187,23 +188,40 @@ pub struct ConeTable {
 }
 
 impl ConeTable {
-    /// Fits the cones of every step of `range` (in parallel is up to the caller: this is
-    /// sequential and deterministic).
+    /// Fits the cone of every step of `range` (§4.1.5, Eqs. 1–2, [`EllipticCone::fit_step`]):
+    /// the table of [`ConeTable::fit_steps`]. Its per-step fit statistics are
+    /// [`ConeTable::stats`].
     ///
     /// # Errors
-    /// [`ScannerError::ConeFit`] for the first step that cannot be fitted.
+    /// [`ScannerError::ConeFit`] (or [`ScannerError::InvalidArgument`] for a bad `config`) for
+    /// the first step of `range` that cannot be fitted.
     pub fn fit(
         scanner: &Scanner,
         range: &StepRange,
         config: &ConeFitConfig,
     ) -> Result<Self, ScannerError> {
-        let mut fitted: Vec<(i32, EllipticCone, ConeFitStats)> =
-            Vec::with_capacity(range.count as usize);
-        for s in range.steps() {
-            let (c, st) = EllipticCone::fit_step(scanner, s, config)?;
-            fitted.push((s, c, st));
-        }
-        Ok(Self::from_fitted(fitted))
+        Self::fit_steps(scanner, range, config).map(Self::from_fitted)
+    }
+
+    /// Fits the cone of every step of `range` (§4.1.5, [`EllipticCone::fit_step`]) in parallel
+    /// (rayon), each step independently: the result is the same as fitting them one after the
+    /// other. Returns `(step, cone, fit statistics)` in the order of [`StepRange::steps`]; give
+    /// it to [`ConeTable::from_fitted`] for the table.
+    ///
+    /// # Errors
+    /// [`ScannerError::ConeFit`] (or [`ScannerError::InvalidArgument`] for a bad `config`) for
+    /// the first step of `range` that cannot be fitted.
+    pub fn fit_steps(
+        scanner: &Scanner,
+        range: &StepRange,
+        config: &ConeFitConfig,
+    ) -> Result<Vec<(i32, EllipticCone, ConeFitStats)>, ScannerError> {
+        let steps: Vec<i32> = range.steps().collect();
+        let fits: Vec<Result<(i32, EllipticCone, ConeFitStats), ScannerError>> = steps
+            .par_iter()
+            .map(|&s| EllipticCone::fit_step(scanner, s, config).map(|(c, st)| (s, c, st)))
+            .collect();
+        fits.into_iter().collect()
     }
 
     /// A table from already fitted cones (any order; duplicate steps keep the last).
@@ -299,6 +317,31 @@ mod tests {
             );
             assert!((tr.alpha_rad.unwrap() - alpha).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn parallel_fit_equals_step_by_step_fits_in_range_order() {
+        let s = scanner();
+        let range = StepRange {
+            first: 600,
+            stride: -300,
+            count: 5,
+        };
+        let config = ConeFitConfig::default();
+        let fitted = ConeTable::fit_steps(&s, &range, &config).unwrap();
+        let steps: Vec<i32> = fitted.iter().map(|f| f.0).collect();
+        assert_eq!(steps, range.steps().collect::<Vec<_>>());
+        for (step, cone, stats) in &fitted {
+            let (c, st) = EllipticCone::fit_step(&s, *step, &config).unwrap();
+            assert_eq!((*cone, *stats), (c, st));
+        }
+        let table = ConeTable::fit(&s, &range, &config).unwrap();
+        assert_eq!(table.stats().count(), 5);
+        let bad = ConeFitConfig { rays: 2, ..config };
+        assert!(matches!(
+            ConeTable::fit(&s, &range, &bad),
+            Err(ScannerError::InvalidArgument { .. })
+        ));
     }
 
     #[test]

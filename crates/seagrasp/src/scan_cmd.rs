@@ -135,16 +135,7 @@ pub fn bar(len: u64, json: bool, what: &str) -> ProgressBar {
 
 /// Fits the cones of every step, in parallel.
 pub fn fit_cones(scanner: &Scanner, steps: &StepRange) -> Result<ConeTable> {
-    use rayon::prelude::*;
-    let all: Vec<i32> = steps.steps().collect();
-    let fitted = all
-        .par_iter()
-        .map(|&s| {
-            seagrasp_scanner::EllipticCone::fit_step(scanner, s, &ConeFitConfig::default())
-                .map(|(c, st)| (s, c, st))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(ConeTable::from_fitted(fitted))
+    Ok(ConeTable::fit(scanner, steps, &ConeFitConfig::default())?)
 }
 
 pub fn run(args: ScanArgs) -> Result<()> {
