@@ -17,8 +17,7 @@ use crate::pose::{
 use crate::zhang::{closed_form, normal_spread_rad, view_homographies};
 use crate::CalibError;
 use image::GrayImage;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
+use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use seagrasp_geometry::{BrownConrady, CameraModel, PinholeIntrinsics, Point2, Point3, Pose};
 use serde::{Deserialize, Serialize};
@@ -157,41 +156,30 @@ pub(crate) fn detect_views(
     (views, rejected)
 }
 
-struct BundleProblem<'a> {
+/// The bundle adjustment of §4.1.1: the intrinsics and every view's pose in one parameter
+/// vector `[k (N_INTRINSICS), ω₀, t₀, ω₁, t₁, …]`.
+struct Bundle<'a> {
     object: &'a [Point3],
     views: &'a [View],
-    p: DVector<f64>,
 }
 
-impl BundleProblem<'_> {
+impl Bundle<'_> {
     fn n_residuals(&self) -> usize {
         2 * self.object.len() * self.views.len()
     }
-    fn view_pose(&self, v: usize) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+    fn view_pose(p: &DVector<f64>, v: usize) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
         let o = N_INTRINSICS + 6 * v;
         (
-            self.p.fixed_rows::<3>(o).into_owned(),
-            self.p.fixed_rows::<3>(o + 3).into_owned(),
+            p.fixed_rows::<3>(o).into_owned(),
+            p.fixed_rows::<3>(o + 3).into_owned(),
         )
     }
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for BundleProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.p.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.p.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let k: Vec<f64> = self.p.rows(0, N_INTRINSICS).iter().copied().collect();
+    fn residuals(&self, p: &DVector<f64>) -> Option<DVector<f64>> {
+        let k: Vec<f64> = p.rows(0, N_INTRINSICS).iter().copied().collect();
         let mut r = DVector::zeros(self.n_residuals());
         let n = self.object.len();
         for (v, view) in self.views.iter().enumerate() {
-            let (w, t) = self.view_pose(v);
+            let (w, t) = Self::view_pose(p, v);
             for (m, (x, obs)) in self.object.iter().zip(&view.corners).enumerate() {
                 let (uv, _, _) = project_with_jacobians(&k, &w, &t, x)?;
                 let row = 2 * (v * n + m);
@@ -201,12 +189,12 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for BundleProblem<'_> {
         }
         Some(r)
     }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let k: Vec<f64> = self.p.rows(0, N_INTRINSICS).iter().copied().collect();
-        let mut j = DMatrix::zeros(self.n_residuals(), self.p.len());
+    fn jacobian(&self, p: &DVector<f64>) -> Option<DMatrix<f64>> {
+        let k: Vec<f64> = p.rows(0, N_INTRINSICS).iter().copied().collect();
+        let mut j = DMatrix::zeros(self.n_residuals(), p.len());
         let n = self.object.len();
         for (v, _) in self.views.iter().enumerate() {
-            let (w, t) = self.view_pose(v);
+            let (w, t) = Self::view_pose(p, v);
             let col = N_INTRINSICS + 6 * v;
             for (m, x) in self.object.iter().enumerate() {
                 let (_, ji, jp) = project_with_jacobians(&k, &w, &t, x)?;
@@ -313,34 +301,34 @@ pub fn calibrate_camera(
         p.fixed_rows_mut::<3>(N_INTRINSICS + 6 * v + 3)
             .copy_from(&t);
     }
-    let problem = BundleProblem {
+    let bundle = Bundle {
         object: &object,
         views,
-        p,
     };
-    let (problem, report) = LevenbergMarquardt::new()
-        .with_patience(200)
-        .minimize(problem);
-    if report.termination.was_usage_issue()
-        || !report.objective_function.is_finite()
-        || problem.p.iter().any(|x| !x.is_finite())
-    {
+    let sol = crate::lm::minimize(
+        "camera calibration",
+        p,
+        Some(200),
+        &|p| bundle.residuals(p),
+        &|p| bundle.jacobian(p),
+    )?;
+    if sol.x.iter().any(|x| !x.is_finite()) {
         return Err(CalibError::NotConverged {
             what: "camera calibration",
-            reason: format!("{:?}", report.termination),
+            reason: sol.termination,
         });
     }
-    let k: Vec<f64> = problem.p.rows(0, N_INTRINSICS).iter().copied().collect();
+    let k: Vec<f64> = sol.x.rows(0, N_INTRINSICS).iter().copied().collect();
     set_intrinsics(&mut camera, &k);
     camera.validate().map_err(|e| CalibError::NotConverged {
         what: "camera calibration",
         reason: e.to_string(),
     })?;
-    let residuals = problem.residuals().ok_or(CalibError::NotConverged {
+    let residuals = bundle.residuals(&sol.x).ok_or(CalibError::NotConverged {
         what: "camera calibration",
         reason: "a corner projects behind the camera at the optimum".to_owned(),
     })?;
-    let jac = problem.jacobian().ok_or(CalibError::NotConverged {
+    let jac = bundle.jacobian(&sol.x).ok_or(CalibError::NotConverged {
         what: "camera calibration",
         reason: "a corner projects behind the camera at the optimum".to_owned(),
     })?;
@@ -366,7 +354,7 @@ pub fn calibrate_camera(
         .iter()
         .enumerate()
         .map(|(v, view)| {
-            let (w, t) = problem.view_pose(v);
+            let (w, t) = Bundle::view_pose(&sol.x, v);
             let res: Vec<([f64; 2], [f64; 2])> = (0..n)
                 .map(|m| {
                     let row = 2 * (v * n + m);
@@ -392,7 +380,7 @@ pub fn calibrate_camera(
         closed_form: cf.fx_fy_cx_cy,
         views: view_results,
         n_points,
-        evaluations: report.number_of_evaluations,
+        evaluations: sol.evaluations,
     })
 }
 

@@ -24,8 +24,7 @@
 
 use crate::pose::{nearest_rotation, pose_from_vectors};
 use crate::CalibError;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{storage::Owned, DMatrix, DVector, Dyn, Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
 use seagrasp_arm::ArmModel;
 use seagrasp_geometry::{Point3, Pose};
 use serde::Serialize;
@@ -176,72 +175,32 @@ fn mean_pose(poses: &[Pose]) -> Option<Pose> {
 
 type ResidualFn<'a> = Box<dyn Fn(&[Pose]) -> DVector<f64> + 'a>;
 
-/// Eq. (4) over local corrections of `n` unknown poses; numeric (central-difference) Jacobian.
-struct ChainProblem<'a> {
-    base: Vec<Pose>,
-    f: ResidualFn<'a>,
-    p: DVector<f64>,
+/// The poses `base[i] · (R(ωᵢ), tᵢ)` of the local corrections `p = [ω₀, t₀, ω₁, …]`.
+fn corrected(base: &[Pose], p: &DVector<f64>) -> Vec<Pose> {
+    base.iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let w = p.fixed_rows::<3>(6 * i).into_owned();
+            let t = p.fixed_rows::<3>(6 * i + 3).into_owned();
+            b * pose_from_vectors(&w, &t)
+        })
+        .collect()
 }
 
-impl ChainProblem<'_> {
-    fn poses(&self, p: &DVector<f64>) -> Vec<Pose> {
-        self.base
-            .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let w = p.fixed_rows::<3>(6 * i).into_owned();
-                let t = p.fixed_rows::<3>(6 * i + 3).into_owned();
-                b * pose_from_vectors(&w, &t)
-            })
-            .collect()
-    }
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for ChainProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.p.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.p.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some((self.f)(&self.poses(&self.p)))
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let r0 = (self.f)(&self.poses(&self.p));
-        let mut j = DMatrix::zeros(r0.len(), self.p.len());
-        let h = 1e-7;
-        for c in 0..self.p.len() {
-            let mut pp = self.p.clone();
-            let mut pm = self.p.clone();
-            pp[c] += h;
-            pm[c] -= h;
-            let d = ((self.f)(&self.poses(&pp)) - (self.f)(&self.poses(&pm))) / (2.0 * h);
-            j.set_column(c, &d);
-        }
-        Some(j)
-    }
-}
-
+/// Eq. (4) over local corrections of `n` unknown poses ([`crate::lm`]); numeric
+/// (central-difference) Jacobian.
 fn minimise<'a>(base: Vec<Pose>, f: ResidualFn<'a>) -> Result<(Vec<Pose>, f64), CalibError> {
     let n = 6 * base.len();
-    let problem = ChainProblem {
-        base,
-        f,
-        p: DVector::zeros(n),
-    };
-    let (problem, report) = LevenbergMarquardt::new().minimize(problem);
-    if report.termination.was_usage_issue() || !report.objective_function.is_finite() {
-        return Err(CalibError::NotConverged {
-            what: "scanner-to-arm calibration",
-            reason: format!("{:?}", report.termination),
-        });
-    }
-    let poses = problem.poses(&problem.p);
-    Ok((poses, report.objective_function))
+    let r = |p: &DVector<f64>| f(&corrected(&base, p));
+    let sol = crate::lm::minimize(
+        "scanner-to-arm calibration",
+        DVector::zeros(n),
+        None,
+        &|p| Some(r(p)),
+        &|p| Some(crate::lm::central_difference(&r, p, 1e-7)),
+    )?;
+    let poses = corrected(&base, &sol.x);
+    Ok((poses, sol.objective))
 }
 
 fn check_observations(

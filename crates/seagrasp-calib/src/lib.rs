@@ -27,6 +27,7 @@
 pub mod camera;
 pub mod chessboard;
 pub mod handeye;
+pub mod lm;
 pub mod pose;
 pub mod scanner;
 pub mod zhang;

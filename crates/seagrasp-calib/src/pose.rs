@@ -2,11 +2,7 @@
 //! the pose of a planar target seen by a calibrated camera.
 
 use crate::CalibError;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{
-    storage::Owned, DMatrix, DVector, Dyn, Matrix3, Rotation3, Translation3, UnitQuaternion,
-    Vector3,
-};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use seagrasp_geometry::{CameraModel, Point2, Point3, Pose};
 
 /// The pose `(R(ω), t)` of a rotation vector `ω` (axis × angle) and translation `t`.
@@ -248,51 +244,45 @@ pub struct PlanarPose {
     pub rms_px: f64,
 }
 
-struct PoseProblem<'a> {
-    k: [f64; N_INTRINSICS],
-    object: &'a [Point3],
-    image: &'a [Point2],
-    p: DVector<f64>,
+/// Reprojection residuals of the pose `p = [ω, t]` (pixels, `u` and `v` per point).
+fn pose_residuals(
+    k: &[f64; N_INTRINSICS],
+    object: &[Point3],
+    image: &[Point2],
+    p: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let (w, t) = (
+        p.fixed_rows::<3>(0).into_owned(),
+        p.fixed_rows::<3>(3).into_owned(),
+    );
+    let mut r = DVector::zeros(2 * object.len());
+    for (n, (x, obs)) in object.iter().zip(image).enumerate() {
+        let (uv, _, _) = project_with_jacobians(k, &w, &t, x)?;
+        r[2 * n] = uv[0] - obs.x;
+        r[2 * n + 1] = uv[1] - obs.y;
+    }
+    Some(r)
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for PoseProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.p.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.p.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let (w, t) = (
-            self.p.fixed_rows::<3>(0).into_owned(),
-            self.p.fixed_rows::<3>(3).into_owned(),
-        );
-        let mut r = DVector::zeros(2 * self.object.len());
-        for (n, (x, obs)) in self.object.iter().zip(self.image).enumerate() {
-            let (uv, _, _) = project_with_jacobians(&self.k, &w, &t, x)?;
-            r[2 * n] = uv[0] - obs.x;
-            r[2 * n + 1] = uv[1] - obs.y;
+/// The analytic Jacobian of [`pose_residuals`].
+fn pose_jacobian(
+    k: &[f64; N_INTRINSICS],
+    object: &[Point3],
+    p: &DVector<f64>,
+) -> Option<DMatrix<f64>> {
+    let (w, t) = (
+        p.fixed_rows::<3>(0).into_owned(),
+        p.fixed_rows::<3>(3).into_owned(),
+    );
+    let mut j = DMatrix::zeros(2 * object.len(), 6);
+    for (n, x) in object.iter().enumerate() {
+        let (_, _, jp) = project_with_jacobians(k, &w, &t, x)?;
+        for c in 0..6 {
+            j[(2 * n, c)] = jp[0][c];
+            j[(2 * n + 1, c)] = jp[1][c];
         }
-        Some(r)
     }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let (w, t) = (
-            self.p.fixed_rows::<3>(0).into_owned(),
-            self.p.fixed_rows::<3>(3).into_owned(),
-        );
-        let mut j = DMatrix::zeros(2 * self.object.len(), 6);
-        for (n, x) in self.object.iter().enumerate() {
-            let (_, _, jp) = project_with_jacobians(&self.k, &w, &t, x)?;
-            for c in 0..6 {
-                j[(2 * n, c)] = jp[0][c];
-                j[(2 * n + 1, c)] = jp[1][c];
-            }
-        }
-        Some(j)
-    }
+    Some(j)
 }
 
 /// The pose of a planar target (`object` points with z = 0) from its detected pixels, with a
@@ -338,22 +328,17 @@ pub fn estimate_planar_pose(
     let mut p = DVector::zeros(6);
     p.fixed_rows_mut::<3>(0).copy_from(&w0);
     p.fixed_rows_mut::<3>(3).copy_from(&t0);
-    let problem = PoseProblem {
-        k: intrinsic_vector(camera),
-        object,
-        image,
+    let k = intrinsic_vector(camera);
+    let sol = crate::lm::minimize(
+        "planar pose",
         p,
-    };
-    let (problem, report) = LevenbergMarquardt::new().minimize(problem);
-    if report.termination.was_usage_issue() || !report.objective_function.is_finite() {
-        return Err(CalibError::NotConverged {
-            what: "planar pose",
-            reason: format!("{:?}", report.termination),
-        });
-    }
-    let w = problem.p.fixed_rows::<3>(0).into_owned();
-    let t = problem.p.fixed_rows::<3>(3).into_owned();
-    let rms_px = (2.0 * report.objective_function / object.len() as f64).sqrt();
+        None,
+        &|p| pose_residuals(&k, object, image, p),
+        &|p| pose_jacobian(&k, object, p),
+    )?;
+    let w = sol.x.fixed_rows::<3>(0).into_owned();
+    let t = sol.x.fixed_rows::<3>(3).into_owned();
+    let rms_px = (2.0 * sol.objective / object.len() as f64).sqrt();
     Ok(PlanarPose {
         camera_from_target: pose_from_vectors(&w, &t),
         rms_px,

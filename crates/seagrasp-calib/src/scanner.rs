@@ -54,8 +54,7 @@ use crate::chessboard::{detect_chessboard, BoardSpec, DetectorConfig};
 use crate::pose::{estimate_planar_pose, pose_from_vectors, vectors_from_pose};
 use crate::CalibError;
 use image::GrayImage;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{storage::Owned, DMatrix, DVector, Dyn, Matrix3, Rotation3, UnitQuaternion};
+use nalgebra::{DVector, Matrix3, Rotation3, UnitQuaternion};
 use rayon::prelude::*;
 use seagrasp_geometry::{BrownConrady, CameraModel, Point2, Point3, Pose, Ray, Vector3};
 use seagrasp_scanner::cone::ConeFitConfig;
@@ -338,73 +337,34 @@ fn pose_from_axes(origin: Vector3, x: Vector3, y: Vector3, z: Vector3) -> Pose {
 // ---------------------------------------------------------------------------------------------
 // A least-squares problem with a forward-difference Jacobian, in scaled parameters.
 
-/// Hand-written because `levenberg-marquardt` needs an analytic Jacobian and the residuals here
-/// go through ray tracing, refraction and a 1-D root finder: forward differences in parameters
-/// scaled to unit size (step 1e-6 of the scale), columns evaluated in parallel.
-struct Numeric<'a> {
-    f: &'a (dyn Fn(&[f64]) -> DVector<f64> + Sync),
-    scale: Vec<f64>,
-    x: DVector<f64>,
-}
-
-impl Numeric<'_> {
-    fn unscaled(&self, x: &DVector<f64>) -> Vec<f64> {
-        x.iter().zip(&self.scale).map(|(v, s)| v * s).collect()
-    }
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Numeric<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let r = (self.f)(&self.unscaled(&self.x));
-        r.iter().all(|v| v.is_finite()).then_some(r)
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let r0 = (self.f)(&self.unscaled(&self.x));
-        let h = 1e-6;
-        let cols: Vec<DVector<f64>> = (0..self.x.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut x = self.x.clone();
-                x[i] += h;
-                ((self.f)(&self.unscaled(&x)) - &r0) / h
-            })
-            .collect();
-        let j = DMatrix::from_columns(&cols);
-        j.iter().all(|v| v.is_finite()).then_some(j)
-    }
-}
-
 /// Minimises `Σ f(x)²` from `x0`; returns the solution and the RMS residual.
+///
+/// `levenberg-marquardt` needs a Jacobian and the residuals here go through ray tracing,
+/// refraction and a 1-D root finder: forward differences ([`crate::lm::forward_difference`])
+/// in parameters scaled to unit size (step 1e-6 of the scale), columns evaluated in parallel.
 fn least_squares(
     what: &'static str,
     f: &(dyn Fn(&[f64]) -> DVector<f64> + Sync),
     x0: &[f64],
     scale: &[f64],
 ) -> Result<(Vec<f64>, f64), CalibError> {
-    let problem = Numeric {
-        f,
-        scale: scale.to_vec(),
-        x: DVector::from_iterator(x0.len(), x0.iter().zip(scale).map(|(v, s)| v / s)),
-    };
-    let (problem, report) = LevenbergMarquardt::new()
-        .with_patience(200)
-        .minimize(problem);
-    if report.termination.was_usage_issue() || !report.objective_function.is_finite() {
-        return Err(CalibError::NotConverged {
-            what,
-            reason: format!("{:?}", report.termination),
-        });
-    }
-    let x = problem.unscaled(&problem.x);
+    let unscaled =
+        |x: &DVector<f64>| -> Vec<f64> { x.iter().zip(scale).map(|(v, s)| v * s).collect() };
+    let scaled = |x: &DVector<f64>| f(&unscaled(x));
+    let sol = crate::lm::minimize(
+        what,
+        DVector::from_iterator(x0.len(), x0.iter().zip(scale).map(|(v, s)| v / s)),
+        Some(200),
+        &|x| {
+            let r = scaled(x);
+            r.iter().all(|v| v.is_finite()).then_some(r)
+        },
+        &|x| {
+            let j = crate::lm::forward_difference(&scaled, x, 1e-6);
+            j.iter().all(|v| v.is_finite()).then_some(j)
+        },
+    )?;
+    let x = unscaled(&sol.x);
     let r = f(&x);
     Ok((x, rms(&r)))
 }
