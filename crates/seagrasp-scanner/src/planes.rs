@@ -4,7 +4,7 @@
 //! the algorithm is short.
 
 use crate::ScannerError;
-use nalgebra::{Matrix3, SymmetricEigen};
+use nalgebra::{Matrix3, SymmetricEigen, U3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use seagrasp_geometry::{Point3, Vector3};
@@ -62,18 +62,12 @@ impl Default for MsacConfig {
     }
 }
 
-/// Least-squares plane through the points `idx` of `points`: the centroid and the
-/// eigenvector of the smallest eigenvalue of the scatter matrix.
-///
-/// # Errors
-/// [`ScannerError::Degenerate`] for fewer than 3 points or collinear points.
-pub fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Result<(Vector3, f64), ScannerError> {
-    if idx.len() < 3 {
-        return Err(ScannerError::Degenerate {
-            what: "plane fit",
-            reason: format!("{} points; need at least 3", idx.len()),
-        });
-    }
+/// The centroid of the points `idx` of `points`, the eigen-decomposition of their scatter
+/// matrix and the order of its eigenvalues, smallest first.
+fn scatter_eigen(
+    points: &[Point3],
+    idx: &[usize],
+) -> (Vector3, SymmetricEigen<f64, U3>, [usize; 3]) {
     let n = idx.len() as f64;
     let c = idx
         .iter()
@@ -87,6 +81,23 @@ pub fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Result<(Vector3, f64),
     let eig = SymmetricEigen::new(m);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    (c, eig, order)
+}
+
+/// Least-squares plane through the points `idx` of `points`: the centroid and the
+/// eigenvector of the smallest eigenvalue of the scatter matrix.
+///
+/// # Errors
+/// [`ScannerError::Degenerate`] for fewer than 3 points or collinear points.
+pub fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Result<(Vector3, f64), ScannerError> {
+    if idx.len() < 3 {
+        return Err(ScannerError::Degenerate {
+            what: "plane fit",
+            reason: format!("{} points; need at least 3", idx.len()),
+        });
+    }
+    let n = idx.len() as f64;
+    let (c, eig, order) = scatter_eigen(points, idx);
     if eig.eigenvalues[order[1]] <= 1e-18 * n {
         return Err(ScannerError::Degenerate {
             what: "plane fit",
@@ -95,6 +106,45 @@ pub fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Result<(Vector3, f64),
     }
     let normal = eig.eigenvectors.column(order[0]).into_owned().normalize();
     Ok((normal, normal.dot(&c)))
+}
+
+/// A least-squares plane `normal · p = offset_m` with the shape of its points
+/// ([`fit_plane_spread`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneSpread {
+    /// Unit normal (the scatter matrix's eigenvector, not renormalised; sign arbitrary).
+    pub normal: Vector3,
+    /// Offset, metres.
+    pub offset_m: f64,
+    /// RMS point–plane distance, metres.
+    pub rms_m: f64,
+    /// `√(λ₂/λ₁)`, the ratio of the two larger spreads of the points in the plane (≈ 0 for
+    /// collinear points).
+    pub spread_ratio: f64,
+}
+
+/// [`fit_plane_lsq`] without its collinearity test, with the RMS distance and the spread ratio
+/// instead, so that the caller can judge nearly collinear points (the stripe points of one
+/// galvanometer step on a target, paper 2 §4.1.2).
+///
+/// Returns `None` for fewer than 3 points or when the largest eigenvalue of the scatter matrix
+/// is not positive (all points equal).
+pub fn fit_plane_spread(points: &[Point3], idx: &[usize]) -> Option<PlaneSpread> {
+    if idx.len() < 3 {
+        return None;
+    }
+    let (c, eig, order) = scatter_eigen(points, idx);
+    let normal = eig.eigenvectors.column(order[0]).into_owned();
+    let (l1, l2) = (eig.eigenvalues[order[2]], eig.eigenvalues[order[1]]);
+    if l1.is_nan() || l1 <= 0.0 {
+        return None;
+    }
+    Some(PlaneSpread {
+        normal,
+        offset_m: normal.dot(&c),
+        rms_m: (eig.eigenvalues[order[0]].max(0.0) / idx.len() as f64).sqrt(),
+        spread_ratio: (l2 / l1).max(0.0).sqrt(),
+    })
 }
 
 /// One MSAC plane among the `candidates` of `points`.
@@ -255,13 +305,26 @@ pub fn refine_exclusive(
 /// # Errors
 /// [`ScannerError::Degenerate`] when two of them are (nearly) parallel.
 pub fn intersect_three(planes: [(&Vector3, f64); 3]) -> Result<Point3, ScannerError> {
+    intersect_three_within(planes, 1e-9)
+}
+
+/// [`intersect_three`] with the smallest accepted `|det|` of the normals' matrix as a
+/// parameter (`0.0`: only an exactly singular system is refused; the solution may then be
+/// huge or non-finite, for the caller to judge).
+///
+/// # Errors
+/// [`ScannerError::Degenerate`] when `|det| < min_abs_det` or the system is singular.
+pub fn intersect_three_within(
+    planes: [(&Vector3, f64); 3],
+    min_abs_det: f64,
+) -> Result<Point3, ScannerError> {
     let m = Matrix3::from_rows(&[
         planes[0].0.transpose(),
         planes[1].0.transpose(),
         planes[2].0.transpose(),
     ]);
     let d = Vector3::new(planes[0].1, planes[1].1, planes[2].1);
-    if m.determinant().abs() < 1e-9 {
+    if m.determinant().abs() < min_abs_det {
         return Err(ScannerError::Degenerate {
             what: "three-plane intersection",
             reason: format!("determinant {:e}: two planes are parallel", m.determinant()),
@@ -298,6 +361,15 @@ mod tests {
             Point3::new(2.0, 2.0, 2.0),
         ];
         assert!(fit_plane_lsq(&line, &[0, 1, 2]).is_err());
+        let fit = fit_plane_spread(&pts, &[0, 1, 2, 3]).unwrap();
+        assert!((fit.normal.z.abs() - 1.0).abs() < 1e-12 && fit.rms_m < 1e-12);
+        assert!((fit.spread_ratio - 1.0).abs() < 1e-12);
+        assert!(fit_plane_spread(&line, &[0, 1, 2]).unwrap().spread_ratio < 1e-9);
+        assert!(fit_plane_spread(&pts, &[0, 1]).is_none());
+        assert!(fit_plane_spread(&[Point3::origin(); 3], &[0, 1, 2]).is_none());
+        let z = Vector3::z();
+        assert!(intersect_three([(&z, 0.0), (&z, 1.0), (&Vector3::x(), 0.0)]).is_err());
+        assert!(intersect_three_within([(&z, 0.0), (&z, 1.0), (&Vector3::x(), 0.0)], 0.0).is_err());
     }
 
     #[test]
