@@ -7,7 +7,7 @@ use seagrasp_experiments::prism::prism_setup;
 use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::Triangulation;
-use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
+use seagrasp_scanner::{ConeTable, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
 
 fn main() {
@@ -31,15 +31,8 @@ fn sim() -> ScanSimulator {
 fn prism_scan_226_lines(bencher: divan::Bencher) {
     let sim = sim();
     let steps = StepRange::centred(1125, 226).expect("steps");
-    let fitted = steps
-        .steps()
-        .map(|k| {
-            let (c, st) =
-                EllipticCone::fit_step(sim.scanner(), k, &ConeFitConfig::default()).expect("fit");
-            (k, c, st)
-        })
-        .collect();
-    let method = Triangulation::Cones(ConeTable::from_fitted(fitted));
+    let cones = ConeTable::fit(sim.scanner(), &steps, &ConeFitConfig::default()).expect("fit");
+    let method = Triangulation::Cones(cones);
     bencher.bench_local(|| {
         divan::black_box(
             seagrasp_experiments::scan::scan(

@@ -8,18 +8,11 @@ use seagrasp_scanner::cone::ConeFitConfig;
 use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::triangulate::triangulate_ray_ray;
 use seagrasp_scanner::Triangulation;
-use seagrasp_scanner::{ConeTable, EllipticCone, Scanner, ScannerModel, StepRange};
+use seagrasp_scanner::{ConeTable, Scanner, ScannerModel, StepRange};
 use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
 
 fn cones(s: &Scanner, steps: &StepRange) -> ConeTable {
-    let fitted = steps
-        .steps()
-        .map(|k| {
-            let (c, st) = EllipticCone::fit_step(s, k, &ConeFitConfig::default()).unwrap();
-            (k, c, st)
-        })
-        .collect();
-    ConeTable::from_fitted(fitted)
+    ConeTable::fit(s, steps, &ConeFitConfig::default()).unwrap()
 }
 
 /// The prism measured from noisy simulated scans at a reduced resolution (90 lines instead of
