@@ -1,5 +1,5 @@
 //! Collision checks and planning on the §5.2 tank, the map surveyed by the simulated sensor.
-//! `cargo bench -p seagrasp-plan`.
+//! `cargo bench -p seagrasp-experiments --bench plan`.
 #![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::sync::OnceLock;

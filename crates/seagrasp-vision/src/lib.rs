@@ -58,8 +58,9 @@
 //!
 //!    A three-way linear-softmax classifier (fish, fish skeleton, clutter such as a lone
 //!    marker or floor artefacts) maps them to probabilities; its weights
-//!    ([`detector::ClassifierWeights`]) were fitted by `examples/fit_classifier.rs` on seeded
-//!    rendered views disjoint from the tests'. The detection's confidence is the winning
+//!    ([`detector::ClassifierWeights`]) were fitted by the `fit_classifier` example of
+//!    `seagrasp-experiments` (`crates/seagrasp-experiments/examples/fit_classifier.rs`) on
+//!    seeded rendered views disjoint from the tests'. The detection's confidence is the winning
 //!    class's probability (the classifier's margin through the softmax); candidates whose
 //!    winner is clutter are dropped.
 //! 6. **Appearance descriptor** for the tracker: an L2-normalised 8-bin histogram of the

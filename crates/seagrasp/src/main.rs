@@ -5,6 +5,7 @@
 
 #![allow(clippy::print_stdout)] // the CLI is the one crate that prints
 
+mod args;
 mod arm_cmd;
 mod bench_cmd;
 mod bench_plan_cmd;
@@ -15,6 +16,7 @@ mod demo;
 mod estimate;
 mod experiment;
 mod map_cmd;
+mod output;
 mod plot;
 mod prism_cmd;
 mod scan_cmd;
@@ -37,7 +39,7 @@ struct Cli {
 enum Command {
     /// Arm kinematics: forward kinematics, Jacobians, the DH table.
     #[command(subcommand)]
-    Arm(arm_cmd::ArmCommand),
+    Arm(args::arm::ArmCommand),
     /// The simulator: list scenes, render camera frames.
     #[command(subcommand)]
     Sim(sim_cmd::SimCommand),

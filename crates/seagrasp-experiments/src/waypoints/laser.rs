@@ -1,15 +1,18 @@
 //! The laser scanner of paper 2 on a pan-tilt head as a [`ScanSource`]: every scan renders the
 //! stripe frames of a few mirror steps with the simulator (`seagrasp_sim::laser_scan`: the
 //! scanner model of `seagrasp-scanner`, occlusion, backscatter, speckle, shot and read noise,
-//! 8-bit frames), extracts the line in each frame (`seagrasp_scanner::peaks`), triangulates the
-//! peaks with the fitted elliptic cones (`ConeTable`, method (b) of paper 2 §3.1/§4.1.5) and
-//! moves the cloud from the scanner's optical frame `{C}` into the world with the head's pose.
-//! Nothing of the scene reaches the map except through the rendered pixels.
+//! 8-bit frames), measures each frame as a whole simulated scan does ([`crate::scan`], on
+//! `seagrasp_scanner::measure_frame`: line extraction with `seagrasp_scanner::peaks`, the
+//! refracted camera rays, triangulation on the elliptic cones fitted once by `ConeTable::fit`,
+//! method (b) of paper 2 §3.1/§4.1.5) and moves the cloud from the scanner's optical frame
+//! `{C}` into the world with the head's pose. Nothing of the scene reaches the map except
+//! through the rendered pixels.
 //!
-//! Why it lives here: `seagrasp-plan` already depends on `seagrasp-sim` for the §5.2 experiment
-//! (and `seagrasp-sim` on `seagrasp-scanner`), so the adapter adds no new edge to the crate
-//! graph; the planning core (`space`, `validity`, `collision`, `rrt_connect`, `execute`) uses
-//! neither.
+//! Why it lives here: the adapter needs the simulator (`seagrasp-sim`), the scanner's
+//! algorithms (`seagrasp-scanner`) and the planner's [`ScanSource`] trait (`seagrasp-plan`), and
+//! only `seagrasp-experiments` may depend on all three. `seagrasp-plan` depends on neither the
+//! simulator nor the scanner: its core (`space`, `validity`, `collision`, `rrt_connect`,
+//! `execute`) sees scans only through [`ScanSource`].
 
 use std::time::Instant;
 

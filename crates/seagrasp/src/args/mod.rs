@@ -1,0 +1,4 @@
+//! The command line's types (clap), one module per command; the commands themselves live in
+//! the `*_cmd` modules and return reports ([`crate::output`]).
+
+pub mod arm;
