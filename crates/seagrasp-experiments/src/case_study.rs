@@ -136,23 +136,145 @@ pub fn axial_error_rad(a: f64, b: f64) -> f64 {
     e.min(std::f64::consts::PI - e)
 }
 
+/// The footprint's scores over the trials that fitted one.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootprintSummary {
+    /// Trials with a fitted footprint.
+    pub trials: usize,
+    /// RMSE of the fitted length against the true length, metres.
+    pub length_rmse_m: f64,
+    /// Median heading error (mod π), radians.
+    pub heading_median_error_rad: f64,
+}
+
 /// Over the trials with a fitted footprint: the RMSE of its length and the median heading
-/// error.
-pub fn footprint_summary(records: &[TrialRecord]) -> serde_json::Value {
+/// error (`None` when no trial fitted one).
+pub fn footprint_summary(records: &[TrialRecord]) -> Option<FootprintSummary> {
     let fp: Vec<&FootprintRecord> = records
         .iter()
         .filter_map(|r| r.footprint.as_ref())
         .collect();
     if fp.is_empty() {
-        return serde_json::Value::Null;
+        return None;
     }
     let rmse = (fp.iter().map(|f| f.length_error_m.powi(2)).sum::<f64>() / fp.len() as f64).sqrt();
     let mut heading: Vec<f64> = fp.iter().map(|f| f.heading_error_rad).collect();
     heading.sort_by(f64::total_cmp);
-    serde_json::json!({
-        "trials": fp.len(),
-        "length_rmse_m": rmse,
-        "heading_median_error_rad": heading[heading.len() / 2],
+    Some(FootprintSummary {
+        trials: fp.len(),
+        length_rmse_m: rmse,
+        heading_median_error_rad: heading[heading.len() / 2],
+    })
+}
+
+/// Distance RMSE of one estimator by object class, metres (`None` where it gave no estimate).
+#[derive(Debug, Clone, Serialize)]
+pub struct RmseTable {
+    /// Over the fish trials.
+    pub fish: Option<f64>,
+    /// Over the skeleton trials.
+    pub skeleton: Option<f64>,
+    /// Over all trials.
+    pub total: Option<f64>,
+}
+
+impl RmseTable {
+    /// The table of the estimate `pick` selects from each [`DistanceRow`].
+    pub fn of(records: &[TrialRecord], pick: fn(&DistanceRow) -> Option<f64>) -> Self {
+        Self {
+            fish: distance_rmse(records, pick, Some("fish")),
+            skeleton: distance_rmse(records, pick, Some("fish_skeleton")),
+            total: distance_rmse(records, pick, None),
+        }
+    }
+}
+
+/// Both estimators' distance RMSE, on the same samples.
+#[derive(Debug, Clone, Serialize)]
+pub struct RmseByEstimator {
+    /// The paper's estimator (Eqs. 1–9).
+    pub paper: RmseTable,
+    /// seagrasp's estimator.
+    pub seagrasp: RmseTable,
+}
+
+/// A whole case-study run: the scores and every trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseReport {
+    /// `grasp` (case study 2) or `distance` (case study 1).
+    pub experiment: &'static str,
+    /// Trials run.
+    pub trials: usize,
+    /// The experiment's seed.
+    pub seed: u64,
+    /// Whether the detector's faults were injected.
+    pub faults: bool,
+    /// Case study 2: trials grasped and retrieved.
+    pub successes: Option<usize>,
+    /// Trials whose mission ran to its end.
+    pub completed: usize,
+    /// Distance RMSE of both estimators.
+    pub rmse_m: RmseByEstimator,
+    /// The footprint's scores.
+    pub footprint: Option<FootprintSummary>,
+    /// Wall-clock time of the run, seconds.
+    pub wall_time_s: f64,
+    /// Simulated time over all trials, seconds.
+    pub sim_time_s: f64,
+    /// Simulated over wall-clock time (all cores).
+    pub realtime_factor: f64,
+    /// Every trial.
+    pub per_trial: Vec<TrialRecord>,
+}
+
+/// Runs the trials `indices` of a case study in parallel (rayon) and scores them; `on_trial`
+/// is called after each trial (for progress).
+///
+/// # Errors
+/// The configuration's ([`CaseConfig::validate`]), an index not below `trials`, or the first
+/// trial that could not be set up.
+pub fn run_case(
+    cfg: &CaseConfig,
+    grasp: bool,
+    indices: &[usize],
+    on_trial: &(dyn Fn() + Sync),
+) -> Result<CaseReport, ExperimentError> {
+    use rayon::prelude::*;
+    cfg.validate()?;
+    if let Some(&k) = indices.iter().find(|&&k| k >= cfg.trials) {
+        return Err(ExperimentError::InvalidArgument {
+            field: "only",
+            value: k.to_string(),
+            reason: format!("trial {k} is not below trials = {}", cfg.trials),
+        });
+    }
+    let wall = std::time::Instant::now();
+    let records: Vec<TrialRecord> = indices
+        .par_iter()
+        .map(|&k| {
+            let r = run_trial(cfg, grasp, k);
+            on_trial();
+            r
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    let sim_s: f64 = records.iter().map(|r| r.sim_time_s).sum();
+    Ok(CaseReport {
+        experiment: if grasp { "grasp" } else { "distance" },
+        trials: records.len(),
+        seed: cfg.seed,
+        faults: cfg.faults,
+        successes: grasp.then(|| records.iter().filter(|r| r.success).count()),
+        completed: records.iter().filter(|r| r.ok).count(),
+        rmse_m: RmseByEstimator {
+            paper: RmseTable::of(&records, |d| d.1),
+            seagrasp: RmseTable::of(&records, |d| d.2),
+        },
+        footprint: footprint_summary(&records),
+        wall_time_s: wall_s,
+        sim_time_s: sim_s,
+        realtime_factor: sim_s / wall_s.max(1e-9),
+        per_trial: records,
     })
 }
 

@@ -2,9 +2,10 @@
 //! on the simulated SeaArm-2, with frames (detections overlaid), telemetry, plots and a report
 //! written to an output folder.
 
+use crate::args::demo::DemoArgs;
+use crate::output::{emit, Report};
 use crate::plot;
 use anyhow::{Context, Result};
-use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use seagrasp_arm::ArmData;
 use seagrasp_arm::ArmModel;
@@ -16,35 +17,117 @@ use seagrasp_ranging::{NoiseModel, ObjectModel, SeagraspConfig, SeagraspEstimato
 use seagrasp_ranging::{ObjectEstimate, Sample};
 use seagrasp_record::{BoxAnnotation, EstimateRecord, McapRecorder};
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
-use serde_json::json;
+use serde::Serialize;
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-#[derive(Debug, Args)]
-pub struct DemoArgs {
-    /// Output folder (created; existing files in it are overwritten).
-    #[arg(long, default_value = "seagrasp-out/demo")]
-    out: PathBuf,
-    /// A built-in scene name or a TOML scene file.
-    #[arg(long, default_value = "pool-fish")]
+/// A tracked object in the demo's report (the target, or one logged by the sweep with joint 1's
+/// angle when it was most centred).
+#[derive(Debug, Serialize)]
+struct TrackRef {
+    track_id: u64,
+    label: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    q1_rad: Option<f64>,
+}
+
+/// One distance estimate against the truth (Fig. 6a / 11).
+#[derive(Debug, Serialize)]
+struct DistanceReport {
+    t_s: f64,
+    #[serde(rename = "true")]
+    truth: f64,
+    paper: Option<f64>,
+    seagrasp: Option<f64>,
+}
+
+/// The files the demo wrote.
+#[derive(Debug, Serialize)]
+struct DemoFiles {
+    frames: String,
+    telemetry: String,
+    joint_velocities: String,
+    end_effector: String,
+    distance: String,
+    report: String,
+    mcap: String,
+}
+
+/// `demo`: what the mission did, how well it ranged, and where its records are.
+#[derive(Debug, Serialize)]
+pub struct DemoReport {
     scene: String,
-    /// Seed of every random quantity (sensor noise, encoders).
-    #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Write a camera frame to disk every this many simulated seconds (0 = every frame; the
-    /// camera runs at 10 Hz).
-    #[arg(long, default_value_t = 1.0)]
-    frame_interval_s: f64,
-    /// Machine-readable report on stdout.
-    #[arg(long)]
-    json: bool,
+    out: String,
+    ok: bool,
+    error: Option<String>,
+    target: Option<TrackRef>,
+    grasp_target_base_m: Option<[f64; 3]>,
+    grasp_yaw_rad: Option<f64>,
+    gripper_closed_at_rad: Option<f64>,
+    held_at_end: Option<String>,
+    grasped: bool,
+    logged_objects: Vec<TrackRef>,
+    samples: usize,
+    distance_m: Vec<DistanceReport>,
+    sim_time_s: f64,
+    wall_time_s: f64,
+    realtime_factor: f64,
+    frames_captured: u64,
+    frames_written: u64,
+    modes: Vec<seagrasp_mission::ModeSpan>,
+    final_q_rad: Option<Vec<f64>>,
+    files: DemoFiles,
+}
+
+impl Report for DemoReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        writeln!(
+            out,
+            "seagrasp demo: Base → Search → Distance → Grasp → Retrieve on '{}'",
+            self.scene
+        )?;
+        for m in &self.modes {
+            writeln!(
+                out,
+                "  {:<10} {:6.2} s → {:6.2} s",
+                m.mode.label(),
+                m.start_s,
+                m.end_s
+            )?;
+        }
+        if let Some(d) = self.distance_m.last() {
+            let mm = |v: &Option<f64>| {
+                v.map_or("—".into(), |x| format!("{:.1} mm", 1e3 * (x - d.truth)))
+            };
+            writeln!(
+                out,
+                "  last distance: true {:.3} m; error paper {}, seagrasp {}",
+                d.truth,
+                mm(&d.paper),
+                mm(&d.seagrasp)
+            )?;
+        }
+        writeln!(
+            out,
+            "  simulated {:.1} s in {:.2} s wall ({:.1}× real time), {} frames rendered, {} written",
+            self.sim_time_s,
+            self.wall_time_s,
+            self.realtime_factor,
+            self.frames_captured,
+            self.frames_written
+        )?;
+        writeln!(out, "output: {}", self.out)
+    }
 }
 
 /// The configuration the arm starts in (away from the base, so mode 1 has work to do).
 const START_Q: [f64; 4] = [0.3, 1.2, -1.4, 0.2];
 
+/// Runs `seagrasp demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
     if !(a.frame_interval_s.is_finite() && a.frame_interval_s >= 0.0) {
         anyhow::bail!("--frame-interval-s must be ≥ 0, got {}", a.frame_interval_s);
@@ -195,76 +278,64 @@ pub fn run(a: DemoArgs) -> Result<()> {
         plot::distances(&a.out.join("distance.png"), &distance_rows)?;
     }
     let held = world.held_object();
-    let report = json!({
-        "scene": world.scene().name,
-        "seed": a.seed,
-        "out": a.out.display().to_string(),
-        "ok": error.is_none(),
-        "error": error.as_ref().map(|e| e.to_string()),
-        "target": log.target.as_ref().map(|t| json!({"track_id": t.track_id, "label": t.label})),
-        "grasp_target_base_m": log.grasp_target_base_m,
-        "grasp_yaw_rad": log.grasp_yaw_rad,
-        "gripper_closed_at_rad": log.closed_at_rad,
-        "held_at_end": held.map(|i| world.scene().objects[i].name.clone()),
-        "grasped": log.closed_at_rad.is_some_and(|g| g > 0.05),
-        "logged_objects": log.logged.iter().map(|(s, q1)| json!({"track_id": s.track_id, "label": s.label, "q1_rad": q1})).collect::<Vec<_>>(),
-        "samples": log.samples.len(),
-        "distance_m": distance_rows.iter().map(|(t, truth, p, s)| json!({"t_s": t, "true": truth, "paper": p, "seagrasp": s})).collect::<Vec<_>>(),
-        "sim_time_s": sim_s,
-        "wall_time_s": wall_s,
-        "realtime_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
-        "frames_captured": log.frames_captured,
-        "frames_written": written,
-        "modes": log.modes,
-        "final_q_rad": log.telemetry.last().map(|t| t.q_measured_rad.clone()),
-        "files": {
-            "frames": frames_dir.display().to_string(),
-            "telemetry": a.out.join("telemetry.csv").display().to_string(),
-            "joint_velocities": a.out.join("joint_velocities.png").display().to_string(),
-            "end_effector": a.out.join("end_effector.png").display().to_string(),
-            "distance": a.out.join("distance.png").display().to_string(),
-            "report": a.out.join("report.json").display().to_string(),
-            "mcap": mcap_path.display().to_string(),
-        }
-    });
+    let report = DemoReport {
+        scene: world.scene().name.clone(),
+        seed: a.seed,
+        out: a.out.display().to_string(),
+        ok: error.is_none(),
+        error: error.as_ref().map(|e| e.to_string()),
+        target: log.target.as_ref().map(|t| TrackRef {
+            track_id: t.track_id,
+            label: t.label.clone(),
+            q1_rad: None,
+        }),
+        grasp_target_base_m: log.grasp_target_base_m,
+        grasp_yaw_rad: log.grasp_yaw_rad,
+        gripper_closed_at_rad: log.closed_at_rad,
+        held_at_end: held.map(|i| world.scene().objects[i].name.clone()),
+        grasped: log.closed_at_rad.is_some_and(|g| g > 0.05),
+        logged_objects: log
+            .logged
+            .iter()
+            .map(|(s, q1)| TrackRef {
+                track_id: s.track_id,
+                label: s.label.clone(),
+                q1_rad: Some(*q1),
+            })
+            .collect(),
+        samples: log.samples.len(),
+        distance_m: distance_rows
+            .iter()
+            .map(|&(t_s, truth, paper, seagrasp)| DistanceReport {
+                t_s,
+                truth,
+                paper,
+                seagrasp,
+            })
+            .collect(),
+        sim_time_s: sim_s,
+        wall_time_s: wall_s,
+        realtime_factor: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+        frames_captured: log.frames_captured,
+        frames_written: written,
+        modes: log.modes.clone(),
+        final_q_rad: log.telemetry.last().map(|t| t.q_measured_rad.clone()),
+        files: DemoFiles {
+            frames: frames_dir.display().to_string(),
+            telemetry: a.out.join("telemetry.csv").display().to_string(),
+            joint_velocities: a.out.join("joint_velocities.png").display().to_string(),
+            end_effector: a.out.join("end_effector.png").display().to_string(),
+            distance: a.out.join("distance.png").display().to_string(),
+            report: a.out.join("report.json").display().to_string(),
+            mcap: mcap_path.display().to_string(),
+        },
+    };
     std::fs::write(
         a.out.join("report.json"),
-        serde_json::to_string_pretty(&report)?,
+        serde_json::to_string_pretty(&serde_json::to_value(&report)?)?,
     )
     .with_context(|| format!("writing {}", a.out.join("report.json").display()))?;
-    if a.json {
-        println!("{report}");
-    } else {
-        println!(
-            "seagrasp demo: Base → Search → Distance → Grasp → Retrieve on '{}'",
-            world.scene().name
-        );
-        for m in &log.modes {
-            println!(
-                "  {:<10} {:6.2} s → {:6.2} s",
-                m.mode.label(),
-                m.start_s,
-                m.end_s
-            );
-        }
-        if let Some((_, truth, paper, ours)) = distance_rows.last() {
-            let mm = |v: &Option<f64>| {
-                v.map_or("—".into(), |d| format!("{:.1} mm", 1e3 * (d - truth)))
-            };
-            println!(
-                "  last distance: true {:.3} m; error paper {}, seagrasp {}",
-                truth,
-                mm(paper),
-                mm(ours)
-            );
-        }
-        println!(
-            "  simulated {sim_s:.1} s in {wall_s:.2} s wall ({:.1}× real time), {} frames rendered, {written} written",
-            if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
-            log.frames_captured
-        );
-        println!("output: {}", a.out.display());
-    }
+    emit(&report, a.json)?;
     if let Some(e) = error {
         anyhow::bail!(
             "the mission stopped early: {e} (what it gathered is in {})",

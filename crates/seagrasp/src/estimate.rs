@@ -1,49 +1,16 @@
 //! `seagrasp estimate`: both size/distance estimators on a user's logged samples.
 
+use crate::args::estimate::EstimateArgs;
 use crate::camera_file;
+use crate::output::{emit, Report};
 use anyhow::{bail, Context, Result};
-use clap::Args;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, BoxPx, NoiseModel, ObjectModel, PaperConfig, Sample,
     SeagraspConfig,
 };
-use serde_json::json;
-use std::path::PathBuf;
-
-#[derive(Debug, Args)]
-pub struct EstimateArgs {
-    /// CSV of samples, one row each, with a header naming the columns: the camera's pose in the
-    /// arm's base frame `x,y,z,qw,qx,qy,qz` (metres; axes of Table II's frame 8: x along the
-    /// optical axis, y along u, z along v), the box `u,v,w,h` (pixels, centre and size), and
-    /// optionally the time `t_s`.
-    #[arg(long)]
-    samples: PathBuf,
-    /// The camera calibration: seagrasp TOML (`[intrinsics]`, `[distortion]`) or ROS
-    /// `camera_info` YAML.
-    #[arg(long)]
-    camera: PathBuf,
-    /// The boxes were measured in the distorted image: undistort them first.
-    #[arg(long)]
-    distorted: bool,
-    /// Box noise standard deviation for seagrasp's estimator, pixels.
-    #[arg(long, default_value_t = 1.0)]
-    sigma_px: f64,
-    /// The object lies flat on a plane with this normal (base frame, e.g. `0,0,1` for a floor
-    /// perpendicular to the base's z axis): seagrasp's estimator fits a flat elliptical
-    /// footprint on it instead of a rectangle facing the camera (the right model for objects on
-    /// the seabed seen obliquely; it also reports the footprint's length, width and heading).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        value_name = "NX,NY,NZ",
-        allow_hyphen_values = true
-    )]
-    on_plane: Option<Vec<f64>>,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
-}
+use serde::Serialize;
+use std::fmt::Write;
 
 const REQUIRED: [&str; 11] = ["x", "y", "z", "qw", "qx", "qy", "qz", "u", "v", "w", "h"];
 
@@ -127,9 +94,134 @@ fn read_samples(a: &EstimateArgs, camera: &seagrasp_geometry::CameraModel) -> Re
     Ok(samples)
 }
 
+/// The paper's estimate (Eqs. 1–13), or why there is none.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+enum PaperResult {
+    Estimate {
+        width_m: f64,
+        height_m: f64,
+        distance_m: f64,
+        position_m: [f64; 3],
+        pairs_used: usize,
+    },
+    Error {
+        error: String,
+    },
+}
+
+/// seagrasp's footprint of an object lying on the plane.
+#[derive(Debug, Serialize)]
+struct FootprintReport {
+    length_m: f64,
+    length_sd_m: f64,
+    width_m: f64,
+    width_sd_m: f64,
+    long_axis: [f64; 3],
+    heading_sd_rad: f64,
+}
+
+/// seagrasp's estimate with its standard deviations, or why there is none.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+enum SeagraspResult {
+    Estimate {
+        width_m: f64,
+        width_sd_m: f64,
+        height_m: f64,
+        height_sd_m: f64,
+        distance_m: f64,
+        distance_sd_m: f64,
+        position_m: [f64; 3],
+        position_sd_m: [f64; 3],
+        inliers: usize,
+        rms_residual_px: f64,
+        model: &'static str,
+        footprint: Option<FootprintReport>,
+    },
+    Error {
+        error: String,
+    },
+}
+
+/// `estimate`: both estimators on the same samples.
+#[derive(Debug, Serialize)]
+pub struct EstimateReport {
+    samples: usize,
+    paper: PaperResult,
+    seagrasp: SeagraspResult,
+    /// The samples file, as given.
+    #[serde(skip)]
+    file: String,
+    /// Whether a plane was given (`--on-plane`).
+    #[serde(skip)]
+    on_plane: bool,
+}
+
+impl Report for EstimateReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        writeln!(out, "{} samples from {}", self.samples, self.file)?;
+        match &self.paper {
+            PaperResult::Estimate {
+                width_m,
+                height_m,
+                distance_m,
+                position_m: p,
+                ..
+            } => writeln!(
+                out,
+                "  paper (Eqs. 1–9):  W {width_m:.4} m  H {height_m:.4} m  distance {distance_m:.4} m  position [{:.4}, {:.4}, {:.4}] m",
+                p[0], p[1], p[2]
+            )?,
+            PaperResult::Error { error } => writeln!(out, "  paper (Eqs. 1–9):  no estimate: {error}")?,
+        }
+        match &self.seagrasp {
+            SeagraspResult::Estimate {
+                width_m,
+                width_sd_m,
+                height_m,
+                height_sd_m,
+                distance_m,
+                distance_sd_m,
+                position_m: p,
+                inliers,
+                rms_residual_px,
+                footprint,
+                ..
+            } => {
+                writeln!(
+                    out,
+                    "  seagrasp (robust LM): W {width_m:.4} ± {width_sd_m:.4} m  H {height_m:.4} ± {height_sd_m:.4} m  distance {distance_m:.4} ± {distance_sd_m:.4} m  position [{:.4}, {:.4}, {:.4}] m  ({inliers} of {} samples inliers, rms {rms_residual_px:.2} px)",
+                    p[0], p[1], p[2], self.samples
+                )?;
+                if let Some(f) = footprint {
+                    writeln!(
+                        out,
+                        "    footprint on the plane: {:.4} ± {:.4} m long, {:.4} ± {:.4} m wide, long axis [{:.3}, {:.3}, {:.3}] ± {:.2}°",
+                        f.length_m, f.length_sd_m, f.width_m, f.width_sd_m,
+                        f.long_axis[0], f.long_axis[1], f.long_axis[2], f.heading_sd_rad.to_degrees()
+                    )?;
+                } else if self.on_plane {
+                    writeln!(
+                        out,
+                        "    (the plane fit could not be made; this is the facing-camera fit)"
+                    )?;
+                }
+            }
+            SeagraspResult::Error { error } => writeln!(out, "  seagrasp: no estimate: {error}")?,
+        }
+        Ok(())
+    }
+}
+
+/// Runs `seagrasp estimate`.
 pub fn run(a: EstimateArgs) -> Result<()> {
+    emit(&estimate(&a)?, a.json)
+}
+
+fn estimate(a: &EstimateArgs) -> Result<EstimateReport> {
     let camera = camera_file::load(&a.camera)?;
-    let samples = read_samples(&a, &camera)?;
+    let samples = read_samples(a, &camera)?;
     let paper = paper_estimate(&camera, &PaperConfig::default(), &samples);
     let object_model = match &a.on_plane {
         None => ObjectModel::FacingCamera,
@@ -158,69 +250,64 @@ pub fn run(a: EstimateArgs) -> Result<()> {
             samples.len()
         );
     }
-    let paper_json = match &paper {
-        Ok(e) => json!({
-            "width_m": e.width_m, "height_m": e.height_m, "distance_m": e.distance_m,
-            "position_m": [e.position_base_m.x, e.position_base_m.y, e.position_base_m.z],
-            "pairs_used": e.pairs_used,
-        }),
-        Err(e) => json!({ "error": e.to_string() }),
+    let paper = match &paper {
+        Ok(e) => PaperResult::Estimate {
+            width_m: e.width_m,
+            height_m: e.height_m,
+            distance_m: e.distance_m,
+            position_m: [
+                e.position_base_m.x,
+                e.position_base_m.y,
+                e.position_base_m.z,
+            ],
+            pairs_used: e.pairs_used,
+        },
+        Err(e) => PaperResult::Error {
+            error: e.to_string(),
+        },
     };
-    let ours_json = match &ours {
-        Ok(e) => json!({
-            "width_m": e.width_m.value, "width_sd_m": e.width_m.std,
-            "height_m": e.height_m.value, "height_sd_m": e.height_m.std,
-            "distance_m": e.distance_m.value, "distance_sd_m": e.distance_m.std,
-            "position_m": [e.position_base_m.x, e.position_base_m.y, e.position_base_m.z],
-            "position_sd_m": [e.position_base_std_m.x, e.position_base_std_m.y, e.position_base_std_m.z],
-            "inliers": e.n_inliers,
-            "rms_residual_px": e.rms_residual_px,
-            "model": match e.object_model {
-                ObjectModel::FacingCamera => "facing_camera",
+    let seagrasp = match &ours {
+        Ok(e) => SeagraspResult::Estimate {
+            width_m: e.width_m.value,
+            width_sd_m: e.width_m.std,
+            height_m: e.height_m.value,
+            height_sd_m: e.height_m.std,
+            distance_m: e.distance_m.value,
+            distance_sd_m: e.distance_m.std,
+            position_m: [
+                e.position_base_m.x,
+                e.position_base_m.y,
+                e.position_base_m.z,
+            ],
+            position_sd_m: [
+                e.position_base_std_m.x,
+                e.position_base_std_m.y,
+                e.position_base_std_m.z,
+            ],
+            inliers: e.n_inliers,
+            rms_residual_px: e.rms_residual_px,
+            model: match e.object_model {
                 ObjectModel::OnPlane { .. } => "on_plane",
+                _ => "facing_camera",
             },
-            "footprint": e.footprint.map(|f| json!({
-                "length_m": f.length_m.value, "length_sd_m": f.length_m.std,
-                "width_m": f.width_m.value, "width_sd_m": f.width_m.std,
-                "long_axis": [f.long_axis_base.x, f.long_axis_base.y, f.long_axis_base.z],
-                "heading_sd_rad": f.heading_std_rad,
-            })),
-        }),
-        Err(e) => json!({ "error": e.to_string() }),
+            footprint: e.footprint.map(|f| FootprintReport {
+                length_m: f.length_m.value,
+                length_sd_m: f.length_m.std,
+                width_m: f.width_m.value,
+                width_sd_m: f.width_m.std,
+                long_axis: [f.long_axis_base.x, f.long_axis_base.y, f.long_axis_base.z],
+                heading_sd_rad: f.heading_std_rad,
+            }),
+        },
+        Err(e) => SeagraspResult::Error {
+            error: e.to_string(),
+        },
     };
-    if a.json {
-        println!(
-            "{}",
-            json!({ "samples": samples.len(), "paper": paper_json, "seagrasp": ours_json })
-        );
-    } else {
-        println!("{} samples from {}", samples.len(), a.samples.display());
-        match &paper {
-            Ok(e) => println!(
-                "  paper (Eqs. 1–9):  W {:.4} m  H {:.4} m  distance {:.4} m  position [{:.4}, {:.4}, {:.4}] m",
-                e.width_m, e.height_m, e.distance_m, e.position_base_m.x, e.position_base_m.y, e.position_base_m.z
-            ),
-            Err(e) => println!("  paper (Eqs. 1–9):  no estimate: {e}"),
-        }
-        match &ours {
-            Ok(e) => println!(
-                "  seagrasp (robust LM): W {:.4} ± {:.4} m  H {:.4} ± {:.4} m  distance {:.4} ± {:.4} m  position [{:.4}, {:.4}, {:.4}] m  ({} of {} samples inliers, rms {:.2} px)",
-                e.width_m.value, e.width_m.std, e.height_m.value, e.height_m.std, e.distance_m.value, e.distance_m.std,
-                e.position_base_m.x, e.position_base_m.y, e.position_base_m.z, e.n_inliers, samples.len(), e.rms_residual_px
-            ),
-            Err(e) => println!("  seagrasp: no estimate: {e}"),
-        }
-        if let Ok(e) = &ours {
-            if let Some(f) = e.footprint {
-                println!(
-                    "    footprint on the plane: {:.4} ± {:.4} m long, {:.4} ± {:.4} m wide, long axis [{:.3}, {:.3}, {:.3}] ± {:.2}°",
-                    f.length_m.value, f.length_m.std, f.width_m.value, f.width_m.std,
-                    f.long_axis_base.x, f.long_axis_base.y, f.long_axis_base.z, f.heading_std_rad.to_degrees()
-                );
-            } else if a.on_plane.is_some() {
-                println!("    (the plane fit could not be made; this is the facing-camera fit)");
-            }
-        }
-    }
-    Ok(())
+    Ok(EstimateReport {
+        samples: samples.len(),
+        paper,
+        seagrasp,
+        file: a.samples.display().to_string(),
+        on_plane: a.on_plane.is_some(),
+    })
 }

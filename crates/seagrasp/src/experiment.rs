@@ -1,15 +1,13 @@
 //! `seagrasp experiment …`: paper 1's case studies on the simulator, reproducible by seed,
 //! trials in parallel.
 
+use crate::output::{emit, Report};
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
-use seagrasp_experiments::case_study::{
-    distance_rmse, footprint_summary, run_trial, CaseConfig, DistanceRow, TrialRecord,
-};
-use serde_json::json;
-use std::time::Instant;
+use seagrasp_experiments::case_study::{run_case, CaseConfig, CaseReport};
+use serde::Serialize;
+use std::fmt::Write;
 
 #[derive(Debug, Subcommand)]
 pub enum ExperimentCommand {
@@ -87,94 +85,67 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         ProgressStyle::with_template("{spinner} trials [{bar:40}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let wall = Instant::now();
-    let records: Vec<TrialRecord> = indices
-        .into_par_iter()
-        .map(|k| {
-            let r = run_trial(&cfg, grasp, k).map_err(anyhow::Error::from);
-            bar.inc(1);
-            r
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let report = run_case(&cfg, grasp, &indices, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    let wall_s = wall.elapsed().as_secs_f64();
-    let rmse = |pick: fn(&DistanceRow) -> Option<f64>, class: Option<&str>| {
-        distance_rmse(&records, pick, class)
-    };
-    let table = |pick: fn(&DistanceRow) -> Option<f64>| {
-        json!({
-            "fish": rmse(pick, Some("fish")),
-            "skeleton": rmse(pick, Some("fish_skeleton")),
-            "total": rmse(pick, None),
-        })
-    };
-    let successes = records.iter().filter(|r| r.success).count();
-    let sim_s: f64 = records.iter().map(|r| r.sim_time_s).sum();
-    let report = json!({
-        "experiment": if grasp { "grasp" } else { "distance" },
-        "trials": records.len(),
-        "seed": args.seed,
-        "faults": args.faults,
-        "successes": if grasp { Some(successes) } else { None },
-        "completed": records.iter().filter(|r| r.ok).count(),
-        "rmse_m": { "paper": table(|d| d.1), "seagrasp": table(|d| d.2) },
-        "footprint": footprint_summary(&records),
-        "wall_time_s": wall_s,
-        "sim_time_s": sim_s,
-        "realtime_factor": sim_s / wall_s.max(1e-9),
-        "per_trial": records,
-    });
-    if args.json {
-        println!("{report}");
-    } else {
-        let f = |v: &serde_json::Value| {
-            v.as_f64()
-                .map_or("—".to_string(), |x| format!("{:.1} mm", 1e3 * x))
-        };
-        println!(
+    emit(&CaseText(report), args.json)
+}
+
+/// The case-study report, with its text form.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+struct CaseText(CaseReport);
+
+impl Report for CaseText {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let r = &self.0;
+        let f = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{:.1} mm", 1e3 * x));
+        writeln!(
+            out,
             "{} trials (seed {}){}",
-            records.len(),
-            args.seed,
-            if args.faults { ", faults on" } else { "" }
-        );
-        if grasp {
-            println!("  grasped and retrieved: {successes}/{}", records.len());
+            r.trials,
+            r.seed,
+            if r.faults { ", faults on" } else { "" }
+        )?;
+        if let Some(s) = r.successes {
+            writeln!(out, "  grasped and retrieved: {s}/{}", r.trials)?;
         }
-        println!("  distance RMSE       fish        skeleton    total");
-        for (name, key) in [("paper (Eqs. 1–9)", "paper"), ("seagrasp", "seagrasp")] {
-            let t = &report["rmse_m"][key];
-            println!(
+        writeln!(out, "  distance RMSE       fish        skeleton    total")?;
+        for (name, t) in [
+            ("paper (Eqs. 1–9)", &r.rmse_m.paper),
+            ("seagrasp", &r.rmse_m.seagrasp),
+        ] {
+            writeln!(
+                out,
                 "  {name:<18} {:<11} {:<11} {}",
-                f(&t["fish"]),
-                f(&t["skeleton"]),
-                f(&t["total"])
-            );
+                f(t.fish),
+                f(t.skeleton),
+                f(t.total)
+            )?;
         }
-        let fp = &report["footprint"];
-        if let (Some(l), Some(h)) = (
-            fp["length_rmse_m"].as_f64(),
-            fp["heading_median_error_rad"].as_f64(),
-        ) {
-            println!(
+        if let Some(fp) = &r.footprint {
+            writeln!(
+                out,
                 "  seagrasp footprint: length RMSE {:.1} mm, median heading error {:.1}°",
-                1e3 * l,
-                h.to_degrees()
-            );
+                1e3 * fp.length_rmse_m,
+                fp.heading_median_error_rad.to_degrees()
+            )?;
         }
-        println!(
-            "  simulated {sim_s:.0} s in {wall_s:.1} s wall ({:.1}× real time over all cores)",
-            sim_s / wall_s.max(1e-9)
-        );
-        for r in records.iter().filter(|r| !r.ok) {
-            println!(
+        writeln!(
+            out,
+            "  simulated {:.0} s in {:.1} s wall ({:.1}× real time over all cores)",
+            r.sim_time_s, r.wall_time_s, r.realtime_factor
+        )?;
+        for t in r.per_trial.iter().filter(|t| !t.ok) {
+            writeln!(
+                out,
                 "  trial {} ({}): {}",
-                r.trial,
-                r.class,
-                r.error.as_deref().unwrap_or("")
-            );
+                t.trial,
+                t.class,
+                t.error.as_deref().unwrap_or("")
+            )?;
         }
+        Ok(())
     }
-    Ok(())
 }
 
 impl CaseArgs {

@@ -42,14 +42,14 @@ enum Command {
     Arm(args::arm::ArmCommand),
     /// The simulator: list scenes, render camera frames.
     #[command(subcommand)]
-    Sim(sim_cmd::SimCommand),
+    Sim(args::sim::SimCommand),
     /// The main job on built-in defaults: paper 1's whole mission (Base → Search → Distance →
     /// Grasp → Retrieve) on the simulated SeaArm-2, writing an MCAP log, labelled frames,
     /// telemetry, plots and a JSON report to an output folder.
-    Demo(demo::DemoArgs),
+    Demo(args::demo::DemoArgs),
     /// Object size, distance and position from logged samples (camera poses + boxes), with the
     /// paper's estimator (Eqs. 1–13) and seagrasp's robust one side by side.
-    Estimate(estimate::EstimateArgs),
+    Estimate(args::estimate::EstimateArgs),
     /// Paper 1's case studies on the simulator: `distance` (case study 1) and `grasp` (case
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
@@ -60,7 +60,7 @@ enum Command {
     Calibrate(calib_cmd::CalibrateCommand),
     /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
     #[command(subcommand)]
-    Map(map_cmd::MapCommand),
+    Map(args::map::MapCommand),
     /// Benchmarks: `map` (occupancy-map insertion vs OctoMap), `plan` (RRT-Connect vs OMPL +
     /// FCL), `grasp` (whole grasp trials: simulated time over CPU time).
     #[command(subcommand)]

@@ -1,76 +1,79 @@
-//! `seagrasp sim …`
+//! `seagrasp sim …`: the built-in scenes and single rendered camera frames.
 
-use crate::{load_arm, parse_list, NumList};
+use crate::args::sim::{RenderArgs, SimCommand};
+use crate::load_arm;
+use crate::output::{emit, Report};
 use anyhow::{Context, Result};
-use clap::{Args, Subcommand};
 use seagrasp_sim::scene::BUILTIN_SCENES;
 use seagrasp_sim::{Scene, SimConfig, SimWorld};
-use serde_json::json;
-use std::path::PathBuf;
+use serde::Serialize;
+use std::fmt::Write;
 use std::sync::Arc;
 
-#[derive(Debug, Subcommand)]
-pub enum SimCommand {
-    /// List the built-in scenes.
-    Scenes {
-        /// Machine-readable output.
-        #[arg(long)]
-        json: bool,
-    },
-    /// Render what the end-effector camera sees at a joint configuration.
-    Render(RenderArgs),
-    /// Generate the simulated calibration data sets (chessboard views, hand-eye marker sets for
-    /// a fixed and a pan-tilt camera) with their truth, for `seagrasp calibrate`.
-    CalibrationData(crate::calib_cmd::CalibrationDataArgs),
-}
-
-#[derive(Debug, Args)]
-pub struct RenderArgs {
-    /// A built-in scene name (see `seagrasp sim scenes`) or a TOML scene file.
-    #[arg(long, default_value = "pool-fish")]
-    scene: String,
-    /// Arm: the preset `seaarm2` or a TOML file.
-    #[arg(long, default_value = "seaarm2")]
-    arm: String,
-    /// Joint angles q1,q2,…, radians (default: the base position 0,1.35,-1.85,0).
-    #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    q: Option<NumList>,
-    /// Gripper opening, radians.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    gripper: f64,
-    /// Output PNG.
-    #[arg(long, default_value = "frame.png")]
-    out: PathBuf,
-    /// Noise seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
-}
-
+/// Runs `seagrasp sim …`.
 pub fn run(cmd: SimCommand) -> Result<()> {
     match cmd {
-        SimCommand::Scenes { json } => {
-            if json {
-                let list: Vec<_> = BUILTIN_SCENES
-                    .iter()
-                    .map(|(n, d)| json!({"name": n, "description": d}))
-                    .collect();
-                println!("{}", json!({ "scenes": list }));
-            } else {
-                for (n, d) in BUILTIN_SCENES {
-                    println!("{n:<14} {d}");
-                }
-            }
-            Ok(())
-        }
-        SimCommand::Render(a) => render(&a),
+        SimCommand::Scenes { json } => emit(&scenes(), json),
+        SimCommand::Render(a) => emit(&render(&a)?, a.json),
         SimCommand::CalibrationData(a) => crate::calib_cmd::run_calibration_data(a),
     }
 }
 
-fn render(a: &RenderArgs) -> Result<()> {
+/// One built-in scene.
+#[derive(Debug, Serialize)]
+struct SceneEntry {
+    name: &'static str,
+    description: &'static str,
+}
+
+/// `sim scenes`: the built-in scenes.
+#[derive(Debug, Serialize)]
+pub struct ScenesReport {
+    scenes: Vec<SceneEntry>,
+}
+
+impl Report for ScenesReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        for s in &self.scenes {
+            writeln!(out, "{:<14} {}", s.name, s.description)?;
+        }
+        Ok(())
+    }
+}
+
+fn scenes() -> ScenesReport {
+    ScenesReport {
+        scenes: BUILTIN_SCENES
+            .iter()
+            .map(|&(name, description)| SceneEntry { name, description })
+            .collect(),
+    }
+}
+
+/// `sim render`: the frame written and where the camera was.
+#[derive(Debug, Serialize)]
+pub struct RenderReport {
+    scene: String,
+    out: String,
+    width_px: u32,
+    height_px: u32,
+    q_rad: Vec<f64>,
+    camera_position_m: [f64; 3],
+    render_ms: f64,
+}
+
+impl Report for RenderReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let t = self.camera_position_m;
+        writeln!(
+            out,
+            "wrote {} ({}×{}, scene '{}', camera at [{:.3}, {:.3}, {:.3}] m, {:.1} ms)",
+            self.out, self.width_px, self.height_px, self.scene, t[0], t[1], t[2], self.render_ms
+        )
+    }
+}
+
+fn render(a: &RenderArgs) -> Result<RenderReport> {
     let scene = Scene::load(&a.scene)?;
     let model = Arc::new(load_arm(&a.arm)?);
     let q: Vec<f64> = match &a.q {
@@ -103,33 +106,14 @@ fn render(a: &RenderArgs) -> Result<()> {
     let render_ms = start.elapsed().as_secs_f64() * 1e3;
     img.save(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
-    let pose = world.world_from_optical();
-    let t = pose.translation.vector;
-    if a.json {
-        println!(
-            "{}",
-            json!({
-                "scene": world.scene().name,
-                "out": a.out.display().to_string(),
-                "width_px": img.width(),
-                "height_px": img.height(),
-                "q_rad": q,
-                "camera_position_m": [t.x, t.y, t.z],
-                "render_ms": render_ms,
-            })
-        );
-    } else {
-        println!(
-            "wrote {} ({}×{}, scene '{}', camera at [{:.3}, {:.3}, {:.3}] m, {:.1} ms)",
-            a.out.display(),
-            img.width(),
-            img.height(),
-            world.scene().name,
-            t.x,
-            t.y,
-            t.z,
-            render_ms
-        );
-    }
-    Ok(())
+    let t = world.world_from_optical().translation.vector;
+    Ok(RenderReport {
+        scene: world.scene().name.clone(),
+        out: a.out.display().to_string(),
+        width_px: img.width(),
+        height_px: img.height(),
+        q_rad: q,
+        camera_position_m: [t.x, t.y, t.z],
+        render_ms,
+    })
 }

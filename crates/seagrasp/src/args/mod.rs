@@ -2,3 +2,7 @@
 //! the `*_cmd` modules and return reports ([`crate::output`]).
 
 pub mod arm;
+pub mod demo;
+pub mod estimate;
+pub mod map;
+pub mod sim;

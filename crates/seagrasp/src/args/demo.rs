@@ -1,0 +1,24 @@
+//! `seagrasp demo`: the command line.
+
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder (created; existing files in it are overwritten).
+    #[arg(long, default_value = "seagrasp-out/demo")]
+    pub out: PathBuf,
+    /// A built-in scene name or a TOML scene file.
+    #[arg(long, default_value = "pool-fish")]
+    pub scene: String,
+    /// Seed of every random quantity (sensor noise, encoders).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write a camera frame to disk every this many simulated seconds (0 = every frame; the
+    /// camera runs at 10 Hz).
+    #[arg(long, default_value_t = 1.0)]
+    pub frame_interval_s: f64,
+    /// Machine-readable report on stdout.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,45 @@
+//! `seagrasp sim …`: the command line.
+
+use crate::{parse_list, NumList};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// List the built-in scenes.
+    Scenes {
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render what the end-effector camera sees at a joint configuration.
+    Render(RenderArgs),
+    /// Generate the simulated calibration data sets (chessboard views, hand-eye marker sets for
+    /// a fixed and a pan-tilt camera) with their truth, for `seagrasp calibrate`.
+    CalibrationData(crate::calib_cmd::CalibrationDataArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// A built-in scene name (see `seagrasp sim scenes`) or a TOML scene file.
+    #[arg(long, default_value = "pool-fish")]
+    pub scene: String,
+    /// Arm: the preset `seaarm2` or a TOML file.
+    #[arg(long, default_value = "seaarm2")]
+    pub arm: String,
+    /// Joint angles q1,q2,…, radians (default: the base position 0,1.35,-1.85,0).
+    #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
+    pub q: Option<NumList>,
+    /// Gripper opening, radians.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub gripper: f64,
+    /// Output PNG.
+    #[arg(long, default_value = "frame.png")]
+    pub out: PathBuf,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+}
