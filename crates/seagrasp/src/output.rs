@@ -80,3 +80,77 @@ impl<T: Serialize> Report for Plain<T> {
         out.write_str(&self.text)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Inner {
+        z: u8,
+        y: u8,
+    }
+
+    #[derive(Serialize)]
+    struct Two {
+        b: u8,
+        a: Inner,
+        #[serde(skip)]
+        order: Option<KeyOrder>,
+        #[serde(skip)]
+        layout: Option<JsonLayout>,
+    }
+
+    impl Report for Two {
+        fn write_text(&self, out: &mut String) -> std::fmt::Result {
+            writeln!(out, "b = {}", self.b)
+        }
+        fn key_order(&self) -> KeyOrder {
+            self.order.unwrap_or(KeyOrder::Sorted)
+        }
+        fn json_layout(&self) -> JsonLayout {
+            self.layout.unwrap_or(JsonLayout::Compact)
+        }
+    }
+
+    fn two(order: Option<KeyOrder>, layout: Option<JsonLayout>) -> Two {
+        Two {
+            b: 1,
+            a: Inner { z: 2, y: 3 },
+            order,
+            layout,
+        }
+    }
+
+    #[test]
+    fn sorted_keys_are_alphabetical_at_every_level() {
+        assert_eq!(
+            to_json(&two(None, None)).unwrap(),
+            r#"{"a":{"y":3,"z":2},"b":1}"#
+        );
+    }
+
+    #[test]
+    fn declared_keys_keep_the_struct_order() {
+        assert_eq!(
+            to_json(&two(Some(KeyOrder::Declared), None)).unwrap(),
+            r#"{"b":1,"a":{"z":2,"y":3}}"#
+        );
+        assert_eq!(
+            to_json(&two(Some(KeyOrder::Declared), Some(JsonLayout::Pretty))).unwrap(),
+            "{\n  \"b\": 1,\n  \"a\": {\n    \"z\": 2,\n    \"y\": 3\n  }\n}"
+        );
+    }
+
+    #[test]
+    fn plain_prints_its_value_as_json_and_its_text_otherwise() {
+        let p = Plain {
+            value: [1, 2],
+            text: "one, two\n".into(),
+        };
+        assert_eq!(to_json(&p).unwrap(), "[1,2]");
+        let mut s = String::new();
+        p.write_text(&mut s).unwrap();
+        assert_eq!(s, "one, two\n");
+    }
+}
