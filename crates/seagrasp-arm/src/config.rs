@@ -25,6 +25,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -79,6 +80,22 @@ fn config_error(source: &str, field: impl Into<String>, message: impl Into<Strin
         source_name: source.to_owned(),
         field: field.into(),
         message: message.into(),
+        source: None,
+    }
+}
+
+/// [`config_error`] caused by the parser's error `cause`.
+fn config_error_from(
+    source: &str,
+    field: impl Into<String>,
+    message: impl Into<String>,
+    cause: impl std::error::Error + Send + Sync + 'static,
+) -> ArmError {
+    ArmError::Config {
+        source_name: source.to_owned(),
+        field: field.into(),
+        message: message.into(),
+        source: Some(Arc::new(cause)),
     }
 }
 
@@ -142,16 +159,13 @@ impl ArmModel {
                     format!(" (line {l}, column {c})")
                 })
                 .unwrap_or_default();
-            config_error(
-                source,
-                "<document>",
-                format!("{}{at}", e.message().trim_end()),
-            )
+            let message = format!("{}{at}", e.message().trim_end());
+            config_error_from(source, "<document>", message, e)
         })?;
         let raw: RawModel = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let (field, message) = field_and_message(&path, e.inner().message().trim_end());
-            config_error(source, field, message)
+            config_error_from(source, field, message, e)
         })?;
         let model = from_raw(raw, source)?;
         model.validate().map_err(|e| match e {
@@ -169,7 +183,7 @@ impl ArmModel {
     pub fn from_toml_file(path: &Path) -> Result<ArmModel, ArmError> {
         let text = std::fs::read_to_string(path).map_err(|e| ArmError::Io {
             path: path.to_owned(),
-            message: e.to_string(),
+            source: Arc::new(e),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
@@ -224,6 +238,7 @@ impl ArmModel {
             source_name: self.name.clone(),
             field: "<document>".to_owned(),
             message: format!("cannot serialise: {e}"),
+            source: Some(Arc::new(e)),
         })
     }
 }

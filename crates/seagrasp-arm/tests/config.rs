@@ -232,9 +232,26 @@ fn missing_file_is_an_io_error_naming_the_path() {
     match ArmModel::from_toml_file(path) {
         Err(e @ ArmError::Io { .. }) => {
             assert!(e.to_string().contains("/nonexistent/dir/arm.toml"), "{e}");
+            let cause = std::error::Error::source(&e).expect("the io::Error is kept as the source");
+            // The chain holds the `Arc` the error is shared through.
+            let io = cause
+                .downcast_ref::<std::sync::Arc<std::io::Error>>()
+                .expect("an io::Error");
+            assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+            assert!(e.to_string().ends_with(&io.to_string()), "{e}");
         }
         other => panic!("expected Io error, got {other:?}"),
     }
+}
+
+#[test]
+fn parse_errors_keep_the_toml_error_as_source() {
+    let syntax = ArmModel::from_toml_str("name = ", "bad_arm.toml").unwrap_err();
+    assert!(std::error::Error::source(&syntax).is_some(), "{syntax:?}");
+    let typed = ArmModel::from_toml_str("name = 3", "bad_arm.toml").unwrap_err();
+    assert!(std::error::Error::source(&typed).is_some(), "{typed:?}");
+    assert_eq!(syntax.clone(), syntax);
+    assert_ne!(syntax, typed);
 }
 
 proptest! {
