@@ -116,7 +116,8 @@ pub enum MapError {
     Io {
         /// The file.
         path: String,
-        /// The OS error (shown in the message, so not chained as a source).
+        /// The OS error (shown in the message and chained as the source).
+        #[source]
         error: std::io::Error,
     },
     /// Nothing to draw or a picture too large.

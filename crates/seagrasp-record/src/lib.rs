@@ -39,20 +39,22 @@ use std::sync::Arc;
 #[non_exhaustive]
 pub enum RecordError {
     /// The MCAP file could not be created, written or finished.
-    #[error("MCAP log {path}: {message}")]
+    #[error("MCAP log {path}: {source}")]
     Mcap {
         /// The file.
         path: PathBuf,
-        /// What the writer said.
-        message: String,
+        /// The writer's (or the JSON serialiser's) error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// An image could not be encoded.
-    #[error("encoding the camera image at t = {t_s} s: {message}")]
+    #[error("encoding the camera image at t = {t_s} s: {source}")]
     Image {
         /// Time of the frame, seconds.
         t_s: f64,
-        /// What the encoder said.
-        message: String,
+        /// The encoder's error.
+        #[source]
+        source: image::ImageError,
     },
     /// A time that is negative, not finite or beyond 2106 (MCAP's u32 seconds).
     #[error("time {t_s} s cannot be a log timestamp")]
@@ -173,7 +175,7 @@ impl McapRecorder {
         let ctx = Context::new();
         let err = |e: foxglove::FoxgloveError| RecordError::Mcap {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source: Box::new(e),
         };
         let handle = ctx
             .mcap_writer()
@@ -227,10 +229,7 @@ impl McapRecorder {
         let mut jpeg = Vec::new();
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, self.jpeg_quality)
             .encode_image(image)
-            .map_err(|e| RecordError::Image {
-                t_s,
-                message: e.to_string(),
-            })?;
+            .map_err(|source| RecordError::Image { t_s, source })?;
         self.image.log_with_time(
             &CompressedImage {
                 timestamp: Some(ts),
@@ -347,7 +346,7 @@ impl McapRecorder {
         stamp(record.t_s)?;
         let json = serde_json::to_vec(record).map_err(|e| RecordError::Mcap {
             path: self.path.clone(),
-            message: e.to_string(),
+            source: Box::new(e),
         })?;
         self.estimate.log_with_meta(
             &json,
@@ -398,7 +397,7 @@ impl McapRecorder {
             .collect();
         h.write_metadata(name, map).map_err(|e| RecordError::Mcap {
             path: self.path.clone(),
-            message: e.to_string(),
+            source: Box::new(e),
         })
     }
 
@@ -410,7 +409,7 @@ impl McapRecorder {
         match &self.handle {
             Some(h) => h.flush().map_err(|e| RecordError::Mcap {
                 path: self.path.clone(),
-                message: e.to_string(),
+                source: Box::new(e),
             }),
             None => Ok(()),
         }
@@ -424,7 +423,7 @@ impl McapRecorder {
         if let Some(h) = self.handle.take() {
             h.close().map_err(|e| RecordError::Mcap {
                 path: self.path.clone(),
-                message: e.to_string(),
+                source: Box::new(e),
             })?;
         }
         Ok(self.path.clone())
