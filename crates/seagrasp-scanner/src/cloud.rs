@@ -45,6 +45,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> ScannerError + '_ {
     move |e| ScannerError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
+        source: Some(std::sync::Arc::new(e)),
     }
 }
 
@@ -52,6 +53,7 @@ fn fmt_err(path: &Path, message: String) -> ScannerError {
     ScannerError::Io {
         path: path.display().to_string(),
         message,
+        source: None,
     }
 }
 
@@ -193,8 +195,11 @@ impl PointCloud {
         if binary {
             let mut buf = vec![0u8; 28];
             for i in 0..n {
-                r.read_exact(&mut buf)
-                    .map_err(|e| fmt_err(path, format!("vertex {i}: {e}")))?;
+                r.read_exact(&mut buf).map_err(|e| ScannerError::Io {
+                    path: path.display().to_string(),
+                    message: format!("vertex {i}: {e}"),
+                    source: Some(std::sync::Arc::new(e)),
+                })?;
                 let f = |k: usize| f32::from_le_bytes([buf[k], buf[k + 1], buf[k + 2], buf[k + 3]]);
                 points.push(CloudPoint {
                     xyz: [f64::from(f(0)), f64::from(f(4)), f64::from(f(8))],

@@ -24,6 +24,7 @@ use seagrasp_geometry::{
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 /// A rigid transform written as translation and roll–pitch–yaw (`R = R_z(ψ) R_y(θ) R_x(φ)`),
 /// the paper's `[tx ty tz tφ tθ tψ]`.
@@ -334,13 +335,16 @@ impl ScannerModel {
             path: source.to_string(),
             field: "(syntax)".into(),
             message: e.message().to_string(),
+            source: Some(Arc::new(e)),
         })?;
         let model: Self = serde_path_to_error::deserialize(de).map_err(|e| {
             let field = e.path().to_string();
+            let message = e.inner().message().to_string();
             ScannerError::ModelFile {
                 path: source.to_string(),
                 field,
-                message: e.into_inner().message().to_string(),
+                message,
+                source: Some(Arc::new(e)),
             }
         })?;
         model.validate()?;
@@ -355,6 +359,7 @@ impl ScannerModel {
         let text = std::fs::read_to_string(path).map_err(|e| ScannerError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
+            source: Some(Arc::new(e)),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
@@ -368,6 +373,7 @@ impl ScannerModel {
             path: "(memory)".into(),
             field: String::new(),
             message: e.to_string(),
+            source: Some(Arc::new(e)),
         })
     }
 
@@ -380,6 +386,7 @@ impl ScannerModel {
         std::fs::write(path, text).map_err(|e| ScannerError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
+            source: Some(Arc::new(e)),
         })
     }
 }
