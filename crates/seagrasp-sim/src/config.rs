@@ -2,6 +2,7 @@
 
 use crate::SimError;
 use serde::de::DeserializeOwned;
+use std::sync::Arc;
 
 /// Parses `text` into `T`, reporting the field path (`objects[2].length_m`) and the message
 /// naming the offending value.
@@ -14,10 +15,11 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, source: &str) -> Result<T, Si
         field: "(syntax)".into(),
         value: String::new(),
         message: e.message().to_string(),
+        source: Some(Arc::new(e)),
     })?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
-        let inner = e.into_inner();
+        let message = e.inner().message().to_string();
         SimError::Config {
             source_name: source.to_string(),
             field: if path == "." {
@@ -26,7 +28,8 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, source: &str) -> Result<T, Si
                 path
             },
             value: String::new(),
-            message: inner.message().to_string(),
+            message,
+            source: Some(Arc::new(e)),
         }
     })
 }

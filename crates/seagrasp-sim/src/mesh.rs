@@ -8,6 +8,7 @@ use crate::SimError;
 use nalgebra::{Point3, Vector3};
 use std::f64::consts::PI;
 use std::path::Path;
+use std::sync::Arc;
 
 /// An indexed triangle mesh with optional per-vertex normals (smooth shading where present).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -426,6 +427,7 @@ impl TriMesh {
                 return Err(SimError::MeshFormat {
                     path: path.display().to_string(),
                     message: format!("unknown mesh extension '{ext}' (expected .obj or .stl)"),
+                    source: None,
                 })
             }
         };
@@ -530,6 +532,7 @@ fn load_obj(path: &Path) -> Result<TriMesh, SimError> {
     let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| SimError::MeshFormat {
         path: path.display().to_string(),
         message: e.to_string(),
+        source: Some(Arc::new(e)),
     })?;
     let mut mesh = TriMesh::default();
     for m in models {
@@ -555,11 +558,12 @@ fn load_obj(path: &Path) -> Result<TriMesh, SimError> {
 fn load_stl(path: &Path) -> Result<TriMesh, SimError> {
     let mut file = std::fs::File::open(path).map_err(|e| SimError::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
+        source: Arc::new(e),
     })?;
     let stl = stl_io::read_stl(&mut file).map_err(|e| SimError::MeshFormat {
         path: path.display().to_string(),
         message: e.to_string(),
+        source: Some(Arc::new(e)),
     })?;
     let positions = stl
         .vertices
@@ -572,6 +576,7 @@ fn load_stl(path: &Path) -> Result<TriMesh, SimError> {
         let idx = idx.map_err(|_| SimError::MeshFormat {
             path: path.display().to_string(),
             message: "vertex index exceeds u32".into(),
+            source: None,
         })?;
         triangles.push([idx[0], idx[1], idx[2]]);
     }

@@ -385,7 +385,7 @@ impl Scene {
     pub fn from_toml_file(path: &Path) -> Result<Self, SimError> {
         let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            source: std::sync::Arc::new(e),
         })?;
         Self::from_toml_str(&text, &path.display().to_string(), path.parent())
     }
@@ -520,6 +520,7 @@ impl SceneFile {
             field,
             value,
             message: message.to_string(),
+            source: None,
         };
         let mut s = Scene::empty(self.name.as_deref().unwrap_or("custom"));
         if let Some(w) = self.water {
@@ -652,8 +653,12 @@ impl SceneFile {
                                 Some(d) if Path::new(p).is_relative() => d.join(p),
                                 _ => Path::new(p).to_path_buf(),
                             };
-                            TriMesh::load(&full, scale).map_err(|e| {
-                                cfg_err(field("path"), p.to_string(), &e.to_string())
+                            TriMesh::load(&full, scale).map_err(|e| SimError::Config {
+                                source_name: source.to_string(),
+                                field: field("path"),
+                                value: p.to_string(),
+                                message: e.to_string(),
+                                source: Some(std::sync::Arc::new(e)),
                             })?
                         }
                     };
