@@ -83,7 +83,7 @@ fn main() {
         Command::Scan(a) => scan_cmd::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_chain(&e));
         std::process::exit(1);
     }
 }
@@ -123,4 +123,21 @@ pub fn load_arm(spec: &str) -> Result<seagrasp_arm::ArmModel> {
             Ok(seagrasp_arm::ArmModel::from_toml_file(p)?)
         }
     }
+}
+
+/// The error and its causes, `: `-separated, leaving out a cause whose text the message before
+/// it already contains (library errors name their cause in their own message and also chain it
+/// as their `source`, so that callers can inspect it).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.is_empty() {
+            text = c;
+        } else if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
 }
