@@ -125,9 +125,26 @@ pub fn load_arm(spec: &str) -> Result<seagrasp_arm::ArmModel> {
     }
 }
 
-/// The error and its causes, `: `-separated, leaving out a cause whose text the message before
-/// it already contains (library errors name their cause in their own message and also chain it
-/// as their `source`, so that callers can inspect it).
+/// Whether `e` is one of seagrasp's library errors: their messages already name their cause
+/// (which they also chain as `source()` for callers to inspect), so the CLI prints no further.
+fn names_its_cause(e: &(dyn std::error::Error + 'static)) -> bool {
+    e.is::<seagrasp_arm::ArmError>()
+        || e.is::<seagrasp_geometry::GeometryError>()
+        || e.is::<seagrasp_hal::HalError>()
+        || e.is::<seagrasp_sim::SimError>()
+        || e.is::<seagrasp_vision::VisionError>()
+        || e.is::<seagrasp_ranging::RangingError>()
+        || e.is::<seagrasp_scanner::ScannerError>()
+        || e.is::<seagrasp_calib::CalibError>()
+        || e.is::<seagrasp_map::MapError>()
+        || e.is::<seagrasp_plan::PlanError>()
+        || e.is::<seagrasp_mission::MissionError>()
+        || e.is::<seagrasp_record::RecordError>()
+}
+
+/// The error and its causes, `: `-separated as anyhow's `{:#}` writes them, down to the first
+/// seagrasp library error (whose message names its own cause); a cause whose text the message
+/// before it already contains is left out.
 fn error_chain(e: &anyhow::Error) -> String {
     let mut text = String::new();
     for cause in e.chain() {
@@ -137,6 +154,9 @@ fn error_chain(e: &anyhow::Error) -> String {
         } else if !text.contains(&c) {
             text.push_str(": ");
             text.push_str(&c);
+        }
+        if names_its_cause(cause) {
+            break;
         }
     }
     text
