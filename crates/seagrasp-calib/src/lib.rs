@@ -25,8 +25,10 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod camera_file;
 pub mod chessboard;
 pub mod handeye;
+pub mod io;
 pub mod lm;
 pub mod pose;
 pub mod scanner;
