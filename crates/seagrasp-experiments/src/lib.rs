@@ -24,6 +24,7 @@
 #![warn(missing_docs)]
 
 pub mod calibration;
+pub mod calibration_data;
 pub mod case_study;
 pub mod detection;
 pub mod prism;
