@@ -1,9 +1,9 @@
 //! `seagrasp estimate`: both size/distance estimators on a user's logged samples.
 
-use crate::camera_file;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use seagrasp_calib::camera_file;
 use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, BoxPx, NoiseModel, ObjectModel, PaperConfig, Sample,
     SeagraspConfig,

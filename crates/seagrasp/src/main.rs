@@ -11,7 +11,6 @@ mod bench_cmd;
 mod bench_plan_cmd;
 mod calib_cmd;
 mod calib_plot;
-mod camera_file;
 mod demo;
 mod estimate;
 mod experiment;
@@ -57,7 +56,7 @@ enum Command {
     /// Calibration (paper 2 §4): `camera` from chessboard images, `arm` (scanner-to-arm
     /// hand-eye) from marker images and joint readings.
     #[command(subcommand)]
-    Calibrate(calib_cmd::CalibrateCommand),
+    Calibrate(args::calib::CalibrateCommand),
     /// Occupancy maps (OctoMap .bt / .ot files): information, top-view picture.
     #[command(subcommand)]
     Map(map_cmd::MapCommand),

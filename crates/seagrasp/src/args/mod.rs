@@ -2,3 +2,4 @@
 //! the `*_cmd` modules and return reports ([`crate::output`]).
 
 pub mod arm;
+pub mod calib;
