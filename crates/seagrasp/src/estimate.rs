@@ -1,10 +1,10 @@
 //! `seagrasp estimate`: both size/distance estimators on a user's logged samples.
 
 use crate::args::estimate::EstimateArgs;
-use crate::camera_file;
 use crate::output::{emit, Report};
 use anyhow::{bail, Context, Result};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use seagrasp_calib::camera_file;
 use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, BoxPx, NoiseModel, ObjectModel, PaperConfig, Sample,
     SeagraspConfig,
