@@ -17,20 +17,31 @@
 //! * [`detection`]: seeded camera views of a fish or a skeleton in the simulated pool with their
 //!   ground-truth boxes, to score the detector and the tracker (`tests/detector.rs`,
 //!   `tests/tracking.rs`, `examples/evaluate_detector.rs`).
+//! * [`prism_experiment`]: the driver of the prism test (poses, design or calibrated model);
+//!   [`scanner_studies`]: the peak-estimator study and the frame-rate table;
+//!   [`scan_pipeline`]: the whole `seagrasp scan` pipeline (scene, cones, scan, comparison).
+//! * [`bench`]: the bench harnesses (grasp trials in CPU time, map insertion vs OctoMap,
+//!   RRT-Connect vs OMPL + FCL).
+//! * [`waypoints_summary`]: the summary of a way-point run.
 //! * [`waypoints`]: paper 2's §5.2 way-point experiment (8-DoF gantry + arm among unknown
 //!   obstacles, the laser scanner on a pan-tilt head or a ray-casting depth sensor as scan
 //!   sources); [`problems`]: the planning problems shared with the OMPL + FCL peer.
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod calibration;
 pub mod case_study;
 pub mod detection;
 pub mod prism;
+pub mod prism_experiment;
 pub mod problems;
 pub mod scan;
+pub mod scan_pipeline;
 pub mod scanner_calibration;
+pub mod scanner_studies;
 pub mod waypoints;
+pub mod waypoints_summary;
 
 /// Errors of the experiments: what could not be set up, with its cause.
 #[derive(Debug, thiserror::Error)]
@@ -58,4 +69,34 @@ pub enum ExperimentError {
     /// The mission (or its perception) could not be built.
     #[error("mission")]
     Mission(#[from] seagrasp_mission::MissionError),
+    /// A scanner model or cone fit failed.
+    #[error("scanner")]
+    Scanner(#[from] seagrasp_scanner::ScannerError),
+    /// The scanner calibration failed.
+    #[error("scanner calibration")]
+    Calib(#[from] seagrasp_calib::CalibError),
+    /// An occupancy map could not be built, read or written.
+    #[error("occupancy map")]
+    Map(#[from] seagrasp_map::MapError),
+    /// A planning problem could not be built or solved.
+    #[error("planning")]
+    Plan(#[from] seagrasp_plan::PlanError),
+    /// A file or program could not be used.
+    #[error("{what} {}", path.display())]
+    Io {
+        /// What was being done (`writing`, `creating`, `running`).
+        what: &'static str,
+        /// The file, folder or program.
+        path: std::path::PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A peer program (OctoMap, OMPL) failed or printed something unexpected.
+    #[error("the peer {}: {message}", program.display())]
+    Peer {
+        /// The program.
+        program: std::path::PathBuf,
+        /// What went wrong.
+        message: String,
+    },
 }
