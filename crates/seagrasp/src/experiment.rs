@@ -18,13 +18,13 @@ pub enum ExperimentCommand {
     /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
     Grasp(CaseArgs),
     /// Paper 2, §5.1: the prism's 200 mm edge and 64° angle measured from simulated scans.
-    Prism(crate::prism_cmd::PrismArgs),
+    Prism(crate::args::prism::PrismArgs),
     /// Bias and spread of the laser-line peak estimators on synthetic stripes.
-    Peaks(crate::prism_cmd::PeaksArgs),
+    Peaks(crate::args::prism::PeaksArgs),
     /// Paper 2, Fig. 2: scans per second against angular resolution (the frame-rate model).
-    Framerate(crate::prism_cmd::FramerateArgs),
+    Framerate(crate::args::prism::FramerateArgs),
     /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
-    Waypoints(crate::waypoints_cmd::WaypointsArgs),
+    Waypoints(crate::args::waypoints::WaypointsArgs),
 }
 
 #[derive(Debug, Args)]

@@ -64,9 +64,9 @@ enum Command {
     /// Benchmarks: `map` (occupancy-map insertion vs OctoMap), `plan` (RRT-Connect vs OMPL +
     /// FCL), `grasp` (whole grasp trials: simulated time over CPU time).
     #[command(subcommand)]
-    Bench(bench_cmd::BenchCommand),
+    Bench(args::bench::BenchCommand),
     /// A simulated scan with paper 2's underwater laser scanner, written as a PLY/PCD cloud.
-    Scan(scan_cmd::ScanArgs),
+    Scan(args::scan::ScanArgs),
 }
 
 fn main() {

@@ -1,291 +1,106 @@
 //! `seagrasp experiment prism|peaks|framerate`: paper 2's experiments with the laser scanner.
+//! The experiments themselves are in [`seagrasp_experiments::prism_experiment`] and
+//! [`seagrasp_experiments::scanner_studies`]; this module parses, calls and reports.
 
-use crate::scan_cmd::{bar, cloud_png, fit_cones, load_scanner, Estimator, Method};
+use crate::args::prism::{FramerateArgs, PeaksArgs, PrismArgs};
+use crate::output::{emit, JsonLayout, KeyOrder, Report};
+use crate::scan_cmd::{bar, cloud_png, load_scanner, triangulation_kind};
 use anyhow::{bail, Result};
-use clap::Args;
-use seagrasp_experiments::prism::{prism_setup, run_prism_pose_measured, PrismPoseResult};
-use seagrasp_scanner::peaks::{measure_estimators, ExtractConfig};
-use seagrasp_scanner::timing::FrameRateModel;
-use seagrasp_scanner::Scanner;
+use indicatif::ProgressBar;
+use seagrasp_experiments::prism::PrismPoseResult;
+use seagrasp_experiments::prism_experiment::{
+    run_prism_experiment, MeanSd, PrismConfig, PrismProgress, PrismSummary, PAPER_ANGLE_ERROR_DEG,
+    PAPER_EDGE_ERROR_MM,
+};
+use seagrasp_experiments::scanner_studies::{
+    frame_rate_table, peak_study, FrameRateTable, PeakStudy,
+};
+use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::StepRange;
-use seagrasp_scanner::Triangulation;
-use seagrasp_sim::laser_scan::{ScanSimulator, StripeConfig};
+use seagrasp_sim::laser_scan::StripeConfig;
+use serde::Serialize;
 use serde_json::json;
-use std::path::PathBuf;
+use std::fmt::Write;
 use std::time::Instant;
 
-#[derive(Debug, Args)]
-pub struct PrismArgs {
-    /// Prism poses (the paper uses 10; default 10, or 4 with --calibrated).
-    #[arg(long)]
-    poses: Option<usize>,
-    /// Lines per scan.
-    #[arg(long, default_value_t = 226)]
-    steps: u32,
-    /// Triangulation method.
-    #[arg(long, value_enum, default_value = "cone")]
-    method: Method,
-    /// Sub-pixel peak estimator.
-    #[arg(long, value_enum, default_value = "gaussian")]
-    estimator: Estimator,
-    /// Scanner model (TOML); the built-in reference scanner otherwise.
-    #[arg(long)]
-    model: Option<PathBuf>,
-    /// Noise-free frames (no speckle, shot or read noise).
-    #[arg(long)]
-    noiseless: bool,
-    /// Seed of the poses and the noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// A picture of pose 0's cloud coloured by distance to the floor (paper 2, Fig. 12).
-    #[arg(long)]
-    png: Option<PathBuf>,
-    /// Calibrate first (paper 2 §4.1): simulated calibration data (12 + 12 chessboard views,
-    /// 6 + 6 target poses × 9 galvanometer steps, noise on, seeded) of the scanner "as built"
-    /// (the design model with seeded manufacturing errors), the four steps and the cones; the
-    /// prism is then rendered with the as-built scanner and measured with the calibrated model.
-    #[arg(long)]
-    calibrated: bool,
-    /// With --calibrated: also measure every pose with the uncalibrated design model, to show
-    /// what the calibration is worth (doubles the run time).
-    #[arg(long, requires = "calibrated")]
-    compare_design: bool,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
+/// Edge and angle errors as the JSON prints them (keys alphabetical).
+#[derive(Debug, Serialize)]
+struct Errors {
+    angle_error_deg: MeanSd,
+    edge_error_mm: MeanSd,
 }
 
-/// The calibrated measuring model of `--calibrated`: (true scanner, calibrated scanner, its
-/// cones, the calibration report as JSON).
-fn calibrate_for_prism(
-    design: &seagrasp_scanner::ScannerModel,
-    steps: &StepRange,
-    seed: u64,
-    json_out: bool,
-) -> Result<(
-    Scanner,
-    Scanner,
-    seagrasp_scanner::ConeTable,
-    serde_json::Value,
-)> {
-    use crate::scanner_calib_cmd::{data_config, data_from_sim, reports_json, ScannerDataSpec};
-    use seagrasp_calib::scanner::{calibrate_scanner, ScannerCalibOptions};
-    use seagrasp_experiments::scanner_calibration::{as_built, scanner_calibration_data};
-    let t0 = Instant::now();
-    let truth = as_built(design, seed);
-    let spec = ScannerDataSpec {
-        views: 12,
-        poses: 6,
-        steps: 9,
-        design: *design,
-    };
-    let pb = crate::scan_cmd::bar(1, json_out, "rendering the calibration data");
-    let d = scanner_calibration_data(&truth, &data_config(&spec), seed)?;
-    let t_render = t0.elapsed().as_secs_f64();
-    pb.set_message("calibrating (§4.1.1–4.1.5)");
-    let (data, rejected) = data_from_sim(&d);
-    let options = ScannerCalibOptions {
-        cone_steps: *steps,
-        ..ScannerCalibOptions::default()
-    };
-    let cal = calibrate_scanner(&data, design, &options, Some(&truth))
-        .map_err(|e| anyhow::anyhow!("scanner calibration: {e}"))?;
-    pb.finish_and_clear();
-    let report = json!({
-        "as_built_seed": seed,
-        "data": {"air_camera_views": data.air_camera.len(), "water_camera_views": data.water_camera.len(),
-                 "air_laser_poses": data.air_laser.len(), "water_laser_poses": data.water_laser.len(),
-                 "steps_per_pose": spec.steps, "images_rejected": rejected.len()},
-        "steps": reports_json(&cal.steps),
-        "time_s": {"render": t_render, "detect_and_calibrate": t0.elapsed().as_secs_f64() - t_render},
-    });
-    Ok((
-        Scanner::new(truth)?,
-        Scanner::new(cal.model)?,
-        cal.cones,
-        report,
-    ))
-}
-
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, var.sqrt())
-}
-
-pub fn run_prism(args: PrismArgs) -> Result<()> {
-    let poses = args.poses.unwrap_or(if args.calibrated { 4 } else { 10 });
-    if poses == 0 || poses > 100 {
-        bail!("--poses must be in 1..=100, got {poses}");
-    }
-    if args.steps < 20 || args.steps > 2251 {
-        bail!("--steps must be in 20..=2251, got {}", args.steps);
-    }
-    let scanner = load_scanner(&args.model)?;
-    let steps = StepRange::centred(1125, args.steps)?;
-    let wall = Instant::now();
-    let (truth, measure, method, calibration) = if args.calibrated {
-        let (truth, measure, cones, report) =
-            calibrate_for_prism(scanner.model(), &steps, args.seed, args.json)?;
-        let method = match args.method {
-            Method::Cone => Triangulation::Cones(cones),
-            Method::RayRay => Triangulation::RayRay,
-        };
-        (truth, measure, method, Some(report))
-    } else {
-        let method = match args.method {
-            Method::Cone => Triangulation::Cones(fit_cones(&scanner, &steps)?),
-            Method::RayRay => Triangulation::RayRay,
-        };
-        (scanner.clone(), scanner.clone(), method, None)
-    };
-    let scanner = truth;
-    let stripe = if args.noiseless {
-        StripeConfig::noiseless()
-    } else {
-        StripeConfig::default()
-    };
-    let extract = ExtractConfig {
-        estimator: args.estimator.peak(),
-        ..ExtractConfig::default()
-    };
-    let pb = bar(poses as u64, args.json, "prism poses");
-    let mut results: Vec<PrismPoseResult> = Vec::with_capacity(poses);
-    for k in 0..poses {
-        results.push(run_prism_pose_measured(
-            &scanner, &measure, k, args.seed, &steps, &stripe, &extract, &method,
-        )?);
-        pb.inc(1);
-    }
-    pb.finish_and_clear();
-    // The same frames measured with the design model (uncalibrated), for comparison.
-    let design_results: Option<Vec<PrismPoseResult>> = if args.compare_design {
-        let design = load_scanner(&args.model)?;
-        let method = match args.method {
-            Method::Cone => Triangulation::Cones(fit_cones(&design, &steps)?),
-            Method::RayRay => Triangulation::RayRay,
-        };
-        let pb = bar(poses as u64, args.json, "prism poses, design model");
-        let mut out = Vec::with_capacity(poses);
-        for k in 0..poses {
-            out.push(run_prism_pose_measured(
-                &scanner, &design, k, args.seed, &steps, &stripe, &extract, &method,
-            )?);
-            pb.inc(1);
+impl From<PrismSummary> for Errors {
+    fn from(s: PrismSummary) -> Self {
+        Self {
+            angle_error_deg: s.angle_error_deg,
+            edge_error_mm: s.edge_error_mm,
         }
-        pb.finish_and_clear();
-        Some(out)
-    } else {
-        None
-    };
-    if let Some(p) = &args.png {
-        let setup = prism_setup(0, args.seed);
-        let sim = ScanSimulator::new(
-            scanner.clone(),
-            &setup.scene,
-            setup.world_from_camera,
-            stripe,
-            args.seed,
-        )?;
-        let scan = seagrasp_experiments::scan::scan_measured(
-            &sim,
-            &steps,
-            &extract,
-            &method,
-            &measure,
-            &|_, _| {},
-        );
-        cloud_png(
-            &scan.cloud,
-            &scanner,
-            p,
-            "prism, pose 0 — distance to the floor",
-        )?;
     }
-    let edge: Vec<f64> = results.iter().map(|r| r.edge_error_m * 1e3).collect();
-    let angle: Vec<f64> = results
-        .iter()
-        .map(|r| r.angle_error_rad.to_degrees())
-        .collect();
-    let (em, es) = mean_sd(&edge);
-    let (am, asd) = mean_sd(&angle);
-    // A struct, so that the keys come out in this order.
-    #[derive(serde::Serialize)]
-    struct MeanSd {
-        mean: f64,
-        sd: f64,
+}
+
+/// `experiment prism`: the per-pose results and their summary (keys in this order).
+#[derive(Debug, Serialize)]
+pub struct PrismReport {
+    poses: usize,
+    edge_error_mm: MeanSd,
+    angle_error_deg: MeanSd,
+    paper: Errors,
+    method: String,
+    estimator: &'static str,
+    steps: u32,
+    noise: bool,
+    wall_time_s: f64,
+    calibrated: bool,
+    calibration: Option<serde_json::Value>,
+    design_model: Option<Errors>,
+    per_pose: Vec<PrismPoseResult>,
+}
+
+impl Report for PrismReport {
+    fn key_order(&self) -> KeyOrder {
+        KeyOrder::Declared
     }
-    #[derive(serde::Serialize)]
-    struct Report<'a> {
-        poses: usize,
-        edge_error_mm: MeanSd,
-        angle_error_deg: MeanSd,
-        paper: serde_json::Value,
-        method: String,
-        estimator: &'static str,
-        steps: u32,
-        noise: bool,
-        wall_time_s: f64,
-        calibrated: bool,
-        calibration: Option<serde_json::Value>,
-        design_model: Option<serde_json::Value>,
-        per_pose: &'a [PrismPoseResult],
-    }
-    let report = Report {
-        poses,
-        edge_error_mm: MeanSd { mean: em, sd: es },
-        angle_error_deg: MeanSd { mean: am, sd: asd },
-        paper: json!({"edge_error_mm": {"mean": 0.53, "sd": 0.27}, "angle_error_deg": {"mean": 0.072, "sd": 0.015}}),
-        method: format!("{:?}", args.method),
-        estimator: args.estimator.peak().name(),
-        steps: args.steps,
-        noise: !args.noiseless,
-        wall_time_s: wall.elapsed().as_secs_f64(),
-        calibrated: args.calibrated,
-        calibration,
-        design_model: design_results.as_ref().map(|r| {
-            let e: Vec<f64> = r.iter().map(|r| r.edge_error_m * 1e3).collect();
-            let a: Vec<f64> = r.iter().map(|r| r.angle_error_rad.to_degrees()).collect();
-            let ((em, es), (am, asd)) = (mean_sd(&e), mean_sd(&a));
-            json!({"edge_error_mm": {"mean": em, "sd": es}, "angle_error_deg": {"mean": am, "sd": asd}})
-        }),
-        per_pose: &results,
-    };
-    if args.json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        if let Some(c) = &report.calibration {
-            println!("scanner calibrated first (paper 2 §4.1) on simulated data of the as-built scanner:");
+
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        if let Some(c) = &self.calibration {
+            writeln!(
+                out,
+                "scanner calibrated first (paper 2 §4.1) on simulated data of the as-built scanner:"
+            )?;
             for st in c["steps"].as_array().into_iter().flatten() {
-                println!(
+                writeln!(
+                    out,
                     "  §{} {}",
                     st["section"].as_str().unwrap_or(""),
                     st["name"].as_str().unwrap_or("")
-                );
+                )?;
                 if let Some(errs) = st["errors"].as_object() {
                     for (n, e) in errs {
-                        println!(
+                        writeln!(
+                            out,
                             "      {n:55} error {:.5}",
                             e["error"].as_f64().unwrap_or(f64::NAN)
-                        );
+                        )?;
                     }
                 }
             }
         }
-        println!(
-            "prism test (paper 2, §5.1), {} poses, {} lines per scan, {:?} triangulation{}:",
-            poses,
-            args.steps,
-            args.method,
-            if args.calibrated {
+        writeln!(
+            out,
+            "prism test (paper 2, §5.1), {} poses, {} lines per scan, {} triangulation{}:",
+            self.poses,
+            self.steps,
+            self.method,
+            if self.calibrated {
                 ", calibrated model"
             } else {
                 ""
             }
-        );
-        for r in &results {
-            println!(
+        )?;
+        for r in &self.per_pose {
+            writeln!(
+                out,
                 "  pose {:2}: {:.2} m, {:6} points, edge {:.3} mm (error {:.3} mm), angle {:.4}° (error {:.4}°)",
                 r.pose,
                 r.distance_m,
@@ -294,72 +109,156 @@ pub fn run_prism(args: PrismArgs) -> Result<()> {
                 r.edge_error_m * 1e3,
                 r.measurement.apex_angle_rad.to_degrees(),
                 r.angle_error_rad.to_degrees()
-            );
+            )?;
         }
-        println!("edge error  {em:.3} ± {es:.3} mm   (paper: 0.53 ± 0.27 mm)");
-        println!("angle error {am:.4} ± {asd:.4}°  (paper: 0.072 ± 0.015°)");
-        if let Some(d) = &report.design_model {
-            println!(
+        let (e, a) = (self.edge_error_mm, self.angle_error_deg);
+        writeln!(
+            out,
+            "edge error  {:.3} ± {:.3} mm   (paper: 0.53 ± 0.27 mm)",
+            e.mean, e.sd
+        )?;
+        writeln!(
+            out,
+            "angle error {:.4} ± {:.4}°  (paper: 0.072 ± 0.015°)",
+            a.mean, a.sd
+        )?;
+        if let Some(d) = &self.design_model {
+            writeln!(
+                out,
                 "with the uncalibrated design model instead: edge error {:.3} mm, angle error {:.4}° (mean)",
-                d["edge_error_mm"]["mean"].as_f64().unwrap_or(f64::NAN),
-                d["angle_error_deg"]["mean"].as_f64().unwrap_or(f64::NAN)
-            );
+                d.edge_error_mm.mean, d.angle_error_deg.mean
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Shows the experiment's progress on stderr (hidden with `--json`).
+struct PrismBars {
+    json: bool,
+    bar: ProgressBar,
+}
+
+impl PrismBars {
+    fn on(&mut self, p: PrismProgress) {
+        match p {
+            PrismProgress::RenderingCalibrationData => {
+                self.bar = bar(1, self.json, "rendering the calibration data");
+            }
+            PrismProgress::Calibrating => self.bar.set_message("calibrating (§4.1.1–4.1.5)"),
+            PrismProgress::Calibrated | PrismProgress::PosesDone => self.bar.finish_and_clear(),
+            PrismProgress::PosesStarted { poses, design } => {
+                let what = if design {
+                    "prism poses, design model"
+                } else {
+                    "prism poses"
+                };
+                self.bar = bar(poses as u64, self.json, what);
+            }
+            PrismProgress::PoseDone => self.bar.inc(1),
         }
     }
-    Ok(())
 }
 
-#[derive(Debug, Args)]
-pub struct PeaksArgs {
-    /// Synthetic profiles per setting.
-    #[arg(long, default_value_t = 4000)]
-    trials: usize,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
+/// Runs `experiment prism`.
+pub fn run_prism(args: PrismArgs) -> Result<()> {
+    emit(&prism(&args)?, args.json)
 }
 
-pub fn run_peaks(args: PeaksArgs) -> Result<()> {
-    if args.trials < 10 {
-        bail!("--trials must be at least 10, got {}", args.trials);
+fn prism(args: &PrismArgs) -> Result<PrismReport> {
+    let poses = args.poses.unwrap_or(if args.calibrated { 4 } else { 10 });
+    if poses == 0 || poses > 100 {
+        bail!("--poses must be in 1..=100, got {poses}");
     }
-    let mut rows = Vec::new();
-    for (sigma, noise) in [
-        (0.8, 0.0),
-        (0.8, 2.0),
-        (1.2, 0.0),
-        (1.2, 2.0),
-        (2.0, 2.0),
-        (3.0, 2.0),
-        (1.2, 8.0),
-    ] {
-        rows.extend(measure_estimators(
-            sigma,
-            150.0,
-            15.0,
-            noise,
-            args.trials,
-            args.seed,
-        ));
+    if args.steps < 20 || args.steps > 2251 {
+        bail!("--steps must be in 20..=2251, got {}", args.steps);
     }
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &json!({"amplitude_dn": 150.0, "background_dn": 15.0, "rows": rows})
-            )?
-        );
-    } else {
-        println!("peak estimators on Gaussian stripes (peak 150 DN over 15 DN, 8-bit, truth uniform in the pixel):");
-        println!(
+    let config = PrismConfig {
+        design: load_scanner(&args.model)?,
+        poses,
+        steps: StepRange::centred(1125, args.steps)?,
+        method: triangulation_kind(args.method),
+        stripe: if args.noiseless {
+            StripeConfig::noiseless()
+        } else {
+            StripeConfig::default()
+        },
+        extract: ExtractConfig {
+            estimator: args.estimator.peak(),
+            ..ExtractConfig::default()
+        },
+        seed: args.seed,
+        calibrated: args.calibrated,
+        compare_design: args.compare_design,
+    };
+    let wall = Instant::now();
+    let mut bars = PrismBars {
+        json: args.json,
+        bar: ProgressBar::hidden(),
+    };
+    let run = run_prism_experiment(&config, |p| bars.on(p))?;
+    if let Some(p) = &args.png {
+        let scan = run.pose0_scan(&config)?;
+        cloud_png(
+            &scan.cloud,
+            &run.truth,
+            p,
+            "prism, pose 0 — distance to the floor",
+        )?;
+    }
+    let calibration = run.calibration.as_ref().map(|c| {
+        json!({
+            "as_built_seed": c.as_built_seed,
+            "data": {"air_camera_views": c.air_camera_views, "water_camera_views": c.water_camera_views,
+                     "air_laser_poses": c.air_laser_poses, "water_laser_poses": c.water_laser_poses,
+                     "steps_per_pose": c.steps_per_pose, "images_rejected": c.images_rejected.len()},
+            "steps": crate::scanner_calib_cmd::reports_json(&c.steps),
+            "time_s": {"render": c.render_s, "detect_and_calibrate": c.detect_and_calibrate_s},
+        })
+    });
+    Ok(PrismReport {
+        poses,
+        edge_error_mm: run.summary.edge_error_mm,
+        angle_error_deg: run.summary.angle_error_deg,
+        paper: Errors {
+            angle_error_deg: PAPER_ANGLE_ERROR_DEG,
+            edge_error_mm: PAPER_EDGE_ERROR_MM,
+        },
+        method: format!("{:?}", args.method),
+        estimator: args.estimator.peak().name(),
+        steps: args.steps,
+        noise: !args.noiseless,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        calibrated: args.calibrated,
+        calibration,
+        design_model: run
+            .design_model
+            .as_deref()
+            .map(|r| PrismSummary::of(r).into()),
+        per_pose: run.per_pose,
+    })
+}
+
+/// `experiment peaks`: the peak-estimator study.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+pub struct PeaksReport(PeakStudy);
+
+impl Report for PeaksReport {
+    fn json_layout(&self) -> JsonLayout {
+        JsonLayout::Pretty
+    }
+
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        writeln!(out, "peak estimators on Gaussian stripes (peak 150 DN over 15 DN, 8-bit, truth uniform in the pixel):")?;
+        writeln!(
+            out,
             "  {:15} {:>6} {:>7} {:>10} {:>9} {:>9} {:>5}",
             "estimator", "σ px", "noise", "bias px", "sd px", "max px", "fail"
-        );
-        for r in rows {
-            println!(
+        )?;
+        for r in &self.0.rows {
+            writeln!(
+                out,
                 "  {:15} {:6.1} {:7.1} {:10.4} {:9.4} {:9.4} {:5}",
                 r.estimator.name(),
                 r.sigma_px,
@@ -368,37 +267,35 @@ pub fn run_peaks(args: PeaksArgs) -> Result<()> {
                 r.sd_px,
                 r.max_abs_px,
                 r.failures
-            );
+            )?;
         }
+        Ok(())
     }
-    Ok(())
 }
 
-#[derive(Debug, Args)]
-pub struct FramerateArgs {
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
+/// Runs `experiment peaks`.
+pub fn run_peaks(args: PeaksArgs) -> Result<()> {
+    if args.trials < 10 {
+        bail!("--trials must be at least 10, got {}", args.trials);
+    }
+    emit(&PeaksReport(peak_study(args.trials, args.seed)?), args.json)
 }
 
-pub fn run_framerate(args: FramerateArgs) -> Result<()> {
-    let m = FrameRateModel::default();
-    let rows: Vec<_> = [0.008, 0.016, 0.04, 0.08, 0.16, 0.3, 0.6, 1.0]
-        .iter()
-        .filter_map(|d: &f64| m.timing(d.to_radians()))
-        .collect();
-    let step6 = m.step_for_rate(6.0).map(f64::to_degrees);
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &json!({"model": m, "rows": rows, "step_deg_for_6hz": step6})
-            )?
-        );
-    } else {
-        println!("frame-rate model (paper 2, Fig. 2): 200 fps camera, 1 ms exposure, galvo 0.2 ms + 0.3 ms/°, 18° range, 10 ms fly-back");
-        for r in &rows {
-            println!(
+/// `experiment framerate`: the frame-rate model's table.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+pub struct FramerateReport(FrameRateTable);
+
+impl Report for FramerateReport {
+    fn json_layout(&self) -> JsonLayout {
+        JsonLayout::Pretty
+    }
+
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        writeln!(out, "frame-rate model (paper 2, Fig. 2): 200 fps camera, 1 ms exposure, galvo 0.2 ms + 0.3 ms/°, 18° range, 10 ms fly-back")?;
+        for r in &self.0.rows {
+            writeln!(
+                out,
                 "  step {:6.3}°: {:5} lines, {:.2} ms/line ({}), {:7.3} scans/s",
                 r.step_rad.to_degrees(),
                 r.lines,
@@ -409,11 +306,16 @@ pub fn run_framerate(args: FramerateArgs) -> Result<()> {
                     "galvo-bound"
                 },
                 r.scan_rate_hz
-            );
+            )?;
         }
-        if let Some(s) = step6 {
-            println!("  6 scans/s from {s:.3}° steps on");
+        if let Some(s) = self.0.step_deg_for_6hz {
+            writeln!(out, "  6 scans/s from {s:.3}° steps on")?;
         }
+        Ok(())
     }
-    Ok(())
+}
+
+/// Runs `experiment framerate`.
+pub fn run_framerate(args: FramerateArgs) -> Result<()> {
+    emit(&FramerateReport(frame_rate_table()), args.json)
 }

@@ -71,63 +71,6 @@ fn board_spec(d: &ScannerCalibrationData) -> BoardSpec {
     }
 }
 
-fn to_laser_views(
-    views: &[LaserTargetView],
-    board: &BoardSpec,
-    rejected: &mut Vec<(String, String)>,
-) -> Vec<LaserView> {
-    let mut out = Vec::new();
-    for v in views {
-        let frames: Vec<(String, i32, &GrayImage)> = v
-            .frames
-            .iter()
-            .map(|(s, img)| (format!("step_{s:+05}.png"), *s, img))
-            .collect();
-        match laser_view(
-            &v.name,
-            &v.board_image,
-            &frames,
-            board,
-            &DetectorConfig::default(),
-            &ExtractConfig::default(),
-        ) {
-            Ok(l) => out.push(l),
-            Err(e) => rejected.push(e),
-        }
-    }
-    out
-}
-
-/// The calibration input from simulated data held in memory: boards detected, stripes
-/// extracted, exactly as from files.
-pub fn data_from_sim(d: &ScannerCalibrationData) -> (ScannerData, Vec<(String, String)>) {
-    let board = board_spec(d);
-    let imgs = |v: &[BoardView]| -> Vec<(String, GrayImage)> {
-        v.iter()
-            .map(|b| (b.name.clone(), b.image.clone()))
-            .collect()
-    };
-    let det = DetectorConfig::default();
-    let (air_camera, mut rejected) = detect_board_views(&imgs(&d.air_camera), &board, &det);
-    let (water_camera, r2) = detect_board_views(&imgs(&d.water_camera), &board, &det);
-    rejected.extend(r2);
-    let air_laser = to_laser_views(&d.air_laser, &board, &mut rejected);
-    let water_laser = to_laser_views(&d.water_laser, &board, &mut rejected);
-    let k = d.truth.camera.intrinsics;
-    (
-        ScannerData {
-            board,
-            width_px: k.width_px,
-            height_px: k.height_px,
-            air_camera,
-            air_laser,
-            water_camera,
-            water_laser,
-        },
-        rejected,
-    )
-}
-
 fn save_png(img: &GrayImage, path: &Path) -> Result<()> {
     img.save(path)
         .with_context(|| format!("writing {}", path.display()))

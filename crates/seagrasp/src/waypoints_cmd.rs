@@ -1,59 +1,59 @@
 //! `seagrasp experiment waypoints`: paper 2, §5.2 — the 8-DoF gantry + arm cycling three
 //! way-points among obstacles the laser scanner (or the depth sensor) discovers while it moves
-//! (replanning as in Fig. 14), collisions judged against the true shapes. Writes a Fig. 13-like plot and the map.
+//! (replanning as in Fig. 14), collisions judged against the true shapes. Writes a Fig. 13-like
+//! plot and the map. The run is [`seagrasp_experiments::waypoints`], its summary
+//! [`seagrasp_experiments::waypoints_summary`].
 
+use crate::args::waypoints::{Sensor, WaypointsArgs};
+use crate::output::{emit, Report};
 use anyhow::{anyhow, bail, Result};
-use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use seagrasp_experiments::waypoints::{
-    gantry_arm, run_waypoints, waypoints, LegRecord, SensorKind, WaypointsRun,
+    gantry_arm, run_waypoints, waypoints, LegRecord, SensorKind,
 };
+use seagrasp_experiments::waypoints_summary::WaypointsSummary;
 use seagrasp_map::render::render_top_view;
-use serde_json::json;
-use std::path::{Path, PathBuf};
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
 
-#[derive(Debug, Args)]
-pub struct WaypointsArgs {
-    /// Number of cycles WP1 → WP2 → WP3 → WP1.
-    #[arg(long, default_value_t = 20)]
-    cycles: usize,
-    /// Seed of the planner and the shortcutter.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// What fills the map: `laser` (paper 2's scanner on the pan-tilt head: rendered stripe
-    /// frames, extracted peaks, cone triangulation) or `depth` (rays against the true meshes).
-    #[arg(long, value_enum, default_value_t = Sensor::Laser)]
-    sensor: Sensor,
-    /// Directory for the plot (ee.png), the map (map.bt) and its top view (map.png).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
-}
+/// `experiment waypoints`: the run's summary.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+pub struct WaypointsReport(WaypointsSummary);
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Sensor {
-    Laser,
-    Depth,
-}
-
-fn stats(mut v: Vec<f64>) -> serde_json::Value {
-    if v.is_empty() {
-        return json!(null);
+impl Report for WaypointsReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let s = &self.0;
+        // The text shows some fields as their JSON.
+        let j = serde_json::to_value(s).map_err(|_| std::fmt::Error)?;
+        writeln!(
+            out,
+            "{} of {} cycles, {} legs reached, {} replans, {} colliding states (true geometry)",
+            s.cycles, s.cycles_requested, s.legs_reached, s.replans, s.collisions
+        )?;
+        writeln!(out, "plan ms: {}", j["plan_ms"])?;
+        writeln!(
+            out,
+            "{} scans ({}), {:.0} points per scan, {:.1} ms per scan, {:.1} s in all",
+            s.scans, j["sensor"], j["points_per_scan"], j["scan_ms"]["mean"], j["wall_s"]
+        )?;
+        writeln!(out, "arm path per leg, rad: {}", j["path_length_rad"])?;
+        writeln!(out, "gantry path per leg, m: {}", j["gantry_path_m"])?;
+        if let Some(f) = &s.failure {
+            writeln!(out, "stopped: {f}")?;
+        }
+        Ok(())
     }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    let median = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
-    json!({"median": median, "max": v[n - 1], "min": v[0], "mean": v.iter().sum::<f64>() / n as f64})
 }
 
+/// Runs `experiment waypoints`.
 pub fn run(a: WaypointsArgs) -> Result<()> {
+    emit(&waypoints_run(&a)?, a.json)
+}
+
+fn waypoints_run(a: &WaypointsArgs) -> Result<WaypointsReport> {
     if a.cycles == 0 {
         bail!("--cycles must be at least 1");
     }
@@ -70,11 +70,7 @@ pub fn run(a: WaypointsArgs) -> Result<()> {
         Sensor::Depth => SensorKind::Depth,
     };
     let wall = std::time::Instant::now();
-    let WaypointsRun {
-        legs,
-        map,
-        sensor: scans,
-    } = run_waypoints(a.cycles, a.seed, kind, |leg| {
+    let run = run_waypoints(a.cycles, a.seed, kind, |leg| {
         bar.set_message(format!(
             "cycle {} → WP{}: {} replans",
             leg.cycle + 1,
@@ -84,81 +80,24 @@ pub fn run(a: WaypointsArgs) -> Result<()> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
-    let reached = legs.iter().filter(|l| l.reached).count();
-    let replans: usize = legs.iter().map(|l| l.replans).sum();
-    let collisions: usize = legs.iter().map(|l| l.collisions.len()).sum();
-    let plan_ms: Vec<f64> = legs
-        .iter()
-        .flat_map(|l| l.plans.iter().map(|p| p.plan_ms))
-        .collect();
-    let arm_rad: Vec<f64> = legs.iter().map(|l| l.arm_path_rad).collect();
-    let gantry_m: Vec<f64> = legs.iter().map(|l| l.gantry_path_m).collect();
-    let failure = legs.iter().find_map(|l| l.failure.clone());
-    let cycles_done = legs.iter().filter(|l| l.to == 0 && l.reached).count();
-    let collided_with: Vec<&str> = legs
-        .iter()
-        .flat_map(|l| l.collisions.iter().map(|c| c.1))
-        .collect();
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).map_err(|e| anyhow!("creating {}: {e}", dir.display()))?;
-        plot_ee(&dir.join("ee.png"), &legs)?;
-        map.write_bt_file(&dir.join("map.bt"))?;
-        let v = render_top_view(&map, 0.02)?;
+        plot_ee(&dir.join("ee.png"), &run.legs)?;
+        run.map.write_bt_file(&dir.join("map.bt"))?;
+        let v = render_top_view(&run.map, 0.02)?;
         let png = dir.join("map.png");
         v.image
             .save(&png)
             .map_err(|e| anyhow!("writing {}: {e}", png.display()))?;
     }
-    let out = json!({
-        "cycles": cycles_done,
-        "cycles_requested": a.cycles,
-        "legs": legs.len(),
-        "legs_reached": reached,
-        "replans": replans,
-        "collisions": collisions,
-        "collided_with": collided_with,
-        "plans": plan_ms.len(),
-        "plan_ms": stats(plan_ms),
-        "path_length_rad": stats(arm_rad),
-        "gantry_path_m": stats(gantry_m),
-        "map_leaves": map.num_leaf_nodes(),
-        "sensor": match a.sensor { Sensor::Laser => "laser", Sensor::Depth => "depth" },
-        "scans": scans.scans,
-        "points_per_scan": scans.points as f64 / scans.scans.max(1) as f64,
-        "scan_ms": {
-            "mean": 1e3 * scans.wall_s / scans.scans.max(1) as f64,
-            "max": 1e3 * scans.max_scan_s,
-        },
-        "scan_s_total": scans.wall_s,
-        "wall_s": wall.elapsed().as_secs_f64(),
-        "failure": failure,
-        "seed": a.seed,
-    });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!(
-            "{} of {} cycles, {} legs reached, {} replans, {} colliding states (true geometry)",
-            cycles_done, a.cycles, reached, replans, collisions
-        );
-        println!("plan ms: {}", out["plan_ms"]);
-        println!(
-            "{} scans ({}), {:.0} points per scan, {:.1} ms per scan, {:.1} s in all",
-            scans.scans,
-            out["sensor"],
-            out["points_per_scan"],
-            out["scan_ms"]["mean"],
-            out["wall_s"]
-        );
-        println!("arm path per leg, rad: {}", out["path_length_rad"]);
-        println!("gantry path per leg, m: {}", out["gantry_path_m"]);
-        if let Some(f) = failure {
-            println!("stopped: {f}");
-        }
-    }
-    Ok(())
+    Ok(WaypointsReport(WaypointsSummary::of(
+        &run,
+        a.cycles,
+        a.seed,
+        kind,
+        wall.elapsed().as_secs_f64(),
+    )))
 }
-
 /// End-effector position over time with the way-points marked (paper 2, Fig. 13).
 fn plot_ee(path: &Path, legs: &[LegRecord]) -> Result<()> {
     crate::plot::register_font();

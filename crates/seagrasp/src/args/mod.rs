@@ -2,3 +2,7 @@
 //! the `*_cmd` modules and return reports ([`crate::output`]).
 
 pub mod arm;
+pub mod bench;
+pub mod prism;
+pub mod scan;
+pub mod waypoints;
