@@ -1,5 +1,4 @@
-//! `seagrasp calibrate scanner` (paper 2, §4.1), and the simulated scanner data in memory for
-//! `seagrasp prism --calibrated`.
+//! `seagrasp calibrate scanner` (paper 2, §4.1).
 //!
 //! The data set is read with [`seagrasp_calib::io::load_scanner_data`]; its layout (`DIR/scanner/`
 //! of `sim calibration-data`) is documented in [`seagrasp_experiments::calibration_data`]:
@@ -11,90 +10,16 @@ use crate::args::calib::ScannerArgs;
 use crate::calib_cmd::{spinner, Rejected};
 use crate::output::{emit, Report};
 use anyhow::{anyhow, bail, Result};
-use image::GrayImage;
 use seagrasp_calib::io::{load_scanner_data, read_board};
 use seagrasp_calib::scanner::{
-    calibrate_scanner, detect_board_views, laser_view, LaserView, ScannerCalibOptions,
-    ScannerCalibration, ScannerData, StepReport,
+    calibrate_scanner, ScannerCalibOptions, ScannerCalibration, StepReport,
 };
-use seagrasp_calib::{BoardSpec, DetectorConfig};
-use seagrasp_experiments::calibration::BoardView;
-pub use seagrasp_experiments::calibration_data::{
-    scanner_data_config as data_config, ScannerDataSpec,
-};
-use seagrasp_experiments::scanner_calibration::{LaserTargetView, ScannerCalibrationData};
-use seagrasp_scanner::peaks::ExtractConfig;
 use seagrasp_scanner::ScannerModel;
 use serde::Serialize;
 use serde_json::json;
 use std::fmt::Write;
 use std::path::PathBuf;
 use std::time::Instant;
-
-fn board_spec(d: &ScannerCalibrationData) -> BoardSpec {
-    BoardSpec {
-        cols: d.board.cols,
-        rows: d.board.rows,
-        square_m: d.board.square_m,
-    }
-}
-
-fn to_laser_views(
-    views: &[LaserTargetView],
-    board: &BoardSpec,
-    rejected: &mut Vec<(String, String)>,
-) -> Vec<LaserView> {
-    let mut out = Vec::new();
-    for v in views {
-        let frames: Vec<(String, i32, &GrayImage)> = v
-            .frames
-            .iter()
-            .map(|(s, img)| (format!("step_{s:+05}.png"), *s, img))
-            .collect();
-        match laser_view(
-            &v.name,
-            &v.board_image,
-            &frames,
-            board,
-            &DetectorConfig::default(),
-            &ExtractConfig::default(),
-        ) {
-            Ok(l) => out.push(l),
-            Err(e) => rejected.push(e),
-        }
-    }
-    out
-}
-
-/// The calibration input from simulated data held in memory: boards detected, stripes
-/// extracted, exactly as from files.
-pub fn data_from_sim(d: &ScannerCalibrationData) -> (ScannerData, Vec<(String, String)>) {
-    let board = board_spec(d);
-    let imgs = |v: &[BoardView]| -> Vec<(String, GrayImage)> {
-        v.iter()
-            .map(|b| (b.name.clone(), b.image.clone()))
-            .collect()
-    };
-    let det = DetectorConfig::default();
-    let (air_camera, mut rejected) = detect_board_views(&imgs(&d.air_camera), &board, &det);
-    let (water_camera, r2) = detect_board_views(&imgs(&d.water_camera), &board, &det);
-    rejected.extend(r2);
-    let air_laser = to_laser_views(&d.air_laser, &board, &mut rejected);
-    let water_laser = to_laser_views(&d.water_laser, &board, &mut rejected);
-    let k = d.truth.camera.intrinsics;
-    (
-        ScannerData {
-            board,
-            width_px: k.width_px,
-            height_px: k.height_px,
-            air_camera,
-            air_laser,
-            water_camera,
-            water_laser,
-        },
-        rejected,
-    )
-}
 
 /// Reports as JSON: per step its residual and parameter errors.
 pub fn reports_json(steps: &[StepReport]) -> serde_json::Value {

@@ -2,8 +2,12 @@
 //! the `*_cmd` modules and return reports ([`crate::output`]).
 
 pub mod arm;
+pub mod bench;
 pub mod calib;
 pub mod demo;
 pub mod estimate;
 pub mod map;
+pub mod prism;
+pub mod scan;
 pub mod sim;
+pub mod waypoints;
