@@ -25,7 +25,6 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -95,7 +94,7 @@ fn config_error_from(
         source_name: source.to_owned(),
         field: field.into(),
         message: message.into(),
-        source: Some(Arc::new(cause)),
+        source: Some(seagrasp_geometry::Cause::new(cause)),
     }
 }
 
@@ -183,7 +182,7 @@ impl ArmModel {
     pub fn from_toml_file(path: &Path) -> Result<ArmModel, ArmError> {
         let text = std::fs::read_to_string(path).map_err(|e| ArmError::Io {
             path: path.to_owned(),
-            source: Arc::new(e),
+            source: seagrasp_geometry::Cause::new(e),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
@@ -238,7 +237,7 @@ impl ArmModel {
             source_name: self.name.clone(),
             field: "<document>".to_owned(),
             message: format!("cannot serialise: {e}"),
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         })
     }
 }

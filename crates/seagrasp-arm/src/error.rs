@@ -1,17 +1,16 @@
 //! The crate's error type.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 /// Everything that can go wrong in `seagrasp-arm`.
 ///
 /// Every variant carries named fields so callers can react programmatically, and every `Display`
 /// message names the offending input (file, field path, value, index) so a user can fix it.
 ///
-/// Causes are kept in `source` fields behind an [`Arc`] (so the error stays `Clone`); in the
-/// [`std::error::Error::source`] chain that `Arc` is the node, e.g. downcast an `Io` cause with
-/// `downcast_ref::<Arc<std::io::Error>>()`. `PartialEq` compares causes by their `Display` text.
-#[derive(Debug, Clone, thiserror::Error)]
+/// Causes are kept in `source` fields as [`seagrasp_geometry::Cause`] (so the error stays `Clone`
+/// and `PartialEq`: causes compare by their messages); `Cause::downcast_ref` reaches the
+/// underlying error (e.g. a `std::io::Error` and its kind).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ArmError {
     /// An arm configuration (TOML) could not be parsed, or parsed but failed validation.
@@ -26,7 +25,7 @@ pub enum ArmError {
         /// The TOML parser's or serialiser's error, when one caused this (`None` for the
         /// semantic checks).
         #[source]
-        source: Option<Arc<dyn std::error::Error + Send + Sync>>,
+        source: Option<seagrasp_geometry::Cause>,
     },
     /// An arm configuration file could not be read.
     #[error("cannot read arm config '{path}': {source}")]
@@ -35,7 +34,7 @@ pub enum ArmError {
         path: PathBuf,
         /// The operating system's error.
         #[source]
-        source: Arc<std::io::Error>,
+        source: seagrasp_geometry::Cause,
     },
     /// An [`crate::ArmModel`] built in code is inconsistent (see [`crate::ArmModel::validate`]).
     #[error("invalid arm model: field '{field}' = {value}: {reason}")]
@@ -133,161 +132,4 @@ pub enum ArmError {
         /// Why it is invalid.
         reason: &'static str,
     },
-}
-
-/// Whether two causes are the same error: the same allocation or the same text.
-fn same_cause(
-    a: &(dyn std::error::Error + Send + Sync),
-    b: &(dyn std::error::Error + Send + Sync),
-) -> bool {
-    std::ptr::addr_eq(a, b) || a.to_string() == b.to_string()
-}
-
-impl PartialEq for ArmError {
-    fn eq(&self, other: &Self) -> bool {
-        use ArmError as E;
-        match (self, other) {
-            (
-                E::Config {
-                    source_name: n1,
-                    field: f1,
-                    message: m1,
-                    source: s1,
-                },
-                E::Config {
-                    source_name: n2,
-                    field: f2,
-                    message: m2,
-                    source: s2,
-                },
-            ) => {
-                n1 == n2
-                    && f1 == f2
-                    && m1 == m2
-                    && match (s1, s2) {
-                        (None, None) => true,
-                        (Some(a), Some(b)) => same_cause(a.as_ref(), b.as_ref()),
-                        _ => false,
-                    }
-            }
-            (
-                E::Io {
-                    path: p1,
-                    source: s1,
-                },
-                E::Io {
-                    path: p2,
-                    source: s2,
-                },
-            ) => p1 == p2 && same_cause(s1.as_ref(), s2.as_ref()),
-            (
-                E::InvalidModel {
-                    field: f1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidModel {
-                    field: f2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => f1 == f2 && v1 == v2 && r1 == r2,
-            (
-                E::JointCount {
-                    expected: e1,
-                    got: g1,
-                },
-                E::JointCount {
-                    expected: e2,
-                    got: g2,
-                },
-            ) => e1 == e2 && g1 == g2,
-            (
-                E::NonFinite {
-                    what: w1,
-                    index: i1,
-                    value: v1,
-                },
-                E::NonFinite {
-                    what: w2,
-                    index: i2,
-                    value: v2,
-                },
-            ) => w1 == w2 && i1 == i2 && v1 == v2,
-            (
-                E::UnknownFrame {
-                    spec: s1,
-                    max_frame: m1,
-                    valid_names: v1,
-                },
-                E::UnknownFrame {
-                    spec: s2,
-                    max_frame: m2,
-                    valid_names: v2,
-                },
-            ) => s1 == s2 && m1 == m2 && v1 == v2,
-            (
-                E::FrameOutOfRange {
-                    frame: f1,
-                    max_frame: m1,
-                },
-                E::FrameOutOfRange {
-                    frame: f2,
-                    max_frame: m2,
-                },
-            ) => f1 == f2 && m1 == m2,
-            (
-                E::BufferSize {
-                    what: w1,
-                    expected: e1,
-                    got: g1,
-                },
-                E::BufferSize {
-                    what: w2,
-                    expected: e2,
-                    got: g2,
-                },
-            ) => w1 == w2 && e1 == e2 && g1 == g2,
-            (
-                E::DataMismatch {
-                    data_rows: a1,
-                    data_dof: b1,
-                    model_rows: c1,
-                    model_dof: d1,
-                },
-                E::DataMismatch {
-                    data_rows: a2,
-                    data_dof: b2,
-                    model_rows: c2,
-                    model_dof: d2,
-                },
-            ) => a1 == a2 && b1 == b2 && c1 == c2 && d1 == d2,
-            (E::NotComputed, E::NotComputed) => true,
-            (
-                E::Singular {
-                    row: r1,
-                    pivot: p1,
-                    tolerance: t1,
-                },
-                E::Singular {
-                    row: r2,
-                    pivot: p2,
-                    tolerance: t2,
-                },
-            ) => r1 == r2 && p1 == p2 && t1 == t2,
-            (
-                E::InvalidParameter {
-                    name: n1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidParameter {
-                    name: n2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => n1 == n2 && v1 == v2 && r1 == r2,
-            _ => false,
-        }
-    }
 }

@@ -233,9 +233,10 @@ fn missing_file_is_an_io_error_naming_the_path() {
         Err(e @ ArmError::Io { .. }) => {
             assert!(e.to_string().contains("/nonexistent/dir/arm.toml"), "{e}");
             let cause = std::error::Error::source(&e).expect("the io::Error is kept as the source");
-            // The chain holds the `Arc` the error is shared through.
+            // The chain holds the `Cause` the error is shared through.
             let io = cause
-                .downcast_ref::<std::sync::Arc<std::io::Error>>()
+                .downcast_ref::<seagrasp_geometry::Cause>()
+                .and_then(|c| c.downcast_ref::<std::io::Error>())
                 .expect("an io::Error");
             assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
             assert!(e.to_string().ends_with(&io.to_string()), "{e}");

@@ -17,6 +17,7 @@
 //! All lengths are metres, all angles radians.
 
 pub mod camera;
+pub mod cause;
 pub mod frames;
 pub mod image_box;
 pub mod optics;
@@ -25,6 +26,7 @@ pub mod raycast;
 pub mod simd;
 
 pub use camera::{BrownConrady, CameraModel, PinholeIntrinsics};
+pub use cause::Cause;
 pub use image_box::BoxPx;
 pub use optics::{reflect, refract, FlatInterface};
 pub use ray::{Plane, Ray};

@@ -51,7 +51,7 @@ use seagrasp_map::MapError;
 /// Errors of the planning crate. Every variant names the offending input.
 ///
 /// `PartialEq` compares a `Map` cause by its `Display` text.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
     /// A state or vector of the wrong length.
@@ -125,75 +125,12 @@ pub enum PlanError {
     Arm(#[from] ArmError),
     /// The map rejected a query or an insertion.
     #[error("map: {0}")]
-    Map(#[source] std::sync::Arc<MapError>),
+    Map(#[source] seagrasp_geometry::Cause),
 }
 
 impl From<MapError> for PlanError {
     fn from(e: MapError) -> Self {
-        PlanError::Map(std::sync::Arc::new(e))
-    }
-}
-
-impl PartialEq for PlanError {
-    fn eq(&self, other: &Self) -> bool {
-        use PlanError as E;
-        match (self, other) {
-            (
-                E::Dimension {
-                    what: w1,
-                    expected: e1,
-                    got: g1,
-                },
-                E::Dimension {
-                    what: w2,
-                    expected: e2,
-                    got: g2,
-                },
-            ) => w1 == w2 && e1 == e2 && g1 == g2,
-            (
-                E::NonFinite {
-                    what: w1,
-                    index: i1,
-                    value: v1,
-                },
-                E::NonFinite {
-                    what: w2,
-                    index: i2,
-                    value: v2,
-                },
-            ) => w1 == w2 && i1 == i2 && v1 == v2,
-            (
-                E::Param {
-                    field: f1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::Param {
-                    field: f2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => f1 == f2 && v1 == v2 && r1 == r2,
-            (E::InvalidStart { reason: a }, E::InvalidStart { reason: b })
-            | (E::InvalidGoal { reason: a }, E::InvalidGoal { reason: b }) => a == b,
-            (
-                E::NoSolution {
-                    iterations: i1,
-                    elapsed_s: t1,
-                    stopped_by: s1,
-                },
-                E::NoSolution {
-                    iterations: i2,
-                    elapsed_s: t2,
-                    stopped_by: s2,
-                },
-            ) => i1 == i2 && t1 == t2 && s1 == s2,
-            (E::Degenerate { what: a }, E::Degenerate { what: b }) => a == b,
-            (E::Scan { reason: a }, E::Scan { reason: b }) => a == b,
-            (E::Arm(a), E::Arm(b)) => a == b,
-            (E::Map(a), E::Map(b)) => a.to_string() == b.to_string(),
-            _ => false,
-        }
+        PlanError::Map(seagrasp_geometry::Cause::new(e))
     }
 }
 

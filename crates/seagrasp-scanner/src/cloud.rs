@@ -45,7 +45,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> ScannerError + '_ {
     move |e| ScannerError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
-        source: Some(std::sync::Arc::new(e)),
+        source: Some(seagrasp_geometry::Cause::new(e)),
     }
 }
 
@@ -198,7 +198,7 @@ impl PointCloud {
                 r.read_exact(&mut buf).map_err(|e| ScannerError::Io {
                     path: path.display().to_string(),
                     message: format!("vertex {i}: {e}"),
-                    source: Some(std::sync::Arc::new(e)),
+                    source: Some(seagrasp_geometry::Cause::new(e)),
                 })?;
                 let f = |k: usize| f32::from_le_bytes([buf[k], buf[k + 1], buf[k + 2], buf[k + 3]]);
                 points.push(CloudPoint {

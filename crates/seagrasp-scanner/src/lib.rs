@@ -45,14 +45,13 @@ pub use model::{
 pub use triangulate::{ConeTable, Triangulated};
 
 use seagrasp_geometry::GeometryError;
-use std::sync::Arc;
 
 /// Everything that can go wrong in the scanner crate.
 ///
-/// Causes are kept in `source` fields behind an [`Arc`] (so the error stays `Clone`); in the
-/// [`std::error::Error::source`] chain that `Arc` is the node. `PartialEq` compares causes by
-/// their `Display` text.
-#[derive(Debug, Clone, thiserror::Error)]
+/// Causes are kept in `source` fields as [`seagrasp_geometry::Cause`] (so the error stays `Clone`
+/// and `PartialEq`: causes compare by their messages); `Cause::downcast_ref` reaches the
+/// underlying error (e.g. a `std::io::Error` and its kind).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScannerError {
     /// A model parameter is out of range.
@@ -76,7 +75,7 @@ pub enum ScannerError {
         message: String,
         /// The TOML parser's or serialiser's error.
         #[source]
-        source: Option<Arc<dyn std::error::Error + Send + Sync>>,
+        source: Option<seagrasp_geometry::Cause>,
     },
     /// The laser ray misses the finite mirror.
     #[error("laser ray α = {alpha_rad} rad misses the mirror at step {step} (hit at {u_m:.4}, {w_m:.4} m in the mirror plane)")]
@@ -181,156 +180,6 @@ pub enum ScannerError {
         message: String,
         /// The OS error, when one caused this (`None` for a malformed file).
         #[source]
-        source: Option<Arc<std::io::Error>>,
+        source: Option<seagrasp_geometry::Cause>,
     },
-}
-
-/// Whether two optional causes are the same error: both absent, or the same text.
-fn same_cause<T: std::fmt::Display + ?Sized>(a: Option<&T>, b: Option<&T>) -> bool {
-    match (a, b) {
-        (None, None) => true,
-        (Some(a), Some(b)) => a.to_string() == b.to_string(),
-        _ => false,
-    }
-}
-
-impl PartialEq for ScannerError {
-    fn eq(&self, other: &Self) -> bool {
-        use ScannerError as E;
-        match (self, other) {
-            (
-                E::InvalidModel {
-                    field: f1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidModel {
-                    field: f2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => f1 == f2 && v1 == v2 && r1 == r2,
-            (
-                E::ModelFile {
-                    path: p1,
-                    field: f1,
-                    message: m1,
-                    source: s1,
-                },
-                E::ModelFile {
-                    path: p2,
-                    field: f2,
-                    message: m2,
-                    source: s2,
-                },
-            ) => p1 == p2 && f1 == f2 && m1 == m2 && same_cause(s1.as_deref(), s2.as_deref()),
-            (
-                E::MissesMirror {
-                    step: s1,
-                    alpha_rad: a1,
-                    u_m: u1,
-                    w_m: w1,
-                },
-                E::MissesMirror {
-                    step: s2,
-                    alpha_rad: a2,
-                    u_m: u2,
-                    w_m: w2,
-                },
-            ) => s1 == s2 && a1 == a2 && u1 == u2 && w1 == w2,
-            (
-                E::Trace {
-                    stage: t1,
-                    source: s1,
-                },
-                E::Trace {
-                    stage: t2,
-                    source: s2,
-                },
-            ) => t1 == t2 && s1 == s2,
-            (E::Camera { source: s1 }, E::Camera { source: s2 }) => s1 == s2,
-            (
-                E::ProjectionNotConverged {
-                    x_m: x1,
-                    y_m: y1,
-                    z_m: z1,
-                    residual_m: r1,
-                },
-                E::ProjectionNotConverged {
-                    x_m: x2,
-                    y_m: y2,
-                    z_m: z2,
-                    residual_m: r2,
-                },
-            ) => x1 == x2 && y1 == y2 && z1 == z2 && r1 == r2,
-            (
-                E::NoLaserRay {
-                    step: s1,
-                    distance_m: d1,
-                },
-                E::NoLaserRay {
-                    step: s2,
-                    distance_m: d2,
-                },
-            ) => s1 == s2 && d1 == d2,
-            (E::MissesCone { step: s1 }, E::MissesCone { step: s2 }) => s1 == s2,
-            (
-                E::NoConeForStep {
-                    step: s1,
-                    first: f1,
-                    last: l1,
-                },
-                E::NoConeForStep {
-                    step: s2,
-                    first: f2,
-                    last: l2,
-                },
-            ) => s1 == s2 && f1 == f2 && l1 == l2,
-            (
-                E::ConeFit {
-                    step: s1,
-                    source: c1,
-                },
-                E::ConeFit {
-                    step: s2,
-                    source: c2,
-                },
-            ) => s1 == s2 && c1 == c2,
-            (
-                E::Degenerate {
-                    what: w1,
-                    reason: r1,
-                },
-                E::Degenerate {
-                    what: w2,
-                    reason: r2,
-                },
-            ) => w1 == w2 && r1 == r2,
-            (
-                E::InvalidArgument {
-                    name: n1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidArgument {
-                    name: n2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => n1 == n2 && v1 == v2 && r1 == r2,
-            (
-                E::Io {
-                    path: p1,
-                    message: m1,
-                    source: s1,
-                },
-                E::Io {
-                    path: p2,
-                    message: m2,
-                    source: s2,
-                },
-            ) => p1 == p2 && m1 == m2 && same_cause(s1.as_deref(), s2.as_deref()),
-            _ => false,
-        }
-    }
 }

@@ -2,7 +2,6 @@
 
 use crate::SimError;
 use serde::de::DeserializeOwned;
-use std::sync::Arc;
 
 /// Parses `text` into `T`, reporting the field path (`objects[2].length_m`) and the message
 /// naming the offending value.
@@ -15,7 +14,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, source: &str) -> Result<T, Si
         field: "(syntax)".into(),
         value: String::new(),
         message: e.message().to_string(),
-        source: Some(Arc::new(e)),
+        source: Some(seagrasp_geometry::Cause::new(e)),
     })?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -29,7 +28,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, source: &str) -> Result<T, Si
             },
             value: String::new(),
             message,
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         }
     })
 }

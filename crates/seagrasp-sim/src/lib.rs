@@ -48,10 +48,10 @@ pub use world::{GraspAttempt, GroundTruth, SimConfig, SimWorld};
 
 /// Errors of the simulator.
 ///
-/// Causes are kept in `source` fields behind an [`Arc`](std::sync::Arc) (so the error stays `Clone`); in the
-/// [`std::error::Error::source`] chain that `Arc` is the node. `PartialEq` compares causes by
-/// their `Display` text.
-#[derive(Debug, Clone, thiserror::Error)]
+/// Causes are kept in `source` fields as [`seagrasp_geometry::Cause`] (so the error stays `Clone`
+/// and `PartialEq`: causes compare by their messages); `Cause::downcast_ref` reaches the
+/// underlying error (e.g. a `std::io::Error` and its kind).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
     /// A configuration file (or text) is malformed.
@@ -67,7 +67,7 @@ pub enum SimError {
         message: String,
         /// The error that caused this (the TOML parser's, or the mesh loader's), if any.
         #[source]
-        source: Option<std::sync::Arc<dyn std::error::Error + Send + Sync>>,
+        source: Option<seagrasp_geometry::Cause>,
     },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
@@ -76,7 +76,7 @@ pub enum SimError {
         path: String,
         /// The OS error.
         #[source]
-        source: std::sync::Arc<std::io::Error>,
+        source: seagrasp_geometry::Cause,
     },
     /// A mesh file could not be parsed.
     #[error("mesh file {path}: {message}")]
@@ -87,7 +87,7 @@ pub enum SimError {
         message: String,
         /// The parser's error, if one caused this.
         #[source]
-        source: Option<std::sync::Arc<dyn std::error::Error + Send + Sync>>,
+        source: Option<seagrasp_geometry::Cause>,
     },
     /// A mesh is unusable.
     #[error("mesh '{name}': {reason}")]
@@ -121,103 +121,4 @@ pub enum SimError {
     /// Geometry failure.
     #[error(transparent)]
     Geometry(#[from] seagrasp_geometry::GeometryError),
-}
-
-/// Whether two optional causes are the same error: both absent, or the same text.
-fn same_cause(
-    a: Option<&(dyn std::error::Error + Send + Sync)>,
-    b: Option<&(dyn std::error::Error + Send + Sync)>,
-) -> bool {
-    match (a, b) {
-        (None, None) => true,
-        (Some(a), Some(b)) => a.to_string() == b.to_string(),
-        _ => false,
-    }
-}
-
-impl PartialEq for SimError {
-    fn eq(&self, other: &Self) -> bool {
-        use SimError as E;
-        match (self, other) {
-            (
-                E::Config {
-                    source_name: n1,
-                    field: f1,
-                    value: v1,
-                    message: m1,
-                    source: s1,
-                },
-                E::Config {
-                    source_name: n2,
-                    field: f2,
-                    value: v2,
-                    message: m2,
-                    source: s2,
-                },
-            ) => {
-                n1 == n2
-                    && f1 == f2
-                    && v1 == v2
-                    && m1 == m2
-                    && same_cause(s1.as_deref(), s2.as_deref())
-            }
-            (
-                E::Io {
-                    path: p1,
-                    source: s1,
-                },
-                E::Io {
-                    path: p2,
-                    source: s2,
-                },
-            ) => p1 == p2 && s1.to_string() == s2.to_string(),
-            (
-                E::MeshFormat {
-                    path: p1,
-                    message: m1,
-                    source: s1,
-                },
-                E::MeshFormat {
-                    path: p2,
-                    message: m2,
-                    source: s2,
-                },
-            ) => p1 == p2 && m1 == m2 && same_cause(s1.as_deref(), s2.as_deref()),
-            (
-                E::InvalidMesh {
-                    name: n1,
-                    reason: r1,
-                },
-                E::InvalidMesh {
-                    name: n2,
-                    reason: r2,
-                },
-            ) => n1 == n2 && r1 == r2,
-            (
-                E::InvalidParameter {
-                    name: n1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidParameter {
-                    name: n2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => n1 == n2 && v1 == v2 && r1 == r2,
-            (
-                E::UnknownScene {
-                    name: n1,
-                    valid: v1,
-                },
-                E::UnknownScene {
-                    name: n2,
-                    valid: v2,
-                },
-            ) => n1 == n2 && v1 == v2,
-            (E::Arm(a), E::Arm(b)) => a == b,
-            (E::Geometry(a), E::Geometry(b)) => a == b,
-            _ => false,
-        }
-    }
 }

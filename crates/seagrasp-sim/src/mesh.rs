@@ -8,7 +8,6 @@ use crate::SimError;
 use nalgebra::{Point3, Vector3};
 use std::f64::consts::PI;
 use std::path::Path;
-use std::sync::Arc;
 
 /// An indexed triangle mesh with optional per-vertex normals (smooth shading where present).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -532,7 +531,7 @@ fn load_obj(path: &Path) -> Result<TriMesh, SimError> {
     let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| SimError::MeshFormat {
         path: path.display().to_string(),
         message: e.to_string(),
-        source: Some(Arc::new(e)),
+        source: Some(seagrasp_geometry::Cause::new(e)),
     })?;
     let mut mesh = TriMesh::default();
     for m in models {
@@ -558,12 +557,12 @@ fn load_obj(path: &Path) -> Result<TriMesh, SimError> {
 fn load_stl(path: &Path) -> Result<TriMesh, SimError> {
     let mut file = std::fs::File::open(path).map_err(|e| SimError::Io {
         path: path.display().to_string(),
-        source: Arc::new(e),
+        source: seagrasp_geometry::Cause::new(e),
     })?;
     let stl = stl_io::read_stl(&mut file).map_err(|e| SimError::MeshFormat {
         path: path.display().to_string(),
         message: e.to_string(),
-        source: Some(Arc::new(e)),
+        source: Some(seagrasp_geometry::Cause::new(e)),
     })?;
     let positions = stl
         .vertices

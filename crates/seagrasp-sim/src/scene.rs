@@ -385,7 +385,7 @@ impl Scene {
     pub fn from_toml_file(path: &Path) -> Result<Self, SimError> {
         let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
             path: path.display().to_string(),
-            source: std::sync::Arc::new(e),
+            source: seagrasp_geometry::Cause::new(e),
         })?;
         Self::from_toml_str(&text, &path.display().to_string(), path.parent())
     }
@@ -658,7 +658,7 @@ impl SceneFile {
                                 field: field("path"),
                                 value: p.to_string(),
                                 message: e.to_string(),
-                                source: Some(std::sync::Arc::new(e)),
+                                source: Some(seagrasp_geometry::Cause::new(e)),
                             })?
                         }
                     };

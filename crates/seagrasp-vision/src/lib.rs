@@ -99,7 +99,7 @@ pub use types::{cosine_distance, BoxPx, Class, Detection, APPEARANCE_LEN, OUTLIN
 /// Errors of the vision crate.
 ///
 /// `PartialEq` compares an `Io` cause by its `Display` text.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum VisionError {
     /// The image is too small or too large.
@@ -138,10 +138,9 @@ pub enum VisionError {
     /// Writing failed.
     #[error("I/O: {source}")]
     Io {
-        /// The OS error (shared, so the error stays `Clone`; in the `source()` chain the node is
-        /// this `Arc`).
+        /// The OS error.
         #[source]
-        source: std::sync::Arc<std::io::Error>,
+        source: seagrasp_geometry::Cause,
     },
     /// A MOT file line is malformed.
     #[error("MOT line {line}: {message}")]
@@ -151,52 +150,4 @@ pub enum VisionError {
         /// What is wrong.
         message: String,
     },
-}
-
-impl PartialEq for VisionError {
-    fn eq(&self, other: &Self) -> bool {
-        use VisionError as E;
-        match (self, other) {
-            (
-                E::ImageSize {
-                    width_px: w1,
-                    height_px: h1,
-                    reason: r1,
-                },
-                E::ImageSize {
-                    width_px: w2,
-                    height_px: h2,
-                    reason: r2,
-                },
-            ) => w1 == w2 && h1 == h2 && r1 == r2,
-            (
-                E::InvalidParameter {
-                    name: n1,
-                    value: v1,
-                    reason: r1,
-                },
-                E::InvalidParameter {
-                    name: n2,
-                    value: v2,
-                    reason: r2,
-                },
-            ) => n1 == n2 && v1 == v2 && r1 == r2,
-            (E::UnknownTrack { id: a }, E::UnknownTrack { id: b }) => a == b,
-            (E::Geometry { source: a }, E::Geometry { source: b }) => a == b,
-            (E::Io { source: a }, E::Io { source: b }) => {
-                std::sync::Arc::ptr_eq(a, b) || a.to_string() == b.to_string()
-            }
-            (
-                E::MotParse {
-                    line: l1,
-                    message: m1,
-                },
-                E::MotParse {
-                    line: l2,
-                    message: m2,
-                },
-            ) => l1 == l2 && m1 == m2,
-            _ => false,
-        }
-    }
 }

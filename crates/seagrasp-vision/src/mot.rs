@@ -64,7 +64,7 @@ pub fn write_mot<W: Write>(writer: &mut W, rows: &[MotRow]) -> Result<(), Vision
             });
         }
         writeln!(writer, "{}", r.to_line()).map_err(|e| VisionError::Io {
-            source: std::sync::Arc::new(e),
+            source: seagrasp_geometry::Cause::new(e),
         })?;
     }
     Ok(())

@@ -8,7 +8,6 @@ use seagrasp_geometry::{
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::Arc;
 
 /// A rigid transform written as translation and roll–pitch–yaw (`R = R_z(ψ) R_y(θ) R_x(φ)`),
 /// the paper's `[tx ty tz tφ tθ tψ]`.
@@ -319,7 +318,7 @@ impl ScannerModel {
             path: source.to_string(),
             field: "(syntax)".into(),
             message: e.message().to_string(),
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         })?;
         let model: Self = serde_path_to_error::deserialize(de).map_err(|e| {
             let field = e.path().to_string();
@@ -328,7 +327,7 @@ impl ScannerModel {
                 path: source.to_string(),
                 field,
                 message,
-                source: Some(Arc::new(e)),
+                source: Some(seagrasp_geometry::Cause::new(e)),
             }
         })?;
         model.validate()?;
@@ -343,7 +342,7 @@ impl ScannerModel {
         let text = std::fs::read_to_string(path).map_err(|e| ScannerError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
@@ -357,7 +356,7 @@ impl ScannerModel {
             path: "(memory)".into(),
             field: String::new(),
             message: e.to_string(),
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         })
     }
 
@@ -370,7 +369,7 @@ impl ScannerModel {
         std::fs::write(path, text).map_err(|e| ScannerError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
-            source: Some(Arc::new(e)),
+            source: Some(seagrasp_geometry::Cause::new(e)),
         })
     }
 }
