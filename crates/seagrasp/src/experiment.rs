@@ -1,53 +1,15 @@
 //! `seagrasp experiment …`: paper 1's case studies on the simulator, reproducible by seed,
 //! trials in parallel.
 
+use crate::args::experiment::{CaseArgs, ExperimentCommand};
 use crate::output::{emit, Report};
 use anyhow::{bail, Result};
-use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use seagrasp_experiments::case_study::{run_case, CaseConfig, CaseReport};
 use serde::Serialize;
 use std::fmt::Write;
 
-#[derive(Debug, Subcommand)]
-pub enum ExperimentCommand {
-    /// Case study 1: distance estimation (half fish with a marker, half skeletons).
-    Distance(CaseArgs),
-    /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
-    Grasp(CaseArgs),
-    /// Paper 2, §5.1: the prism's 200 mm edge and 64° angle measured from simulated scans.
-    Prism(crate::args::prism::PrismArgs),
-    /// Bias and spread of the laser-line peak estimators on synthetic stripes.
-    Peaks(crate::args::prism::PeaksArgs),
-    /// Paper 2, Fig. 2: scans per second against angular resolution (the frame-rate model).
-    Framerate(crate::args::prism::FramerateArgs),
-    /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
-    Waypoints(crate::args::waypoints::WaypointsArgs),
-}
-
-#[derive(Debug, Args)]
-pub struct CaseArgs {
-    /// Number of trials.
-    #[arg(long, default_value_t = 12)]
-    trials: usize,
-    /// Seed of the whole experiment (trial k uses seed·1000 + k).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Largest water turbidity drawn per trial (0 = the clean lab pool).
-    #[arg(long, default_value_t = 0.2)]
-    turbidity_max: f64,
-    /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
-    #[arg(long)]
-    faults: bool,
-    /// Run only these trial indices (comma-separated, each below --trials): reproduces chosen
-    /// trials of a larger run exactly, since trial k depends only on the seed and k.
-    #[arg(long, value_delimiter = ',')]
-    only: Vec<usize>,
-    /// Machine-readable output.
-    #[arg(long)]
-    json: bool,
-}
-
+/// Runs `seagrasp experiment …`.
 pub fn run(cmd: ExperimentCommand) -> Result<()> {
     let (args, grasp) = match cmd {
         ExperimentCommand::Distance(a) => (a, false),

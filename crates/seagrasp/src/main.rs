@@ -52,7 +52,7 @@ enum Command {
     /// Paper 1's case studies on the simulator: `distance` (case study 1) and `grasp` (case
     /// study 2), reproducible by seed, trials in parallel.
     #[command(subcommand)]
-    Experiment(experiment::ExperimentCommand),
+    Experiment(args::experiment::ExperimentCommand),
     /// Calibration (paper 2 §4): `camera` from chessboard images, `arm` (scanner-to-arm
     /// hand-eye) from marker images and joint readings.
     #[command(subcommand)]

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod calib;
 pub mod demo;
 pub mod estimate;
+pub mod experiment;
 pub mod map;
 pub mod prism;
 pub mod scan;

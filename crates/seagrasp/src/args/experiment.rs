@@ -1,0 +1,44 @@
+//! `seagrasp experiment …`: the command line.
+
+use clap::{Args, Subcommand};
+
+/// `seagrasp experiment …`.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Case study 1: distance estimation (half fish with a marker, half skeletons).
+    Distance(CaseArgs),
+    /// Case study 2: autonomous grasping (Base → Search → Distance → Grasp → Retrieve).
+    Grasp(CaseArgs),
+    /// Paper 2, §5.1: the prism's 200 mm edge and 64° angle measured from simulated scans.
+    Prism(super::prism::PrismArgs),
+    /// Bias and spread of the laser-line peak estimators on synthetic stripes.
+    Peaks(super::prism::PeaksArgs),
+    /// Paper 2, Fig. 2: scans per second against angular resolution (the frame-rate model).
+    Framerate(super::prism::FramerateArgs),
+    /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
+    Waypoints(super::waypoints::WaypointsArgs),
+}
+
+/// The case studies' options.
+#[derive(Debug, Args)]
+pub struct CaseArgs {
+    /// Number of trials.
+    #[arg(long, default_value_t = 12)]
+    pub trials: usize,
+    /// Seed of the whole experiment (trial k uses seed·1000 + k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Largest water turbidity drawn per trial (0 = the clean lab pool).
+    #[arg(long, default_value_t = 0.2)]
+    pub turbidity_max: f64,
+    /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
+    #[arg(long)]
+    pub faults: bool,
+    /// Run only these trial indices (comma-separated, each below --trials): reproduces chosen
+    /// trials of a larger run exactly, since trial k depends only on the seed and k.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<usize>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+}
