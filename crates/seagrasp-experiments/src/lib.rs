@@ -13,7 +13,8 @@
 //!   automatic plane fits).
 //! * [`calibration`] and [`scanner_calibration`]: the simulated calibration data sets of paper 2
 //!   §4 (chessboard views, the wrist marker over arm poses, the scanner's in-air and underwater
-//!   boards and stripes), with their truth.
+//!   boards and stripes), with their truth; [`calibration_data`] writes them to disk in the
+//!   layout `seagrasp-calib`'s `io` reads (as real data would be).
 //! * [`detection`]: seeded camera views of a fish or a skeleton in the simulated pool with their
 //!   ground-truth boxes, to score the detector and the tracker (`tests/detector.rs`,
 //!   `tests/tracking.rs`, `examples/evaluate_detector.rs`).
