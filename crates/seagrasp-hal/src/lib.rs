@@ -3,7 +3,8 @@
 //! The hardware abstraction layer: the traits through which perception, control and missions
 //! talk to an arm, its gripper, its camera and time. `seagrasp-sim` implements every trait here;
 //! a driver for real hardware (SeaArm-2's RS485 servos, a USB camera) implements the same traits
-//! and the rest of seagrasp runs on it unchanged.
+//! and the rest of seagrasp runs on it unchanged. A vehicle ([`VehicleDriver`], thrusters and
+//! navigation sensors) and a laser scanner ([`LaserScannerSource`]) join them for paper 2 §5.3.
 //!
 //! Time is part of the interface ([`Clock::sleep`]): on hardware it waits, in the simulator it
 //! advances the physics. That is what lets the same mission code run faster than real time.
@@ -143,6 +144,108 @@ pub trait CameraSource {
     /// # Errors
     /// [`HalError::Device`] when no frame can be had.
     fn capture(&mut self) -> Result<Frame, HalError>;
+}
+
+/// A Doppler velocity log reading: the vehicle's velocity over the ground, in the vehicle's body
+/// frame (x forward, y starboard, z down; Fossen's body frame), m/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DvlReading {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// Body-frame velocity over the ground `[u, v, w]`, m/s.
+    pub velocity_body_m_s: [f64; 3],
+}
+
+/// An attitude and heading reference system reading (roll, pitch, yaw of the body frame in the
+/// north-east-down frame, Fossen's zyx convention, and the gyros' body rates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AhrsReading {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// `[roll φ, pitch θ, yaw ψ]`, radians.
+    pub rpy_rad: [f64; 3],
+    /// Body angular rates `[p, q, r]`, rad/s.
+    pub angular_rate_rad_s: [f64; 3],
+}
+
+/// A pressure-sensor depth reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthReading {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// Depth of the sensor below the surface (the NED z of the vehicle origin), metres.
+    pub depth_m: f64,
+}
+
+/// An absolute position fix (paper 2 §5.3: visual markers on the tank floor; at sea a USBL):
+/// the vehicle origin's north and east and its yaw in the tank's north-east-down frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionFix {
+    /// Time of the reading, seconds.
+    pub t_s: f64,
+    /// `[north, east]` of the vehicle origin, metres.
+    pub north_east_m: [f64; 2],
+    /// Yaw ψ, radians, when the fix gives one (a marker does, a USBL does not).
+    pub yaw_rad: Option<f64>,
+    /// One-σ accuracy the source claims for the position, metres.
+    pub sigma_m: f64,
+}
+
+/// Everything the navigation sensors delivered since the previous read, oldest first.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NavigationReadings {
+    /// DVL readings.
+    pub dvl: Vec<DvlReading>,
+    /// AHRS readings.
+    pub ahrs: Vec<AhrsReading>,
+    /// Depth readings.
+    pub depth: Vec<DepthReading>,
+    /// Absolute fixes.
+    pub fixes: Vec<PositionFix>,
+}
+
+/// A vehicle driven by its thrusters (Girona 500: five thrusters, paper 2 §3.3.1), with its
+/// navigation sensors.
+pub trait VehicleDriver {
+    /// Number of thrusters.
+    fn thruster_count(&self) -> usize;
+    /// Commands every thruster's force, newtons, in the vehicle file's thruster order; the
+    /// device saturates to its limits.
+    ///
+    /// # Errors
+    /// [`HalError::JointCount`] or [`HalError::NonFinite`] for a malformed command.
+    fn command_thrusts(&mut self, thrust_n: &[f64]) -> Result<(), HalError>;
+    /// Takes the navigation sensors' readings since the previous call.
+    ///
+    /// # Errors
+    /// [`HalError::Device`] when the sensors do not answer.
+    fn read_navigation(&mut self) -> Result<NavigationReadings, HalError>;
+}
+
+/// One camera frame of a laser-stripe scanner (paper 2 §3.1): the stripe image and the mirror
+/// step it was exposed at.
+#[derive(Debug, Clone)]
+pub struct StripeFrame {
+    /// Capture time (middle of exposure), seconds.
+    pub t_s: f64,
+    /// Frame counter since the scanner started.
+    pub sequence: u64,
+    /// Galvanometer step of the mirror during the exposure.
+    pub step: i32,
+    /// 8-bit stripe image (the scanner camera's narrow-band frame).
+    pub image: image::GrayImage,
+}
+
+/// A laser scanner sweeping its mirror and delivering stripe frames.
+pub trait LaserScannerSource {
+    /// The scanner's pose (its camera's optical frame `{C}`) in the frame of the body it is
+    /// mounted on (the vehicle body frame on Girona 500), from the scanner-to-vehicle calibration.
+    fn mount(&self) -> Pose;
+    /// Takes the frames exposed since the previous call, oldest first.
+    ///
+    /// # Errors
+    /// [`HalError::Device`] when the scanner fails.
+    fn take_frames(&mut self) -> Result<Vec<StripeFrame>, HalError>;
 }
 
 /// Checks a command vector's length and finiteness; shared by drivers.
