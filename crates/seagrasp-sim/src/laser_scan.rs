@@ -185,6 +185,20 @@ impl ScanSimulator {
         self.world_from_camera = world_from_camera;
     }
 
+    /// Replaces the moving bodies the scanner sees (a robot arm's links as capsules, world
+    /// frame), e.g. before every frame of a scanner whose own arm swings through its view.
+    pub fn set_capsules(&mut self, capsules: Vec<crate::raycast::Capsule>) {
+        self.raycaster.set_capsules(capsules);
+    }
+
+    /// Takes the scene's objects again after they moved (the moving bodies are kept).
+    pub fn update_scene(&mut self, scene: &Scene) {
+        let capsules = self.raycaster.capsules().to_vec();
+        self.raycaster = SceneRaycaster::new(scene);
+        self.raycaster.set_capsules(capsules);
+        self.water = scene.water;
+    }
+
     /// Replaces the noise seed (so that successive scans from a moving head draw new noise).
     pub fn set_seed(&mut self, seed: u64) {
         self.seed = seed;
