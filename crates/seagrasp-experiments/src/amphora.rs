@@ -1,0 +1,669 @@
+//! Paper 2 §5.3 as an experiment: Girona 500 with the ECA ARM 5E and the laser scanner grasps
+//! an amphora from the floor of a water tank and surfaces with it, over randomised trials,
+//! refereed on the simulator's truth.
+//!
+//! The tank is CIRS's at the University of Girona, where the paper's experiment ran
+//! (16 × 8 × 5 m). Each trial (seeded) draws the amphora's pose in a 2 × 2 m area at the tank's
+//! centre with any yaw, the vehicle's start 2–4 m from it at 2 m depth with any heading, a
+//! current of up to `current_max_m_s` in any horizontal direction, and every sensor's noise. The
+//! mission (`seagrasp_mission::amphora`) knows the search area, the amphora's model and its
+//! grasp frames; it sees the world through the HAL only.
+//!
+//! The referee ([`TrialResult`]): a trial succeeds when the mission surfaced holding the
+//! amphora by the claw's grasp rule (`seagrasp_sim::uvms::ClawRule`); a collision is any contact
+//! of the hull, a link or the claw with the amphora or the floor before the claw closes
+//! (`UvmsWorld::contacts`, judged every physics step on the true geometry); the localisation
+//! error is the estimate the descent was flown on against the truth, both as the vehicle sees
+//! it (relative to the vehicle: what the grasp depends on) and in the tank frame (which adds the
+//! navigation's error); the claw error is the true claw point at the closing against the
+//! planned grasp point carried onto the true amphora.
+
+use crate::ExperimentError;
+use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use seagrasp_arm::ArmModel;
+use seagrasp_cloud::ModelCloud;
+use seagrasp_geometry::{CameraModel, PinholeIntrinsics, Pose};
+use seagrasp_hal::{
+    ArmDriver, Clock, GripperDriver, GripperState, HalError, JointState, LaserScannerSource,
+    NavigationReadings, StripeFrame, VehicleDriver,
+};
+use seagrasp_mission::amphora::{
+    run_amphora_mission, AmphoraMissionConfig, AmphoraObserver, AmphoraOutcome, ObjectSpec,
+    SearchArea,
+};
+use seagrasp_nav::NavConfig;
+use seagrasp_scanner::{ScannerModel, StepRange, Triangulation};
+use seagrasp_sim::laser_scan::StripeConfig;
+use seagrasp_sim::mesh::TriMesh;
+use seagrasp_sim::nav_sensors::NavSensorConfig;
+use seagrasp_sim::scene::Scene;
+use seagrasp_sim::uvms::{ContactShape, HullBox, ScannerRig, UvmsConfig, UvmsWorld};
+use seagrasp_vehicle::{VehicleModel, VehicleState};
+use serde::Serialize;
+use std::sync::Arc;
+
+/// The experiment's settings.
+#[derive(Debug, Clone)]
+pub struct AmphoraExperiment {
+    /// Trials.
+    pub trials: usize,
+    /// Seed of the first trial (trial `k` uses `seed + k`).
+    pub seed: u64,
+    /// Largest current speed, m/s.
+    pub current_max_m_s: f64,
+    /// Run trials on all of rayon's threads.
+    pub parallel: bool,
+}
+
+impl Default for AmphoraExperiment {
+    fn default() -> Self {
+        Self {
+            trials: 100,
+            seed: 0,
+            current_max_m_s: 0.1,
+            parallel: true,
+        }
+    }
+}
+
+/// One trial's random draw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialSetup {
+    /// Seed.
+    pub seed: u64,
+    /// Amphora north, east, metres, and yaw, radians.
+    pub amphora: [f64; 3],
+    /// Vehicle start north, east, depth, metres, and heading, radians.
+    pub vehicle_start: [f64; 4],
+    /// Current north, east, m/s.
+    pub current_m_s: [f64; 2],
+}
+
+/// One trial as the referee saw it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialResult {
+    /// The draw.
+    pub setup: TrialSetup,
+    /// Surfaced holding the amphora.
+    pub success: bool,
+    /// Why not.
+    pub failure: Option<String>,
+    /// Contacts before the claw closed.
+    pub collisions: usize,
+    /// What touched what first, when there were.
+    pub first_collision: Option<String>,
+    /// Amphora position error relative to the vehicle at the descent, millimetres.
+    pub localization_mm: Option<f64>,
+    /// Amphora yaw error at the descent, degrees.
+    pub localization_yaw_deg: Option<f64>,
+    /// Amphora position error in the tank frame (adds the navigation's error), millimetres.
+    pub localization_world_mm: Option<f64>,
+    /// Navigation position error at the descent, millimetres.
+    pub navigation_mm: Option<f64>,
+    /// True claw point at the closing against the planned grasp point on the true amphora,
+    /// millimetres.
+    pub grasp_error_mm: Option<f64>,
+    /// Time the claw closed, seconds.
+    pub time_to_grasp_s: Option<f64>,
+    /// Time the vehicle surfaced, seconds.
+    pub surfaced_s: Option<f64>,
+    /// Simulated seconds.
+    pub sim_s: f64,
+    /// Registrations of the amphora.
+    pub registrations: usize,
+}
+
+/// Median and maximum.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    /// Median.
+    pub median: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// Median only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Median {
+    /// Median.
+    pub median: f64,
+}
+
+/// Localisation errors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Localization {
+    /// Position error relative to the vehicle, mm.
+    pub position_mm: Spread,
+    /// Yaw error, degrees.
+    pub yaw_deg: Spread,
+    /// Position error in the tank frame, mm.
+    pub world_position_mm: Spread,
+}
+
+/// The experiment's totals.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AmphoraReport {
+    /// Trials run.
+    pub trials: usize,
+    /// Grasped and surfaced.
+    pub successes: usize,
+    /// Contacts before the claw closed, over all trials.
+    pub collisions: usize,
+    /// Localisation at the final approach.
+    pub localization_error: Localization,
+    /// Claw error at closing, mm.
+    pub grasp_error_mm: Spread,
+    /// Time to the closing, seconds.
+    pub time_to_grasp_s: Median,
+    /// Per trial.
+    pub per_trial: Vec<TrialResult>,
+}
+
+fn median_max(mut v: Vec<f64>) -> Spread {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return Spread {
+            median: f64::NAN,
+            max: f64::NAN,
+        };
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    Spread {
+        median,
+        max: v[n - 1],
+    }
+}
+
+/// The amphora's contact shape (spheres along its axis, the profile's radius) and grasp axis
+/// (the neck), from its profile.
+pub fn amphora_contact_shape() -> ContactShape {
+    let profile = seagrasp_sim::mesh::amphora_profile();
+    let mut spheres = Vec::new();
+    let (x0, x1) = (profile[0].0, profile[profile.len() - 1].0);
+    let mut x = x0;
+    while x <= x1 {
+        let r = seagrasp_sim::mesh::amphora_radius_at(x);
+        if r > 0.005 {
+            spheres.push((Point3::new(x, 0.0, 0.0), r));
+        }
+        x += 0.01;
+    }
+    let neck = seagrasp_sim::mesh::amphora_neck();
+    ContactShape {
+        spheres,
+        grasp_axis: [Point3::new(neck.0, 0.0, 0.0), Point3::new(neck.1, 0.0, 0.0)],
+    }
+}
+
+/// The grasp frames on the neck (object frame): the claw's x along the neck axis, its z (the
+/// approach) pointing at the axis from every 30° around it, y = z × x closing across the neck.
+pub fn amphora_grasp_frames() -> Vec<Pose> {
+    let neck = seagrasp_sim::mesh::amphora_neck();
+    let xm = 0.5 * (neck.0 + neck.1);
+    (0..12)
+        .map(|k| {
+            let phi = f64::from(k) * std::f64::consts::TAU / 12.0;
+            // Approach from direction (0, cos φ, sin φ) towards the axis.
+            let z = -Vector3::new(0.0, phi.cos(), phi.sin());
+            let x = Vector3::x();
+            let y = z.cross(&x);
+            let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(
+                &[x, y, z],
+            ));
+            Pose::from_parts(
+                Translation3::new(xm, 0.0, 0.0),
+                UnitQuaternion::from_rotation_matrix(&r),
+            )
+        })
+        .collect()
+}
+
+/// The scanner on the vehicle: the reference scanner's camera at a quarter of its resolution
+/// (320 × 256, same field of view), 16 mirror steps over its range, a frame every 50 ms (one
+/// sweep a second, back and forth), mounted in the payload area at the front of the lower hull
+/// looking 55° down.
+pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
+    let mut model = ScannerModel::default();
+    let k = model.camera.intrinsics;
+    let s = 4.0;
+    model.camera = CameraModel {
+        intrinsics: PinholeIntrinsics {
+            width_px: k.width_px / 4,
+            height_px: k.height_px / 4,
+            fx_px: k.fx_px / s,
+            fy_px: k.fy_px / s,
+            cx_px: (k.cx_px + 0.5) / s - 0.5,
+            cy_px: (k.cy_px + 0.5) / s - 0.5,
+        },
+        distortion: model.camera.distortion,
+    };
+    let steps: Vec<i32> = StepRange::centred(1125, 16)
+        .map_err(|e| ExperimentError::Config {
+            field: "scanner.steps".into(),
+            reason: e.to_string(),
+        })?
+        .steps()
+        .collect();
+    // {C}: z (line of sight) forward and 55° down, x (baseline) to starboard.
+    let down = 55f64.to_radians();
+    let z = Vector3::new(down.cos(), 0.0, down.sin());
+    let x = Vector3::y();
+    let y = z.cross(&x);
+    let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
+    Ok(ScannerRig {
+        model,
+        vehicle_from_camera: Pose::from_parts(
+            Translation3::new(0.55, 0.0, 0.35),
+            UnitQuaternion::from_rotation_matrix(&r),
+        ),
+        steps,
+        frame_period_s: 0.05,
+        stripe: StripeConfig::default(),
+    })
+}
+
+/// The tank with the amphora at `amphora` (north, east, yaw) on its floor.
+pub fn tank_scene(amphora: [f64; 3]) -> Result<Scene, ExperimentError> {
+    let mut scene = Scene::empty("cirs-tank");
+    scene.pool.length_m = 16.0;
+    scene.pool.width_m = 8.0;
+    scene.pool.depth_m = 5.0;
+    scene.pool.centre_x_m = 0.0;
+    // The amphora lies on its side: its axis horizontal, resting on the body's widest ring.
+    let r_max = seagrasp_sim::mesh::amphora_max_radius();
+    // Scene frame is z up with y = −east.
+    let pose = Pose::from_parts(
+        Translation3::new(amphora[0], -amphora[1], r_max),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, -amphora[2]),
+    );
+    scene.add_amphora("amphora", pose)?;
+    Ok(scene)
+}
+
+fn draw(seed: u64, current_max: f64) -> TrialSetup {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xA3F0_12B7);
+    let an = rng.random_range(-1.0..1.0);
+    let ae = rng.random_range(-1.0..1.0);
+    let ayaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let d = rng.random_range(2.0..4.0);
+    let bearing = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let cs = rng.random_range(0.0..=current_max.max(0.0));
+    let cdir = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    TrialSetup {
+        seed,
+        amphora: [an, ae, ayaw],
+        vehicle_start: [an + d * bearing.cos(), ae + d * bearing.sin(), 2.0, heading],
+        current_m_s: [cs * cdir.cos(), cs * cdir.sin()],
+    }
+}
+
+/// The world, the mission's configuration and what the referee needs, for one draw.
+pub struct TrialRig {
+    /// The world.
+    pub world: UvmsWorld,
+    /// The mission's configuration.
+    pub mission: AmphoraMissionConfig,
+    /// The amphora's index in the scene.
+    pub amphora: usize,
+}
+
+/// Builds the trial `setup`.
+///
+/// # Errors
+/// Invalid models or configurations (the built-ins are valid).
+pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
+    let arm = Arc::new(ArmModel::eca_arm5e());
+    let vehicle = Arc::new(VehicleModel::girona500());
+    let scene = tank_scene(setup.amphora)?;
+    let amphora = scene.objects.len() - 1;
+    let mut shapes = vec![None; scene.objects.len()];
+    shapes[amphora] = Some(amphora_contact_shape());
+    let rig = scanner_rig()?;
+    let claw_frame = arm.frame_index("gripper")?;
+    let mount = seagrasp_arm::floating::girona500_arm_mount();
+    let ready_q = seagrasp_arm::ArmModel::eca_arm5e_ready_q();
+    let start = VehicleState::at_rest(
+        Vector3::new(
+            setup.vehicle_start[0],
+            setup.vehicle_start[1],
+            setup.vehicle_start[2],
+        ),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, setup.vehicle_start[3]),
+    );
+    let gspec = arm.gripper.clone();
+    let open = gspec.as_ref().map_or(0.8, |g| g.open_rad);
+    let config = UvmsConfig {
+        physics_dt_s: 0.005,
+        seed: setup.seed,
+        servo: seagrasp_sim::arm::ServoConfig {
+            time_constant_s: 0.1,
+            encoder_counts_per_rev: 4096.0 * 4.0,
+            encoder_noise_rad: 0.0005,
+            velocity_noise_rad_s: 0.005,
+        },
+        initial_q_rad: ready_q.clone(),
+        initial_gripper_rad: open,
+        vehicle_start: start,
+        current_ned_m_s: Vector3::new(setup.current_m_s[0], setup.current_m_s[1], 0.0),
+        nav: NavSensorConfig::default(),
+        scanner: rig.clone(),
+        vehicle_from_arm_base: mount,
+        hull: HullBox {
+            centre_m: Vector3::new(0.0, 0.0, 0.0),
+            half_extents_m: Vector3::new(0.75, 0.5, 0.5),
+        },
+        link_radius_m: 0.05,
+        claw_frame,
+        claw: Default::default(),
+        held_wet_weight_n: 10.0,
+    };
+    let world = UvmsWorld::new(scene, shapes, arm.clone(), vehicle.clone(), config)?;
+    let mesh = TriMesh::amphora()?;
+    let model = ModelCloud::from_mesh(
+        &mesh.positions,
+        &mesh.triangles,
+        0.01,
+        setup.seed ^ 0x3D,
+    )?;
+    let scanner = seagrasp_scanner::Scanner::new(rig.model.clone())?;
+    let mission = AmphoraMissionConfig {
+        arm,
+        vehicle_from_arm_base: mount,
+        claw_frame,
+        vehicle,
+        scanner,
+        triangulation: Triangulation::RayRay,
+        perception: Default::default(),
+        nav: NavConfig::default(),
+        control: Default::default(),
+        object: ObjectSpec {
+            model,
+            grasp_frames: amphora_grasp_frames(),
+        },
+        search: SearchArea {
+            centre_ne_m: [0.0, 0.0],
+            half_size_m: 1.0,
+        },
+        survey_depth_m: 3.0,
+        viewpoint_standoff_m: 1.6,
+        pre_grasp_back_off_m: 0.2,
+        ready_q_rad: ready_q,
+        max_position_sigma_m: 0.004,
+        max_rotation_sigma_rad: 1f64.to_radians(),
+        min_updates: 3,
+        reach_tolerance_m: 0.01,
+        reach_tolerance_rad: 3f64.to_radians(),
+        descent_speed_m_s: 0.05,
+        claw_open_rad: open,
+        claw_empty_rad: 0.05,
+        close_time_s: 2.0,
+        surface_depth_m: 0.5,
+        link_radius_m: 0.05,
+        budgets_s: [90.0, 60.0, 45.0, 30.0, 5.0, 60.0],
+        control_period_s: 0.05,
+        frames_per_update: 16,
+    };
+    Ok(TrialRig {
+        world,
+        mission,
+        amphora,
+    })
+}
+
+/// The world behind the HAL, recording the true vehicle pose at every control tick (for the
+/// referee; the mission never reads it).
+pub struct Refereed<'a> {
+    /// The world.
+    pub world: &'a mut UvmsWorld,
+    /// `(t, {N}_from_{B}, {N}_from_claw)`, true, at every sleep.
+    pub truth: Vec<(f64, Pose, Pose)>,
+}
+
+impl Clock for Refereed<'_> {
+    fn now_s(&self) -> f64 {
+        self.world.now_s()
+    }
+    fn sleep(&mut self, dt_s: f64) -> Result<(), HalError> {
+        self.truth.push((
+            self.world.now_s(),
+            self.world.world_from_vehicle(),
+            self.world.world_from_claw(),
+        ));
+        self.world.sleep(dt_s)
+    }
+}
+
+impl ArmDriver for Refereed<'_> {
+    fn dof(&self) -> usize {
+        self.world.dof()
+    }
+    fn read_joints(&mut self) -> Result<JointState, HalError> {
+        self.world.read_joints()
+    }
+    fn command_velocities(&mut self, qdot_rad_s: &[f64]) -> Result<(), HalError> {
+        self.world.command_velocities(qdot_rad_s)
+    }
+}
+
+impl GripperDriver for Refereed<'_> {
+    fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
+        self.world.set_pwm(duty)
+    }
+    fn read_gripper(&mut self) -> Result<GripperState, HalError> {
+        self.world.read_gripper()
+    }
+}
+
+impl VehicleDriver for Refereed<'_> {
+    fn thruster_count(&self) -> usize {
+        self.world.thruster_count()
+    }
+    fn command_thrusts(&mut self, thrust_n: &[f64]) -> Result<(), HalError> {
+        self.world.command_thrusts(thrust_n)
+    }
+    fn read_navigation(&mut self) -> Result<NavigationReadings, HalError> {
+        self.world.read_navigation()
+    }
+}
+
+impl LaserScannerSource for Refereed<'_> {
+    fn mount(&self) -> Pose {
+        self.world.mount()
+    }
+    fn take_frames(&mut self) -> Result<Vec<StripeFrame>, HalError> {
+        self.world.take_frames()
+    }
+}
+
+fn yaw_of_axis(p: &Pose) -> f64 {
+    let x = p.rotation * Vector3::x();
+    x.y.atan2(x.x)
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI
+}
+
+/// Referees a finished mission.
+pub fn referee(
+    setup: &TrialSetup,
+    world: &UvmsWorld,
+    amphora: usize,
+    truth: &[(f64, Pose, Pose)],
+    outcome: &AmphoraOutcome,
+) -> TrialResult {
+    let close = outcome.close_s.unwrap_or(f64::INFINITY);
+    let collisions: Vec<_> = world
+        .contacts()
+        .iter()
+        .filter(|c| !c.after_grasp && c.t_s < close)
+        .collect();
+    let held = world.held_object() == Some(amphora);
+    let surfaced = outcome.surfaced_s.is_some();
+    let success = outcome.abort.is_none() && held && surfaced;
+    let failure = if success {
+        None
+    } else if let Some(a) = &outcome.abort {
+        Some(a.to_string())
+    } else if !held {
+        Some("surfaced without the amphora".into())
+    } else {
+        Some("did not surface".into())
+    };
+    // The amphora lay still until the claw closed: its truth then is its pose at the end if not
+    // held, else its pose before the grasp — the start pose from the draw.
+    let amphora_true = {
+        let scene = tank_scene(setup.amphora).ok();
+        scene
+            .as_ref()
+            .and_then(|s| s.objects.last().map(|o| o.pose))
+            .map(|p| {
+                let s_from_n = world.scene_from_ned();
+                s_from_n.inverse() * p
+            })
+    };
+    let mut loc = (None, None, None, None);
+    if let (Some(est), Some(nav), Some(t0), Some(truth_obj)) = (
+        &outcome.final_estimate,
+        &outcome.final_nav_pose,
+        outcome.descent_start_s,
+        amphora_true,
+    ) {
+        if let Some((_, veh, _)) = truth
+            .iter()
+            .min_by(|a, b| (a.0 - t0).abs().total_cmp(&(b.0 - t0).abs()))
+        {
+            let rel_est = nav.inverse() * est.pose;
+            let rel_true = veh.inverse() * truth_obj;
+            let rel = (rel_est.translation.vector - rel_true.translation.vector).norm();
+            let world_err = (est.pose.translation.vector - truth_obj.translation.vector).norm();
+            let yaw = wrap(yaw_of_axis(&est.pose) - yaw_of_axis(&truth_obj)).abs();
+            let nav_err = (nav.translation.vector - veh.translation.vector).norm();
+            loc = (
+                Some(rel * 1e3),
+                Some(yaw.to_degrees()),
+                Some(world_err * 1e3),
+                Some(nav_err * 1e3),
+            );
+        }
+    }
+    let at = |t: f64| {
+        truth
+            .iter()
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+    };
+    let grasp_error_mm = match (
+        &outcome.grasp_pose,
+        &outcome.final_estimate,
+        amphora_true,
+        outcome.close_s,
+    ) {
+        (Some(g), Some(est), Some(truth_obj), Some(tc)) => at(tc).map(|(_, _, claw)| {
+            let planned_true = truth_obj * est.pose.inverse() * g;
+            (claw.translation.vector - planned_true.translation.vector).norm() * 1e3
+        }),
+        _ => None,
+    };
+    TrialResult {
+        setup: setup.clone(),
+        success,
+        failure,
+        collisions: collisions.len(),
+        first_collision: collisions
+            .first()
+            .map(|c| format!("{} on {} at {:.1} s", c.body, c.obstacle, c.t_s)),
+        localization_mm: loc.0,
+        localization_yaw_deg: loc.1,
+        localization_world_mm: loc.2,
+        navigation_mm: loc.3,
+        grasp_error_mm,
+        time_to_grasp_s: outcome.close_s,
+        surfaced_s: outcome.surfaced_s,
+        sim_s: world.now_s(),
+        registrations: outcome.registrations,
+    }
+}
+
+/// Runs one trial with `observer` watching the mission.
+///
+/// # Errors
+/// A world that cannot be built or a platform failure.
+pub fn run_trial(
+    setup: &TrialSetup,
+    observer: &mut dyn AmphoraObserver,
+) -> Result<(TrialResult, AmphoraOutcome), ExperimentError> {
+    let TrialRig {
+        mut world,
+        mission,
+        amphora,
+    } = build_trial(setup)?;
+    let mut refereed = Refereed {
+        world: &mut world,
+        truth: Vec::new(),
+    };
+    let outcome = run_amphora_mission(&mut refereed, &mission, observer)?;
+    let truth = std::mem::take(&mut refereed.truth);
+    let result = referee(setup, &world, amphora, &truth, &outcome);
+    Ok((result, outcome))
+}
+
+/// The draws of an experiment.
+pub fn setups(exp: &AmphoraExperiment) -> Vec<TrialSetup> {
+    (0..exp.trials as u64)
+        .map(|k| draw(exp.seed + k, exp.current_max_m_s))
+        .collect()
+}
+
+/// Runs the experiment.
+///
+/// # Errors
+/// [`ExperimentError::Config`] for a bad current; a trial's failure to build or run.
+pub fn run_experiment(exp: &AmphoraExperiment) -> Result<AmphoraReport, ExperimentError> {
+    if !(exp.current_max_m_s.is_finite() && exp.current_max_m_s >= 0.0) {
+        return Err(ExperimentError::Config {
+            field: "current_max_m_s".into(),
+            reason: format!("{} must be finite and ≥ 0", exp.current_max_m_s),
+        });
+    }
+    let draws = setups(exp);
+    let one = |s: &TrialSetup| run_trial(s, &mut seagrasp_mission::amphora::NoObserver).map(|r| r.0);
+    let results: Result<Vec<TrialResult>, ExperimentError> = if exp.parallel {
+        draws.par_iter().map(one).collect()
+    } else {
+        draws.iter().map(one).collect()
+    };
+    Ok(summarise(results?))
+}
+
+/// The totals of a list of trials.
+pub fn summarise(per_trial: Vec<TrialResult>) -> AmphoraReport {
+    let pick = |f: &dyn Fn(&TrialResult) -> Option<f64>| -> Vec<f64> {
+        per_trial.iter().filter_map(f).collect()
+    };
+    AmphoraReport {
+        trials: per_trial.len(),
+        successes: per_trial.iter().filter(|t| t.success).count(),
+        collisions: per_trial.iter().map(|t| t.collisions).sum(),
+        localization_error: Localization {
+            position_mm: median_max(pick(&|t| t.localization_mm)),
+            yaw_deg: median_max(pick(&|t| t.localization_yaw_deg)),
+            world_position_mm: median_max(pick(&|t| t.localization_world_mm)),
+        },
+        grasp_error_mm: median_max(pick(&|t| t.grasp_error_mm)),
+        time_to_grasp_s: Median {
+            median: median_max(pick(&|t| t.time_to_grasp_s)).median,
+        },
+        per_trial,
+    }
+}

@@ -1,0 +1,94 @@
+//! The vehicle's own pose from its navigation sensors: the HAL's readings (DVL, AHRS, depth,
+//! floor-marker fixes) in time order into `seagrasp_nav`'s filter. The mission never sees the
+//! simulator's truth.
+
+use crate::MissionError;
+use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use seagrasp_geometry::Pose;
+use seagrasp_hal::NavigationReadings;
+use seagrasp_nav::{NavConfig, Navigator};
+
+/// The vehicle's navigated state at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavState {
+    t_s: f64,
+    position: Vector3<f64>,
+    rpy: [f64; 3],
+    velocity: Vector6<f64>,
+}
+
+impl NavState {
+    /// Time, seconds.
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    /// Position in `{N}`, metres.
+    pub fn position_ned(&self) -> Vector3<f64> {
+        self.position
+    }
+    /// Roll, pitch, yaw, radians.
+    pub fn rpy(&self) -> [f64; 3] {
+        self.rpy
+    }
+    /// Yaw, radians.
+    pub fn yaw(&self) -> f64 {
+        self.rpy[2]
+    }
+    /// Body velocity `[u, v, w, p, q, r]`.
+    pub fn velocity_body(&self) -> Vector6<f64> {
+        self.velocity
+    }
+    /// Speed over the ground, m/s.
+    pub fn speed(&self) -> f64 {
+        self.velocity.fixed_rows::<3>(0).norm()
+    }
+    /// `{N}_from_{B}`.
+    pub fn pose(&self) -> Pose {
+        Pose::from_parts(
+            self.position.into(),
+            UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2]),
+        )
+    }
+}
+
+/// The filter and the readings' conversion.
+#[derive(Debug, Clone)]
+pub struct NavigationAdapter {
+    nav: Navigator,
+}
+
+impl NavigationAdapter {
+    /// A filter with `config`.
+    ///
+    /// # Errors
+    /// [`MissionError::Config`] for a bad filter configuration.
+    pub fn new(config: NavConfig) -> Result<Self, MissionError> {
+        let nav = Navigator::new(config).map_err(|e| MissionError::Navigation {
+            message: e.to_string(),
+        })?;
+        Ok(Self { nav })
+    }
+
+    /// Feeds the readings in time order (bad readings are refused by the filter and skipped).
+    pub fn process(&mut self, readings: &NavigationReadings) {
+        self.nav.process_hal(readings);
+    }
+
+    /// The estimate, once the filter has initialised.
+    pub fn estimate(&self) -> Option<NavState> {
+        let e = self.nav.estimate()?;
+        Some(NavState {
+            t_s: e.t_s,
+            position: Vector3::from(e.position_ned_m),
+            rpy: e.rpy_rad,
+            velocity: Vector6::new(
+                e.velocity_body_m_s[0],
+                e.velocity_body_m_s[1],
+                e.velocity_body_m_s[2],
+                e.angular_rate_rad_s[0],
+                e.angular_rate_rad_s[1],
+                e.angular_rate_rad_s[2],
+            ),
+        })
+    }
+}

@@ -1,0 +1,332 @@
+//! The amphora from the scanner's frames (paper 2 §5.3: "the amphora position was computed for
+//! every newly available data"): every stripe frame is measured with the scanner model
+//! (`seagrasp_scanner::measure_frame`), moved into the tank frame with the navigation pose at the
+//! frame's time and the scanner's mount, cleaned of the vehicle's own arm (a robot self-filter
+//! on the link capsules, as MoveIt's), and kept in a rolling window of the last
+//! [`PerceptionConfig::window_s`]. After every sweep the window is down-sampled, the floor plane
+//! removed, the points clustered, the cluster of the amphora's size registered to the model
+//! (`seagrasp_cloud`: global start, then point-to-plane ICP) and the result fused into the
+//! pose estimate with its covariance.
+
+use nalgebra::{Matrix6, Point3, Vector3};
+use seagrasp_cloud::{Capsule, ModelCloud, PoseFilter, RegisterConfig};
+use seagrasp_geometry::Pose;
+use seagrasp_hal::StripeFrame;
+use seagrasp_scanner::peaks::ExtractConfig;
+use seagrasp_scanner::{measure_frame, Scanner, Triangulation};
+use std::collections::VecDeque;
+
+/// Settings of the scan pipeline.
+#[derive(Debug, Clone)]
+pub struct PerceptionConfig {
+    /// Line extraction.
+    pub extract: ExtractConfig,
+    /// Points nearer the scanner than this are dropped (the backscatter glow at the port),
+    /// metres.
+    pub min_range_m: f64,
+    /// Points farther than this are dropped, metres.
+    pub max_range_m: f64,
+    /// How long points stay in the window, seconds.
+    pub window_s: f64,
+    /// Voxel size of the down-sampling, metres.
+    pub voxel_m: f64,
+    /// Padding of the arm's capsules in the self-filter, metres.
+    pub self_filter_padding_m: f64,
+    /// Largest angle of the floor's normal from the vertical, radians.
+    pub floor_max_tilt_rad: f64,
+    /// Points within this of the floor plane are the floor, metres.
+    pub floor_inlier_m: f64,
+    /// Cluster tolerance, metres.
+    pub cluster_tolerance_m: f64,
+    /// Fewest points a cluster of the object may have.
+    pub min_cluster_points: usize,
+    /// The object's size: its cluster's largest extent must lie within this range, metres.
+    pub object_extent_m: (f64, f64),
+    /// Registration settings.
+    pub register: RegisterConfig,
+    /// Largest RMS residual of an accepted registration, metres.
+    pub max_rmse_m: f64,
+    /// Seed of the randomised steps (plane fit).
+    pub seed: u64,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        Self {
+            extract: ExtractConfig::default(),
+            min_range_m: 0.4,
+            max_range_m: 3.5,
+            window_s: 3.0,
+            voxel_m: 0.01,
+            self_filter_padding_m: 0.04,
+            floor_max_tilt_rad: 15f64.to_radians(),
+            floor_inlier_m: 0.02,
+            cluster_tolerance_m: 0.04,
+            min_cluster_points: 60,
+            object_extent_m: (0.3, 1.1),
+            register: RegisterConfig::default(),
+            max_rmse_m: 0.006,
+            seed: 0,
+        }
+    }
+}
+
+/// The object's pose as the mission knows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectEstimate {
+    /// Time of the last scan that went into it, seconds.
+    pub t_s: f64,
+    /// `{N}_from_object`.
+    pub pose: Pose,
+    /// Covariance of the pose error (translation, then rotation vector), m² and rad².
+    pub covariance: Matrix6<f64>,
+    /// Registrations fused.
+    pub updates: usize,
+    /// RMS residual of the last registration, metres.
+    pub rmse_m: f64,
+    /// Points of the object's cluster in the last registration.
+    pub cluster_points: usize,
+}
+
+impl ObjectEstimate {
+    /// One-σ position uncertainty (square root of the covariance's largest translational
+    /// eigenvalue), metres.
+    pub fn position_sigma_m(&self) -> f64 {
+        let t = self.covariance.fixed_view::<3, 3>(0, 0).into_owned();
+        t.symmetric_eigenvalues().max().max(0.0).sqrt()
+    }
+
+    /// One-σ rotation uncertainty, radians.
+    pub fn rotation_sigma_rad(&self) -> f64 {
+        let r = self.covariance.fixed_view::<3, 3>(3, 3).into_owned();
+        r.symmetric_eigenvalues().max().max(0.0).sqrt()
+    }
+}
+
+/// What the last processing of the window found.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ScanReport {
+    /// Points in the window.
+    pub window_points: usize,
+    /// Points the self-filter removed from the new frames.
+    pub self_filtered: usize,
+    /// Points left after the floor was removed.
+    pub above_floor: usize,
+    /// Clusters found.
+    pub clusters: usize,
+    /// Whether a registration was accepted.
+    pub registered: bool,
+    /// Why not, when it was tried and refused.
+    pub rejected: Option<String>,
+}
+
+/// The scan pipeline's state: the window of points and the object's estimate.
+#[derive(Debug, Clone)]
+pub struct ScanPerception {
+    config: PerceptionConfig,
+    scanner: Scanner,
+    method: Triangulation,
+    model: ModelCloud,
+    window: VecDeque<(f64, Vec<Point3<f64>>)>,
+    filter: PoseFilter,
+    estimate: Option<ObjectEstimate>,
+    last_report: ScanReport,
+    runs: u64,
+}
+
+impl ScanPerception {
+    /// A pipeline measuring frames with `scanner` and `method`, registering `model`.
+    pub fn new(
+        config: PerceptionConfig,
+        scanner: Scanner,
+        method: Triangulation,
+        model: ModelCloud,
+    ) -> Self {
+        Self {
+            config,
+            scanner,
+            method,
+            model,
+            window: VecDeque::new(),
+            filter: PoseFilter::default(),
+            estimate: None,
+            last_report: ScanReport::default(),
+            runs: 0,
+        }
+    }
+
+    /// The estimate, once the object was registered.
+    pub fn estimate(&self) -> Option<&ObjectEstimate> {
+        self.estimate.as_ref()
+    }
+
+    /// The last processing's report.
+    pub fn last_report(&self) -> &ScanReport {
+        &self.last_report
+    }
+
+    /// Every point in the window, `{N}`.
+    pub fn window_points(&self) -> impl Iterator<Item = &Point3<f64>> {
+        self.window.iter().flat_map(|(_, p)| p.iter())
+    }
+
+    /// Measures `frame` taken from `world_from_camera` (navigation pose × mount), drops the
+    /// points on the arm (`capsules`, `{N}`) and adds the rest to the window. Returns the
+    /// frame's points in `{N}`.
+    pub fn add_frame(
+        &mut self,
+        frame: &StripeFrame,
+        world_from_camera: &Pose,
+        capsules: &[Capsule],
+    ) -> Vec<Point3<f64>> {
+        let width = frame.image.width() as usize;
+        let fp = measure_frame(
+            frame.image.as_raw(),
+            width,
+            frame.step,
+            &self.config.extract,
+            &self.method,
+            &self.scanner,
+        );
+        let (lo, hi) = (self.config.min_range_m, self.config.max_range_m);
+        let pts: Vec<Point3<f64>> = fp
+            .points
+            .iter()
+            .map(|p| Point3::new(p.xyz[0], p.xyz[1], p.xyz[2]))
+            .filter(|p| {
+                let r = p.coords.norm();
+                r >= lo && r <= hi
+            })
+            .map(|p| world_from_camera * p)
+            .collect();
+        let keep = seagrasp_cloud::self_filter(&pts, capsules, self.config.self_filter_padding_m);
+        let before = pts.len();
+        let pts: Vec<Point3<f64>> = pts
+            .into_iter()
+            .zip(keep)
+            .filter_map(|(p, k)| k.then_some(p))
+            .collect();
+        self.last_report.self_filtered += before - pts.len();
+        self.window.push_back((frame.t_s, pts.clone()));
+        while self
+            .window
+            .front()
+            .is_some_and(|(t, _)| *t < frame.t_s - self.config.window_s)
+        {
+            self.window.pop_front();
+        }
+        pts
+    }
+
+    /// Processes the window: floor removal, clustering, registration, fusion. `now_s` stamps
+    /// the estimate; `up` is the world's up direction (`−z` in `{N}`).
+    pub fn process(&mut self, now_s: f64, up: &Vector3<f64>) -> &ScanReport {
+        self.runs += 1;
+        let mut report = ScanReport {
+            self_filtered: std::mem::take(&mut self.last_report.self_filtered),
+            ..ScanReport::default()
+        };
+        let all: Vec<Point3<f64>> = self.window_points().copied().collect();
+        report.window_points = all.len();
+        let pts = seagrasp_cloud::voxel_downsample(&all, self.config.voxel_m);
+        let c = &self.config;
+        let above: Vec<Point3<f64>> = match seagrasp_cloud::segment_plane_near(
+            &pts,
+            up,
+            c.floor_max_tilt_rad,
+            c.floor_inlier_m,
+            c.seed ^ self.runs,
+        ) {
+            Ok(seg) => {
+                // Keep what stands above the floor (on the side of `up`).
+                let n = if seg.plane.normal().dot(up) >= 0.0 {
+                    seg.plane.normal()
+                } else {
+                    -seg.plane.normal()
+                };
+                let d = seg.plane.signed_distance(&Point3::origin());
+                let off = if seg.plane.normal().dot(up) >= 0.0 { -d } else { d };
+                pts.iter()
+                    .filter(|p| n.dot(&p.coords) - off > c.floor_inlier_m)
+                    .copied()
+                    .collect()
+            }
+            Err(_) => pts.clone(),
+        };
+        report.above_floor = above.len();
+        let clusters = match seagrasp_cloud::euclidean_clusters(
+            &above,
+            c.cluster_tolerance_m,
+            c.min_cluster_points,
+            usize::MAX,
+        ) {
+            Ok(cl) => cl,
+            Err(e) => {
+                report.rejected = Some(format!("clustering: {e}"));
+                self.last_report = report;
+                return &self.last_report;
+            }
+        };
+        report.clusters = clusters.len();
+        // The object's cluster: of its size; nearest the last estimate when there is one.
+        let prior = self.estimate.as_ref().map(|e| e.pose.translation.vector);
+        let mut best: Option<(f64, Vec<Point3<f64>>)> = None;
+        for idx in &clusters {
+            let members: Vec<Point3<f64>> = idx.iter().map(|&i| above[i]).collect();
+            let extent = largest_extent(&members);
+            if extent < c.object_extent_m.0 || extent > c.object_extent_m.1 {
+                continue;
+            }
+            let centroid = members.iter().fold(Vector3::zeros(), |s, p| s + p.coords)
+                / members.len() as f64;
+            let score = match prior {
+                Some(p) => (centroid - p).norm(),
+                None => -(members.len() as f64),
+            };
+            if best.as_ref().is_none_or(|(s, _)| score < *s) {
+                best = Some((score, members));
+            }
+        }
+        let Some((_, cluster)) = best else {
+            report.rejected = Some("no cluster of the object's size".into());
+            self.last_report = report;
+            return &self.last_report;
+        };
+        let initial = self.estimate.as_ref().map(|e| e.pose);
+        match seagrasp_cloud::register(&self.model, &cluster, initial, &c.register) {
+            Ok(r) if r.rmse_m <= c.max_rmse_m => {
+                let fused = self.filter.update(&r.pose, &r.covariance);
+                self.estimate = Some(ObjectEstimate {
+                    t_s: now_s,
+                    pose: fused.pose,
+                    covariance: fused.covariance,
+                    updates: fused.updates,
+                    rmse_m: r.rmse_m,
+                    cluster_points: cluster.len(),
+                });
+                report.registered = true;
+            }
+            Ok(r) => {
+                report.rejected = Some(format!(
+                    "registration residual {:.1} mm above {:.1} mm",
+                    r.rmse_m * 1e3,
+                    c.max_rmse_m * 1e3
+                ));
+            }
+            Err(e) => report.rejected = Some(format!("registration: {e}")),
+        }
+        self.last_report = report;
+        &self.last_report
+    }
+}
+
+/// The largest side of the points' axis-aligned box, metres.
+fn largest_extent(points: &[Point3<f64>]) -> f64 {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in points {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    (hi - lo).max()
+}
