@@ -13,7 +13,7 @@ use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, NoiseModel, ObjectModel, PaperConfig, SeagraspConfig,
     SeagraspEstimator,
 };
-use seagrasp_sim::{ObjectClass, Scene, SimConfig, SimWorld, WaterOptics};
+use seagrasp_sim::{Scene, SimConfig, SimWorld, WaterOptics};
 use seagrasp_vision::{
     ClassicalConfig, ClassicalDetector, FaultConfig, FaultInjector, TrackerConfig,
 };
@@ -436,11 +436,7 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         let p = obj.pose.translation.vector;
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
     };
-    let class = match obj.class {
-        ObjectClass::Fish => "fish",
-        ObjectClass::FishSkeleton => "fish_skeleton",
-        ObjectClass::Other => "other",
-    };
+    let class = obj.class.name();
     Ok(TrialRecord {
         trial: k,
         class,

@@ -175,7 +175,7 @@ fn builtin_scenes_seen_by_the_arms_camera() {
             let class = match object.class {
                 seagrasp_sim::ObjectClass::Fish => Class::Fish,
                 seagrasp_sim::ObjectClass::FishSkeleton => Class::FishSkeleton,
-                seagrasp_sim::ObjectClass::Other => continue,
+                seagrasp_sim::ObjectClass::Amphora | seagrasp_sim::ObjectClass::Other => continue,
             };
             let (q, pose) = common::arm_view_of(&scene, index)
                 .unwrap_or_else(|| panic!("{name}: no arm pose sees object {index}"));

@@ -1,8 +1,9 @@
 //! Triangle meshes: primitives, the procedural fish and fish skeleton of paper 1's case
-//! studies, and loading from OBJ and STL files.
+//! studies, the procedural amphora of paper 2's §5.3 grasp, and loading from OBJ and STL files.
 //!
-//! Meshes are in their object's frame, metres. Procedural objects lie on the floor plane
+//! Meshes are in their object's frame, metres. The fish and the skeleton lie on the floor plane
 //! `z = 0` of their frame, long axis along +x (head at +x), centred on the origin in x and y.
+//! The amphora has its own frame (see [`TriMesh::amphora`]): toe tip at the origin, axis +x.
 
 use crate::SimError;
 use nalgebra::{Point3, Vector3};
@@ -405,6 +406,35 @@ impl TriMesh {
         Ok(mesh)
     }
 
+    /// The procedural Roman amphora (a Dressel 1-like profile, after Peacock & Williams,
+    /// *Amphorae and the Roman economy*, 1986, class 4): a closed surface of revolution of the
+    /// radius profile [`AMPHORA_PROFILE`] (pointed toe, ovoid body, sloping shoulder, long
+    /// narrow neck, collared rim; the mouth is closed by a flat disc, since a scanner sees no
+    /// deeper into it) plus two handles, swept tubes of radius [`AMPHORA_HANDLE_RADIUS_M`] along
+    /// [`amphora_handle_path`], from the shoulder to the neck, in the object's x–y plane at ±y.
+    ///
+    /// Object frame: origin at the toe tip, axis of revolution along +x from the toe to the
+    /// mouth (length [`AMPHORA_LENGTH_M`]), handles at +y and −y, metres. It is symmetric under
+    /// a half turn about x and under the mirrors y → −y and z → −z. To lay it on its side on a
+    /// floor `z = 0` with heading `yaw`, use the pose
+    /// `Isometry3::new([x, y, AMPHORA_MAX_RADIUS_M], [0, 0, yaw])` (the belly touches the floor,
+    /// the handles are horizontal). 36 segments around the axis, 10 around each handle: about
+    /// 2,400 triangles, outward-facing, smooth normals.
+    pub fn amphora() -> TriMesh {
+        let mut mesh = revolve(&AMPHORA_PROFILE, 36);
+        for side in [1.0, -1.0] {
+            let path: Vec<(f64, f64)> = (0..=AMPHORA_HANDLE_STEPS)
+                .map(|i| amphora_handle_path(f64::from(i) / f64::from(AMPHORA_HANDLE_STEPS)))
+                .collect();
+            let centres: Vec<Point3<f64>> = path
+                .iter()
+                .map(|&(x, rho)| Point3::new(x, side * rho, 0.0))
+                .collect();
+            mesh.append(&sweep_tube(&centres, AMPHORA_HANDLE_RADIUS_M, 10));
+        }
+        mesh
+    }
+
     /// Loads a mesh from an OBJ or STL file (chosen by extension), scaled by `scale` (files
     /// have no units: 0.001 for millimetres).
     ///
@@ -434,6 +464,174 @@ impl TriMesh {
         mesh.validate(&path.display().to_string())?;
         Ok(mesh)
     }
+}
+
+/// Length of the procedural amphora from toe tip to rim, metres.
+pub const AMPHORA_LENGTH_M: f64 = 0.70;
+/// The amphora's largest body radius (at x = 0.33 m), metres: the height of its axis above the
+/// floor when it lies on its side.
+pub const AMPHORA_MAX_RADIUS_M: f64 = 0.135;
+/// The amphora's neck radius (x = 0.57–0.65 m), metres.
+pub const AMPHORA_NECK_RADIUS_M: f64 = 0.045;
+/// Radius of the amphora's handle tubes, metres.
+pub const AMPHORA_HANDLE_RADIUS_M: f64 = 0.012;
+/// Steps along each handle's path.
+const AMPHORA_HANDLE_STEPS: u32 = 24;
+
+/// The amphora's radius profile `(x, r)`, metres, in its object frame (toe tip at x = 0,
+/// mouth at x = [`AMPHORA_LENGTH_M`]); the surface is the piecewise-linear interpolation
+/// revolved about x ([`amphora_radius`]). Toe 0–0.08 m, body 0.08–0.45 m (widest,
+/// [`AMPHORA_MAX_RADIUS_M`], at 0.33 m), shoulder 0.45–0.57 m, neck 0.57–0.65 m (radius
+/// [`AMPHORA_NECK_RADIUS_M`]), rim 0.65–0.70 m (radius 0.055 m). The last station closes the
+/// mouth with a flat disc.
+pub const AMPHORA_PROFILE: [(f64, f64); 20] = [
+    (0.000, 0.000),
+    (0.010, 0.012),
+    (0.030, 0.022),
+    (0.060, 0.026),
+    (0.080, 0.030),
+    (0.110, 0.055),
+    (0.150, 0.085),
+    (0.200, 0.110),
+    (0.260, 0.128),
+    (0.330, 0.135),
+    (0.400, 0.133),
+    (0.450, 0.125),
+    (0.490, 0.105),
+    (0.520, 0.075),
+    (0.545, 0.052),
+    (0.570, 0.045),
+    (0.650, 0.045),
+    (0.660, 0.055),
+    (0.700, 0.055),
+    (0.700, 0.000),
+];
+
+/// The amphora's body radius at `x_m` along its axis (linear interpolation of
+/// [`AMPHORA_PROFILE`]; 0 outside the amphora), metres.
+pub fn amphora_radius(x_m: f64) -> f64 {
+    AMPHORA_PROFILE
+        .windows(2)
+        .find(|w| x_m >= w[0].0 && x_m <= w[1].0 && w[1].0 > w[0].0)
+        .map_or(0.0, |w| {
+            let t = (x_m - w[0].0) / (w[1].0 - w[0].0);
+            w[0].1 + t * (w[1].1 - w[0].1)
+        })
+}
+
+/// The centre line of the amphora's handles as `(x, ρ)` at `t ∈ [0, 1]`, metres: a cubic
+/// Bézier curve from inside the shoulder (x = 0.44 m, ρ = 0.115 m) out to ρ ≈ 0.13 m and back
+/// into the neck (x = 0.63 m, ρ = 0.03 m), ρ being the distance from the axis in the handle's
+/// plane (the object's x–y plane, at +y and −y).
+pub fn amphora_handle_path(t: f64) -> (f64, f64) {
+    let p = [(0.44, 0.115), (0.54, 0.135), (0.645, 0.13), (0.63, 0.030)];
+    let u = 1.0 - t;
+    let b = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
+    p.iter().zip(b).fold((0.0, 0.0), |(x, r), (&(px, pr), w)| {
+        (x + w * px, r + w * pr)
+    })
+}
+
+/// The closed surface of revolution about x of a profile `(x, r)` whose first and last
+/// stations have r = 0 (toe apex, flat end disc) and the others r > 0, with `segments`
+/// vertices per ring and smooth normals (the flat end disc keeps its own vertices).
+fn revolve(profile: &[(f64, f64)], segments: u32) -> TriMesh {
+    let rings: Vec<(f64, f64)> = profile.iter().copied().filter(|s| s.1 > 0.0).collect();
+    let ring = |x: f64, r: f64| {
+        (0..segments).map(move |s| {
+            let t = 2.0 * PI * f64::from(s) / f64::from(segments);
+            Point3::new(x, r * t.cos(), r * t.sin())
+        })
+    };
+    let mut positions: Vec<Point3<f64>> = rings.iter().flat_map(|&(x, r)| ring(x, r)).collect();
+    let mut triangles = Vec::new();
+    let n = rings.len() as u32;
+    for i in 0..n.saturating_sub(1) {
+        for s in 0..segments {
+            let a = i * segments + s;
+            let b = i * segments + (s + 1) % segments;
+            triangles.push([a, b, b + segments]);
+            triangles.push([a, b + segments, a + segments]);
+        }
+    }
+    let apex = positions.len() as u32;
+    positions.push(Point3::new(profile.first().map_or(0.0, |p| p.0), 0.0, 0.0));
+    for s in 0..segments {
+        triangles.push([apex, (s + 1) % segments, s]);
+    }
+    let mut mesh = TriMesh {
+        positions,
+        triangles,
+        normals: None,
+    };
+    mesh.normals = Some(mesh.vertex_normals());
+    // The flat end disc, with its own (flat-normal) vertices.
+    if let (Some(&(x, r)), Some(last)) = (rings.last(), profile.last()) {
+        let mut disc = TriMesh {
+            positions: ring(x, r).collect(),
+            ..Default::default()
+        };
+        let c = segments;
+        disc.positions.push(Point3::new(last.0, 0.0, 0.0));
+        disc.triangles = (0..segments).map(|s| [c, s, (s + 1) % segments]).collect();
+        disc.normals = Some(vec![Vector3::x(); disc.positions.len()]);
+        mesh.append(&disc);
+    }
+    mesh
+}
+
+/// A closed tube of `radius` swept along the polyline `centres` (rotation-minimising frames,
+/// Wang et al. 2008's double reflection reduced to one projection per step), capped with flat
+/// discs, smooth normals.
+fn sweep_tube(centres: &[Point3<f64>], radius: f64, segments: u32) -> TriMesh {
+    let n = centres.len();
+    let tangent = |i: usize| {
+        let (a, b) = (centres[i.saturating_sub(1)], centres[(i + 1).min(n - 1)]);
+        (b - a).try_normalize(0.0).unwrap_or_else(Vector3::x)
+    };
+    let mut positions = Vec::new();
+    let t0 = tangent(0);
+    let seed = if t0.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::x()
+    };
+    let mut u = (seed - t0 * t0.dot(&seed)).normalize();
+    for i in 0..n {
+        let t = tangent(i);
+        u = (u - t * t.dot(&u)).try_normalize(0.0).unwrap_or(u);
+        let v = t.cross(&u); // u × v = t: the ring winds as `revolve`'s.
+        for s in 0..segments {
+            let a = 2.0 * PI * f64::from(s) / f64::from(segments);
+            positions.push(centres[i] + radius * (u * a.cos() + v * a.sin()));
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..(n as u32).saturating_sub(1) {
+        for s in 0..segments {
+            let a = i * segments + s;
+            let b = i * segments + (s + 1) % segments;
+            triangles.push([a, b, b + segments]);
+            triangles.push([a, b + segments, a + segments]);
+        }
+    }
+    let c0 = positions.len() as u32;
+    positions.push(centres[0]);
+    let c1 = positions.len() as u32;
+    positions.push(centres[n - 1]);
+    let last = (n as u32 - 1) * segments;
+    for s in 0..segments {
+        let s1 = (s + 1) % segments;
+        triangles.push([c0, s1, s]);
+        triangles.push([c1, last + s, last + s1]);
+    }
+    let mut mesh = TriMesh {
+        positions,
+        triangles,
+        normals: None,
+    };
+    mesh.normals = Some(mesh.vertex_normals());
+    mesh
 }
 
 fn check_positive(name: &'static str, value: f64) -> Result<(), SimError> {
@@ -589,6 +787,85 @@ fn load_stl(path: &Path) -> Result<TriMesh, SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Signed volume by the divergence theorem: Σ a · (b × c) / 6 over the triangles.
+    fn mesh_volume(m: &TriMesh) -> f64 {
+        m.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|k| m.positions[k as usize].coords);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Each undirected edge is used exactly twice, once in each direction: closed, oriented.
+    fn assert_closed(m: &TriMesh) {
+        let mut edges = std::collections::HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        // Vertices are not shared between the end disc and the side: weld by position.
+        let key = |i: u32| {
+            let p = m.positions[i as usize];
+            [p.x, p.y, p.z].map(|c| (c * 1e9).round() as i64)
+        };
+        let mut welded = std::collections::HashMap::new();
+        for (&(a, b), &c) in &edges {
+            *welded.entry((key(a), key(b))).or_insert(0) += c;
+        }
+        for (&(a, b), &c) in &welded {
+            assert_eq!(c, 1, "edge {a:?}→{b:?} used {c} times");
+            assert_eq!(
+                welded.get(&(b, a)),
+                Some(&1),
+                "edge {a:?}→{b:?} has no twin"
+            );
+        }
+    }
+
+    #[test]
+    fn amphora_is_closed_and_its_volume_is_the_profiles() {
+        let m = TriMesh::amphora();
+        m.validate("amphora").unwrap();
+        assert!(m.triangles.len() <= 4000, "{} triangles", m.triangles.len());
+        assert_closed(&m);
+        let b = m.aabb();
+        assert!((b.max.x - AMPHORA_LENGTH_M).abs() < 1e-12 && b.min.x.abs() < 1e-12);
+        assert!((b.max.z - AMPHORA_MAX_RADIUS_M).abs() < 1e-3, "{}", b.max.z);
+        // Solid of revolution: π ∫ r² dx over the piecewise-linear profile, each piece a frustum.
+        let body: f64 = AMPHORA_PROFILE
+            .windows(2)
+            .map(|w| {
+                let ((x0, r0), (x1, r1)) = (w[0], w[1]);
+                PI * (x1 - x0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0
+            })
+            .sum();
+        let arc: f64 = (0..AMPHORA_HANDLE_STEPS)
+            .map(|i| {
+                let f =
+                    |i: u32| amphora_handle_path(f64::from(i) / f64::from(AMPHORA_HANDLE_STEPS));
+                let ((x0, r0), (x1, r1)) = (f(i), f(i + 1));
+                (x1 - x0).hypot(r1 - r0)
+            })
+            .sum();
+        // The handles are separate closed tubes: their volume adds, overlap included.
+        let handles = 2.0 * PI * AMPHORA_HANDLE_RADIUS_M.powi(2) * arc;
+        let v = mesh_volume(&m);
+        let expected = body + handles;
+        assert!(
+            (v / expected - 1.0).abs() < 0.02,
+            "mesh {v:.6} m³ vs profile {expected:.6} m³"
+        );
+        // The profile function interpolates the table.
+        assert!((amphora_radius(0.33) - AMPHORA_MAX_RADIUS_M).abs() < 1e-12);
+        assert!((amphora_radius(0.60) - AMPHORA_NECK_RADIUS_M).abs() < 1e-12);
+        assert_eq!(amphora_radius(-0.1), 0.0);
+        assert_eq!(amphora_radius(0.8), 0.0);
+    }
 
     #[test]
     fn fish_has_requested_length_and_rests_on_floor() {

@@ -21,6 +21,8 @@ pub enum ObjectClass {
     Fish,
     /// The 3D-printed fish skeleton of paper 1.
     FishSkeleton,
+    /// The amphora of paper 2's §5.3 grasp ([`TriMesh::amphora`]).
+    Amphora,
     /// Anything else (clutter, loaded meshes, primitives).
     Other,
 }
@@ -31,6 +33,7 @@ impl ObjectClass {
         match self {
             ObjectClass::Fish => "fish",
             ObjectClass::FishSkeleton => "fish_skeleton",
+            ObjectClass::Amphora => "amphora",
             ObjectClass::Other => "other",
         }
     }
@@ -71,6 +74,10 @@ impl Material {
             checker: None,
             emissive: [0.0; 3],
         }
+    }
+    /// Terracotta (the amphora's fired clay).
+    pub fn terracotta() -> Self {
+        Self::matte([0.62, 0.32, 0.20])
     }
     /// Off-white printed bone.
     pub fn bone() -> Self {
@@ -346,6 +353,22 @@ impl Scene {
             marker.then_some(marker_at),
         );
         Ok(())
+    }
+
+    /// Adds the procedural amphora ([`TriMesh::amphora`]) at `world_from_object` (its frame:
+    /// toe tip at the origin, axis +x to the mouth). Lying on its side on the floor with
+    /// heading `yaw` is `Isometry3::new([x, y, AMPHORA_MAX_RADIUS_M], [0, 0, yaw])`
+    /// ([`crate::mesh::AMPHORA_MAX_RADIUS_M`]).
+    pub fn add_amphora(&mut self, name: &str, world_from_object: Pose) {
+        self.objects.push(SceneObject {
+            name: name.into(),
+            class: ObjectClass::Amphora,
+            mesh: Arc::new(TriMesh::amphora()),
+            material: Material::terracotta(),
+            pose: world_from_object,
+            markers: Vec::new(),
+            length_m: Some(crate::mesh::AMPHORA_LENGTH_M),
+        });
     }
 
     /// Places a procedural object on the floor at `[x, y, yaw]` with an optional 9.5 mm marker.
