@@ -63,8 +63,8 @@ impl Default for IcpConfig {
             max_correspondence_m: 0.05,
             min_correspondence_m: 0.01,
             gate_factor: 3.0,
-            translation_tolerance_m: 1e-6,
-            rotation_tolerance_rad: 1e-6,
+            translation_tolerance_m: 1e-5,
+            rotation_tolerance_rad: 1e-5,
             inlier_threshold_m: 0.005,
             roll_steps: 12,
             start_iterations: 12,
@@ -162,7 +162,7 @@ pub fn register(
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
             (lo.min(e), hi.max(e))
         });
-    if run.correspondences < 7 || !(lo > 1e-12 * hi) {
+    if run.correspondences < 7 || lo.is_nan() || lo <= 1e-12 * hi {
         return Err(CloudError::Degenerate {
             what: "register",
             reason: format!(

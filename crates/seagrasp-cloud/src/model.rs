@@ -93,7 +93,7 @@ impl ModelCloud {
             }
         }
         let count = (total / (spacing_m * spacing_m)).ceil();
-        if !(total > 0.0) || count > 1e7 {
+        if total.is_nan() || total <= 0.0 || count > 1e7 {
             return Err(CloudError::Degenerate {
                 what: "model mesh",
                 reason: format!("area {total:.3e} m² at {spacing_m} m spacing"),

@@ -80,7 +80,7 @@ pub(crate) fn pca_normal(points: &[Point3], idx: &[usize]) -> Option<Vector3> {
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let (l1, l2) = (eig.eigenvalues[order[2]], eig.eigenvalues[order[1]]);
-    if !(l1 > 0.0) || l2 <= 1e-12 * l1 {
+    if l1.is_nan() || l1 <= 0.0 || l2 <= 1e-12 * l1 {
         return None;
     }
     eig.eigenvectors

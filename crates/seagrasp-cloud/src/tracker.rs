@@ -132,7 +132,7 @@ impl PoseTracker {
             return self.reject(pose, p, registration, f64::INFINITY);
         };
         let m2 = (z.transpose() * s_inv * z)[0];
-        if !good || !(m2 <= self.config.gate_chi2) {
+        if !good || m2.is_nan() || m2 > self.config.gate_chi2 {
             return self.reject(pose, p, registration, m2);
         }
         let k = p * s_inv;

@@ -244,7 +244,7 @@ fn the_tracker_fuses_scans_and_gates_a_wrong_one() {
         &IcpConfig::default(),
     )
     .unwrap();
-    bad.pose = bad.pose * Isometry3::translation(0.1, 0.0, 0.0);
+    bad.pose *= Isometry3::translation(0.1, 0.0, 0.0);
     let u = tracker.fuse(bad);
     assert!(!u.accepted && u.mahalanobis2 > 22.46);
     assert_eq!(tracker.estimate().unwrap().0, pose);

@@ -597,13 +597,13 @@ fn sweep_tube(centres: &[Point3<f64>], radius: f64, segments: u32) -> TriMesh {
         Vector3::x()
     };
     let mut u = (seed - t0 * t0.dot(&seed)).normalize();
-    for i in 0..n {
+    for (i, centre) in centres.iter().enumerate() {
         let t = tangent(i);
         u = (u - t * t.dot(&u)).try_normalize(0.0).unwrap_or(u);
         let v = t.cross(&u); // u × v = t: the ring winds as `revolve`'s.
         for s in 0..segments {
             let a = 2.0 * PI * f64::from(s) / f64::from(segments);
-            positions.push(centres[i] + radius * (u * a.cos() + v * a.sin()));
+            positions.push(centre + radius * (u * a.cos() + v * a.sin()));
         }
     }
     let mut triangles = Vec::new();

@@ -43,13 +43,11 @@ fn handle_path(t: f64) -> (f64, f64) {
     })
 }
 
+/// A ring: centre, the two in-plane axes (u × w along the tube), radius.
+type Ring = (Point3<f64>, Vector3<f64>, Vector3<f64>, f64);
+
 /// Rings of `seg` vertices around the centres with (u, v) frames, joined and capped.
-fn tube(
-    rings: &[(Point3<f64>, Vector3<f64>, Vector3<f64>, f64)],
-    seg: u32,
-    v: &mut Vec<Point3<f64>>,
-    t: &mut Vec<[u32; 3]>,
-) {
+fn tube(rings: &[Ring], seg: u32, v: &mut Vec<Point3<f64>>, t: &mut Vec<[u32; 3]>) {
     let base = v.len() as u32;
     for (c, u, w, r) in rings {
         for s in 0..seg {
