@@ -80,6 +80,11 @@ impl PoseTracker {
         }
     }
 
+    /// Replaces the settings (e.g. a new floor hint for the next scan); the estimate is kept.
+    pub fn set_config(&mut self, config: TrackerConfig) {
+        self.config = config;
+    }
+
     /// The current `world_from_object` and its covariance (object frame, `(δt, δθ)`), if any.
     pub fn estimate(&self) -> Option<(Pose, Matrix6)> {
         self.estimate

@@ -183,47 +183,44 @@ fn median_max(mut v: Vec<f64>) -> Spread {
     }
 }
 
-/// The amphora's contact shape (spheres along its axis, the profile's radius) and grasp axis
-/// (the neck), from its profile.
+/// The amphora's neck, where it is grasped: x from, x to (object frame), metres
+/// (`seagrasp_sim::mesh::AMPHORA_PROFILE`: radius 0.045 m over x = 0.57–0.65 m).
+pub const NECK_M: (f64, f64) = (0.57, 0.65);
+
+/// The amphora's contact shape: spheres along its axis with the profile's radius every 5 mm,
+/// and along each handle's centre line with the handle's radius; its grasp axis is the neck.
 pub fn amphora_contact_shape() -> ContactShape {
-    let profile = seagrasp_sim::mesh::amphora_profile();
+    use seagrasp_sim::mesh::{amphora_handle_path, amphora_radius, AMPHORA_HANDLE_RADIUS_M};
     let mut spheres = Vec::new();
-    let (x0, x1) = (profile[0].0, profile[profile.len() - 1].0);
-    let mut x = x0;
-    while x <= x1 {
-        let r = seagrasp_sim::mesh::amphora_radius_at(x);
-        if r > 0.005 {
+    let mut x = 0.0;
+    while x <= seagrasp_sim::mesh::AMPHORA_LENGTH_M {
+        let r = amphora_radius(x);
+        if r > 0.003 {
             spheres.push((Point3::new(x, 0.0, 0.0), r));
         }
-        x += 0.01;
+        x += 0.005;
     }
-    let neck = seagrasp_sim::mesh::amphora_neck();
+    for side in [1.0, -1.0] {
+        for i in 0..=24 {
+            let (hx, rho) = amphora_handle_path(f64::from(i) / 24.0);
+            spheres.push((Point3::new(hx, side * rho, 0.0), AMPHORA_HANDLE_RADIUS_M));
+        }
+    }
     ContactShape {
         spheres,
-        grasp_axis: [Point3::new(neck.0, 0.0, 0.0), Point3::new(neck.1, 0.0, 0.0)],
+        grasp_axis: [Point3::new(NECK_M.0, 0.0, 0.0), Point3::new(NECK_M.1, 0.0, 0.0)],
     }
 }
 
-/// The grasp frames on the neck (object frame): the claw's x along the neck axis, its z (the
-/// approach) pointing at the axis from every 30° around it, y = z × x closing across the neck.
+/// The grasp frames on the neck (object frame; `seagrasp_cloud::neck_grasp_frames` at the
+/// neck's middle, every 30° around it), each also turned half a turn about its approach so that
+/// the claw may face either end of the amphora.
 pub fn amphora_grasp_frames() -> Vec<Pose> {
-    let neck = seagrasp_sim::mesh::amphora_neck();
-    let xm = 0.5 * (neck.0 + neck.1);
-    (0..12)
-        .map(|k| {
-            let phi = f64::from(k) * std::f64::consts::TAU / 12.0;
-            // Approach from direction (0, cos φ, sin φ) towards the axis.
-            let z = -Vector3::new(0.0, phi.cos(), phi.sin());
-            let x = Vector3::x();
-            let y = z.cross(&x);
-            let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(
-                &[x, y, z],
-            ));
-            Pose::from_parts(
-                Translation3::new(xm, 0.0, 0.0),
-                UnitQuaternion::from_rotation_matrix(&r),
-            )
-        })
+    let centre = 0.5 * (NECK_M.0 + NECK_M.1);
+    let half_turn = Pose::rotation(Vector3::z() * std::f64::consts::PI);
+    seagrasp_cloud::neck_grasp_frames(centre, 12)
+        .into_iter()
+        .flat_map(|g| [g, g * half_turn])
         .collect()
 }
 
@@ -279,13 +276,13 @@ pub fn tank_scene(amphora: [f64; 3]) -> Result<Scene, ExperimentError> {
     scene.pool.depth_m = 5.0;
     scene.pool.centre_x_m = 0.0;
     // The amphora lies on its side: its axis horizontal, resting on the body's widest ring.
-    let r_max = seagrasp_sim::mesh::amphora_max_radius();
+    let r_max = seagrasp_sim::mesh::AMPHORA_MAX_RADIUS_M;
     // Scene frame is z up with y = −east.
     let pose = Pose::from_parts(
         Translation3::new(amphora[0], -amphora[1], r_max),
         UnitQuaternion::from_euler_angles(0.0, 0.0, -amphora[2]),
     );
-    scene.add_amphora("amphora", pose)?;
+    scene.add_amphora("amphora", pose);
     Ok(scene)
 }
 
@@ -368,7 +365,7 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         held_wet_weight_n: 10.0,
     };
     let world = UvmsWorld::new(scene, shapes, arm.clone(), vehicle.clone(), config)?;
-    let mesh = TriMesh::amphora()?;
+    let mesh = TriMesh::amphora();
     let model = ModelCloud::from_mesh(
         &mesh.positions,
         &mesh.triangles,

@@ -520,11 +520,12 @@ pub fn amphora_radius(x_m: f64) -> f64 {
 }
 
 /// The centre line of the amphora's handles as `(x, ρ)` at `t ∈ [0, 1]`, metres: a cubic
-/// Bézier curve from inside the shoulder (x = 0.44 m, ρ = 0.115 m) out to ρ ≈ 0.13 m and back
-/// into the neck (x = 0.63 m, ρ = 0.03 m), ρ being the distance from the axis in the handle's
-/// plane (the object's x–y plane, at +y and −y).
+/// Bézier curve from inside the shoulder (x = 0.44 m, ρ = 0.115 m) out to ρ ≈ 0.14 m and back
+/// into the foot of the neck (x = 0.555 m, ρ = 0.04 m), ρ being the distance from the axis in
+/// the handle's plane (the object's x–y plane, at +y and −y). The neck above it
+/// (x = 0.57–0.65 m) stays clear for a claw.
 pub fn amphora_handle_path(t: f64) -> (f64, f64) {
-    let p = [(0.44, 0.115), (0.54, 0.135), (0.645, 0.13), (0.63, 0.030)];
+    let p = [(0.44, 0.115), (0.50, 0.15), (0.565, 0.125), (0.555, 0.040)];
     let u = 1.0 - t;
     let b = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
     p.iter().zip(b).fold((0.0, 0.0), |(x, r), (&(px, pr), w)| {

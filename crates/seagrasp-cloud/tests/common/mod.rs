@@ -35,7 +35,7 @@ pub const PROFILE: [(f64, f64); 20] = [
 pub const MAX_RADIUS: f64 = 0.135;
 
 fn handle_path(t: f64) -> (f64, f64) {
-    let p = [(0.44, 0.115), (0.54, 0.135), (0.645, 0.13), (0.63, 0.030)];
+    let p = [(0.44, 0.115), (0.50, 0.15), (0.565, 0.125), (0.555, 0.040)];
     let u = 1.0 - t;
     let b = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
     p.iter().zip(b).fold((0.0, 0.0), |(x, r), (&(px, pr), w)| {

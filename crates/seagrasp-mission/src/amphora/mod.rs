@@ -191,6 +191,8 @@ pub struct AmphoraMissionConfig {
     pub viewpoint_standoff_m: f64,
     /// Distance of the pre-grasp pose back along the grasp pose's z (paper 2 §5.3: ≈ 0.2 m).
     pub pre_grasp_back_off_m: f64,
+    /// Largest angle of a grasp's approach from straight down, radians.
+    pub max_grasp_tilt_rad: f64,
     /// The arm's ready posture (the approach, and the reference the vehicle is placed for).
     pub ready_q_rad: Vec<f64>,
     /// Largest position σ of the estimate for a grasp, metres.
@@ -509,23 +511,36 @@ where
     /// The grasp pose and the vehicle pose it is flown from, for the current estimate.
     fn plan_grasp(&self, estimate: &ObjectEstimate, vehicle_yaw: f64) -> Result<(Pose, Pose), Stop> {
         let c = self.config;
-        let grasp = seagrasp_cloud::grasp_pose(
+        let body_from_claw = self
+            .controller
+            .body_from_claw(&c.ready_q_rad)
+            .map_err(Stop::Error)?;
+        // Of the candidates (both ways along the neck), the one whose claw x points the way the
+        // ready posture's claw x does with the vehicle at its yaw now: the wrist then turns
+        // least.
+        let preferred = UnitQuaternion::from_euler_angles(0.0, 0.0, vehicle_yaw)
+            * (body_from_claw.rotation * Vector3::x());
+        let constraints = seagrasp_cloud::GraspConstraints {
+            up: -Vector3::z(),
+            max_tilt_rad: c.max_grasp_tilt_rad,
+        };
+        let choice = seagrasp_cloud::choose_grasp(
             &estimate.pose,
             &c.object.grasp_frames,
-            &Vector3::new(0.0, 0.0, -1.0),
-            vehicle_yaw,
+            &constraints,
+            |g| {
+                let x = g.rotation * Vector3::x();
+                x.x * preferred.x + x.y * preferred.y >= 0.0
+            },
         )
         .map_err(|e| {
             Stop::Abort(AbortReason::Unreachable {
                 reason: e.to_string(),
             })
         })?;
+        let grasp = choice.pose;
         // The vehicle where the ready posture puts the claw on the pre-grasp pose, level.
         let pre = seagrasp_cloud::pre_grasp(&grasp, c.pre_grasp_back_off_m);
-        let body_from_claw = self
-            .controller
-            .body_from_claw(&c.ready_q_rad)
-            .map_err(Stop::Error)?;
         let w_b = pre * body_from_claw.inverse();
         let fwd = w_b.rotation * Vector3::x();
         let yaw = fwd.y.atan2(fwd.x);

@@ -9,7 +9,7 @@
 //! pose estimate with its covariance.
 
 use nalgebra::{Matrix6, Point3, Vector3};
-use seagrasp_cloud::{Capsule, ModelCloud, PoseFilter, RegisterConfig};
+use seagrasp_cloud::{Capsule, ModelCloud, PlaneConfig, PoseTracker, TrackerConfig};
 use seagrasp_geometry::Pose;
 use seagrasp_hal::StripeFrame;
 use seagrasp_scanner::peaks::ExtractConfig;
@@ -42,8 +42,8 @@ pub struct PerceptionConfig {
     pub min_cluster_points: usize,
     /// The object's size: its cluster's largest extent must lie within this range, metres.
     pub object_extent_m: (f64, f64),
-    /// Registration settings.
-    pub register: RegisterConfig,
+    /// Registration and fusion settings (the floor hint is set from each scan's floor).
+    pub tracker: TrackerConfig,
     /// Largest RMS residual of an accepted registration, metres.
     pub max_rmse_m: f64,
     /// Seed of the randomised steps (plane fit).
@@ -64,7 +64,7 @@ impl Default for PerceptionConfig {
             cluster_tolerance_m: 0.04,
             min_cluster_points: 60,
             object_extent_m: (0.3, 1.1),
-            register: RegisterConfig::default(),
+            tracker: TrackerConfig::default(),
             max_rmse_m: 0.006,
             seed: 0,
         }
@@ -128,7 +128,7 @@ pub struct ScanPerception {
     method: Triangulation,
     model: ModelCloud,
     window: VecDeque<(f64, Vec<Point3<f64>>)>,
-    filter: PoseFilter,
+    tracker: PoseTracker,
     estimate: Option<ObjectEstimate>,
     last_report: ScanReport,
     runs: u64,
@@ -143,12 +143,12 @@ impl ScanPerception {
         model: ModelCloud,
     ) -> Self {
         Self {
+            tracker: PoseTracker::new(config.tracker),
             config,
             scanner,
             method,
             model,
             window: VecDeque::new(),
-            filter: PoseFilter::default(),
             estimate: None,
             last_report: ScanReport::default(),
             runs: 0,
@@ -199,7 +199,8 @@ impl ScanPerception {
             })
             .map(|p| world_from_camera * p)
             .collect();
-        let keep = seagrasp_cloud::self_filter(&pts, capsules, self.config.self_filter_padding_m);
+        let keep = seagrasp_cloud::self_filter(&pts, capsules, self.config.self_filter_padding_m)
+            .unwrap_or_else(|_| vec![true; pts.len()]);
         let before = pts.len();
         let pts: Vec<Point3<f64>> = pts
             .into_iter()
@@ -228,28 +229,29 @@ impl ScanPerception {
         };
         let all: Vec<Point3<f64>> = self.window_points().copied().collect();
         report.window_points = all.len();
-        let pts = seagrasp_cloud::voxel_downsample(&all, self.config.voxel_m);
+        let Ok(pts) = seagrasp_cloud::voxel_downsample(&all, self.config.voxel_m) else {
+            report.rejected = Some("no finite points in the window".into());
+            self.last_report = report;
+            return &self.last_report;
+        };
         let c = &self.config;
-        let above: Vec<Point3<f64>> = match seagrasp_cloud::segment_plane_near(
-            &pts,
-            up,
-            c.floor_max_tilt_rad,
-            c.floor_inlier_m,
-            c.seed ^ self.runs,
-        ) {
+        let plane_config = PlaneConfig {
+            threshold_m: c.floor_inlier_m,
+            iterations: 200,
+            normal_hint: Some((*up, c.floor_max_tilt_rad)),
+            seed: c.seed ^ self.runs,
+        };
+        let mut floor = None;
+        let above: Vec<Point3<f64>> = match seagrasp_cloud::segment_plane(&pts, &plane_config) {
             Ok(seg) => {
-                // Keep what stands above the floor (on the side of `up`).
-                let n = if seg.plane.normal().dot(up) >= 0.0 {
-                    seg.plane.normal()
-                } else {
-                    -seg.plane.normal()
-                };
-                let d = seg.plane.signed_distance(&Point3::origin());
-                let off = if seg.plane.normal().dot(up) >= 0.0 { -d } else { d };
-                pts.iter()
-                    .filter(|p| n.dot(&p.coords) - off > c.floor_inlier_m)
+                // The normal is on the hint's side (up): keep what stands above the floor.
+                let keep: Vec<Point3<f64>> = pts
+                    .iter()
+                    .filter(|p| seg.plane.signed_distance(p) > c.floor_inlier_m)
                     .copied()
-                    .collect()
+                    .collect();
+                floor = Some(seg.plane);
+                keep
             }
             Err(_) => pts.clone(),
         };
@@ -292,25 +294,34 @@ impl ScanPerception {
             self.last_report = report;
             return &self.last_report;
         };
-        let initial = self.estimate.as_ref().map(|e| e.pose);
-        match seagrasp_cloud::register(&self.model, &cluster, initial, &c.register) {
-            Ok(r) if r.rmse_m <= c.max_rmse_m => {
-                let fused = self.filter.update(&r.pose, &r.covariance);
-                self.estimate = Some(ObjectEstimate {
-                    t_s: now_s,
-                    pose: fused.pose,
-                    covariance: fused.covariance,
-                    updates: fused.updates,
-                    rmse_m: r.rmse_m,
-                    cluster_points: cluster.len(),
-                });
-                report.registered = true;
+        let mut tracker_config = c.tracker;
+        tracker_config.icp.floor = floor;
+        self.tracker.set_config(tracker_config);
+        match self.tracker.update(&self.model, &cluster) {
+            Ok(u) if u.accepted && u.registration.rmse_m <= c.max_rmse_m => {
+                if let Some((pose, covariance)) = self.tracker.estimate() {
+                    let updates = if u.restarted {
+                        1
+                    } else {
+                        self.estimate.as_ref().map_or(1, |e| e.updates + 1)
+                    };
+                    self.estimate = Some(ObjectEstimate {
+                        t_s: now_s,
+                        pose,
+                        covariance,
+                        updates,
+                        rmse_m: u.registration.rmse_m,
+                        cluster_points: cluster.len(),
+                    });
+                    report.registered = true;
+                }
             }
-            Ok(r) => {
+            Ok(u) => {
                 report.rejected = Some(format!(
-                    "registration residual {:.1} mm above {:.1} mm",
-                    r.rmse_m * 1e3,
-                    c.max_rmse_m * 1e3
+                    "registration refused (residual {:.1} mm, inliers {:.0} %, Mahalanobis² {:.1})",
+                    u.registration.rmse_m * 1e3,
+                    u.registration.inlier_fraction * 100.0,
+                    u.mahalanobis2
                 ));
             }
             Err(e) => report.rejected = Some(format!("registration: {e}")),

@@ -1,0 +1,110 @@
+//! `seagrasp experiment amphora` and `seagrasp bench amphora`: paper 2 §5.3, Girona 500 with
+//! the ECA ARM 5E grasping an amphora, over randomised trials
+//! ([`seagrasp_experiments::amphora`]).
+
+use crate::args::experiment::AmphoraArgs;
+use crate::output::{emit, Report};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use seagrasp_experiments::amphora::{
+    run_experiment_with, AmphoraExperiment, AmphoraReport, TrialResult,
+};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::sync::Mutex;
+
+/// The experiment's report with its text form.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+pub struct AmphoraText(pub AmphoraReport);
+
+impl Report for AmphoraText {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let r = &self.0;
+        let l = &r.localization_error;
+        writeln!(
+            out,
+            "{} trials: {} grasped and surfaced, {} collisions before the claw closed",
+            r.trials, r.successes, r.collisions
+        )?;
+        writeln!(
+            out,
+            "  amphora localisation at the final approach: {:.1} mm median ({:.1} max) relative to the vehicle, {:.2}° yaw median ({:.2} max); {:.1} mm median in the tank frame",
+            l.position_mm.median, l.position_mm.max, l.yaw_deg.median, l.yaw_deg.max,
+            l.world_position_mm.median
+        )?;
+        writeln!(
+            out,
+            "  claw error at closing: {:.1} mm median ({:.1} max); time to grasp {:.1} s median",
+            r.grasp_error_mm.median, r.grasp_error_mm.max, r.time_to_grasp_s.median
+        )?;
+        for t in r.per_trial.iter().filter(|t| !t.success || t.collisions > 0) {
+            writeln!(
+                out,
+                "  seed {}: {}{}",
+                t.setup.seed,
+                t.failure.as_deref().unwrap_or("grasped"),
+                t.first_collision
+                    .as_ref()
+                    .map(|c| format!("; collision: {c}"))
+                    .unwrap_or_default()
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs `seagrasp experiment amphora`.
+pub fn run_experiment(a: AmphoraArgs) -> Result<()> {
+    if a.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    if !(a.current_max.is_finite() && (0.0..=1.0).contains(&a.current_max)) {
+        bail!("--current-max must be in [0, 1] m/s, got {}", a.current_max);
+    }
+    let lines = match &a.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating {}", dir.display()))?;
+            let path = dir.join("trials.jsonl");
+            let f = std::fs::File::create(&path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            Some(Mutex::new((f, path)))
+        }
+        None => None,
+    };
+    let bar = if a.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(a.trials as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} trials [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let exp = AmphoraExperiment {
+        trials: a.trials,
+        seed: a.seed,
+        current_max_m_s: a.current_max,
+        parallel: true,
+    };
+    let on_trial = |t: &TrialResult| {
+        bar.inc(1);
+        if let Some(m) = &lines {
+            if let (Ok(mut g), Ok(line)) = (m.lock(), serde_json::to_string(t)) {
+                let _ = writeln!(g.0, "{line}");
+                let _ = g.0.flush();
+            }
+        }
+    };
+    let report = run_experiment_with(&exp, &on_trial)?;
+    bar.finish_and_clear();
+    let report = AmphoraText(report);
+    if let Some(dir) = &a.out {
+        let path = dir.join("report.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    emit(&report, a.json)
+}
