@@ -17,7 +17,10 @@
 //! * [`board`]: chessboards and markers rendered as a camera sees them, in air or through the
 //!   scanner's flat port (the raw material of the calibration data sets);
 //! * [`world`]: all of it on a simulated clock, implementing the `seagrasp-hal` traits, with
-//!   ground truth of every pose (the papers' motion capture).
+//!   ground truth of every pose (the papers' motion capture);
+//! * [`vehicle`]: the Girona 500 vehicle (`seagrasp-vehicle`'s model) integrated with RK4,
+//!   first-order thruster lag and saturation, a water current and an external wrench (not yet
+//!   part of [`world`]).
 //!
 //! The simulator renders what sensors record and stops there: peaks, triangulation, plane fits
 //! and the experiments that score them against ground truth live in `seagrasp-scanner` and
@@ -36,6 +39,7 @@ pub mod mesh;
 pub mod raycast;
 pub mod render;
 pub mod scene;
+pub mod vehicle;
 pub mod water;
 pub mod world;
 
@@ -43,6 +47,7 @@ pub use camera::{AutoExposure, CameraConfig};
 pub use mesh::TriMesh;
 pub use render::Renderer;
 pub use scene::{ObjectClass, Scene, SceneObject};
+pub use vehicle::{SimVehicle, SimVehicleConfig};
 pub use water::WaterOptics;
 pub use world::{GraspAttempt, GroundTruth, SimConfig, SimWorld};
 

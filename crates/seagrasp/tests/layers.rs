@@ -1,7 +1,7 @@
 //! The layering of ARCHITECTURE.md, enforced: every dependency edge between workspace crates
 //! (normal, dev or build) must be allowed by the table under "## Layers", and every workspace
-//! crate must have a row. The simulator may use the arm's and scanner's models, never their
-//! estimators.
+//! crate must have a row. The simulator may use the arm's, scanner's and vehicle's models, never
+//! their estimators and controllers.
 #![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -165,6 +165,9 @@ fn the_simulator_uses_models_not_estimators() {
         "seagrasp_arm::control",
         "seagrasp_arm::ik",
         "VelocityController",
+        "seagrasp_vehicle::allocation",
+        "seagrasp_vehicle::control",
+        "Allocator",
     ];
     let mut files = Vec::new();
     rust_files(&workspace_root().join("crates/seagrasp-sim"), &mut files);
