@@ -1,6 +1,7 @@
-//! `seagrasp sim …`: the built-in scenes and single rendered camera frames.
+//! `seagrasp sim …`: the built-in scenes, single rendered camera frames and the vehicle under
+//! a constant wrench.
 
-use crate::args::sim::{RenderArgs, SimCommand};
+use crate::args::sim::{RenderArgs, SimCommand, VehicleArgs};
 use crate::load_arm;
 use crate::output::{emit, Report};
 use anyhow::{Context, Result};
@@ -16,6 +17,7 @@ pub fn run(cmd: SimCommand) -> Result<()> {
         SimCommand::Scenes { json } => emit(&scenes(), json),
         SimCommand::Render(a) => emit(&render(&a)?, a.json),
         SimCommand::CalibrationData(a) => crate::calib_cmd::run_calibration_data(a),
+        SimCommand::Vehicle(a) => emit(&vehicle(&a)?, a.json),
     }
 }
 
@@ -115,5 +117,92 @@ fn render(a: &RenderArgs) -> Result<RenderReport> {
         q_rad: q,
         camera_position_m: [t.x, t.y, t.z],
         render_ms,
+    })
+}
+
+/// Where the vehicle ended up.
+#[derive(Debug, Serialize)]
+pub struct VehiclePose {
+    /// NED position of the body origin, m.
+    position: [f64; 3],
+    /// Roll, pitch, yaw (zyx), rad.
+    rpy: [f64; 3],
+}
+
+/// `sim vehicle`: body velocity and pose after the run.
+#[derive(Debug, Serialize)]
+pub struct VehicleReport {
+    /// `[u, v, w, p, q, r]`, m/s and rad/s, body frame.
+    velocity: [f64; 6],
+    pose: VehiclePose,
+    #[serde(skip)]
+    vehicle: String,
+    #[serde(skip)]
+    seconds: f64,
+}
+
+impl Report for VehicleReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let [u, v, w, p, q, r] = self.velocity;
+        let [x, y, z] = self.pose.position;
+        let [roll, pitch, yaw] = self.pose.rpy;
+        writeln!(out, "{} after {} s:", self.vehicle, self.seconds)?;
+        writeln!(
+            out,
+            "  velocity  u {u:.6} v {v:.6} w {w:.6} m/s   p {p:.6} q {q:.6} r {r:.6} rad/s"
+        )?;
+        writeln!(out, "  position  north {x:.6} east {y:.6} down {z:.6} m")?;
+        writeln!(
+            out,
+            "  attitude  roll {roll:.6} pitch {pitch:.6} yaw {yaw:.6} rad"
+        )
+    }
+
+    fn key_order(&self) -> crate::output::KeyOrder {
+        crate::output::KeyOrder::Declared
+    }
+}
+
+/// Longest `--seconds` accepted.
+const MAX_VEHICLE_SECONDS: f64 = 3600.0;
+
+fn vehicle(a: &VehicleArgs) -> Result<VehicleReport> {
+    let w = &a.wrench.0;
+    if w.len() != 6 {
+        anyhow::bail!(
+            "--wrench needs 6 values X,Y,Z,K,M,N (N, N·m), got {} ({})",
+            w.len(),
+            w.iter().map(f64::to_string).collect::<Vec<_>>().join(",")
+        );
+    }
+    if !(a.seconds.is_finite() && (0.0..=MAX_VEHICLE_SECONDS).contains(&a.seconds)) {
+        anyhow::bail!(
+            "--seconds {} must be a number from 0 to {MAX_VEHICLE_SECONDS}",
+            a.seconds
+        );
+    }
+    let model = match &a.vehicle {
+        Some(path) => seagrasp_vehicle::VehicleModel::from_toml_file(path)?,
+        None => seagrasp_vehicle::VehicleModel::girona500(),
+    };
+    let name = model.name().to_owned();
+    let mut sim = seagrasp_sim::SimVehicle::new(
+        Arc::new(model),
+        seagrasp_vehicle::VehicleState::default(),
+        seagrasp_sim::SimVehicleConfig::default(),
+    )?;
+    let wrench = nalgebra::Vector6::from_column_slice(w);
+    sim.step(a.seconds, &wrench)?;
+    let s = sim.state();
+    let nu = s.velocity_body;
+    let p = s.position_ned_m;
+    Ok(VehicleReport {
+        velocity: [nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]],
+        pose: VehiclePose {
+            position: [p.x, p.y, p.z],
+            rpy: s.rpy(),
+        },
+        vehicle: name,
+        seconds: a.seconds,
     })
 }

@@ -17,6 +17,26 @@ pub enum SimCommand {
     /// Generate the simulated calibration data sets (chessboard views, hand-eye marker sets for
     /// a fixed and a pan-tilt camera) with their truth, for `seagrasp calibrate`.
     CalibrationData(crate::calib_cmd::CalibrationDataArgs),
+    /// The vehicle (Girona 500 by default) from rest under a constant body-frame wrench applied
+    /// directly (no thrusters, no arm, no current): its velocity and pose after `--seconds`.
+    Vehicle(VehicleArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct VehicleArgs {
+    /// Body-frame wrench X,Y,Z,K,M,N (N, N·m; body x forward, y starboard, z down).
+    #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
+    pub wrench: NumList,
+    /// Simulated time, seconds (0 to 3600).
+    #[arg(long, allow_hyphen_values = true)]
+    pub seconds: f64,
+    /// A vehicle TOML file (default: the built-in Girona 500,
+    /// crates/seagrasp-vehicle/vehicles/girona500.toml).
+    #[arg(long)]
+    pub vehicle: Option<PathBuf>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
