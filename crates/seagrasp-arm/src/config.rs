@@ -21,6 +21,13 @@
 //! max_velocity_rad_s = 0.8
 //! [frames]           # optional
 //! camera = 0
+//! [[links]]          # optional: inertia and buoyancy, see ArmInertia
+//! frame = 2
+//! mass_kg = 10.0
+//! com_m = [-0.22, 0.0, 0.0]
+//! inertia_kg_m2 = [0.0125, 0.163, 0.163]
+//! displaced_volume_m3 = 0.0062
+//! cob_m = [-0.22, 0.0, 0.0]   # optional, default com_m
 //! ```
 
 use std::collections::BTreeMap;
@@ -28,7 +35,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::{ArmError, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec};
+use nalgebra::Vector3;
+
+use crate::{
+    ArmError, ArmInertia, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec, LinkInertia,
+};
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,6 +51,21 @@ struct RawModel {
     gripper: Option<RawGripper>,
     #[serde(default)]
     frames: BTreeMap<String, usize>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    links: Vec<RawLink>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    frame: usize,
+    mass_kg: f64,
+    com_m: [f64; 3],
+    inertia_kg_m2: [f64; 3],
+    #[serde(default)]
+    displaced_volume_m3: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    cob_m: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -150,6 +176,18 @@ impl ArmModel {
     /// and the offending value: syntax errors (with line and column), missing or unknown fields,
     /// wrong types, and the semantic checks of [`ArmModel::validate`].
     pub fn from_toml_str(text: &str, source: &str) -> Result<ArmModel, ArmError> {
+        Self::from_toml_str_with_inertia(text, source).map(|(model, _)| model)
+    }
+
+    /// Like [`ArmModel::from_toml_str`], also returning the optional `[[links]]` section as an
+    /// [`ArmInertia`] (`None` when the file has none), validated against the model
+    /// ([`ArmInertia::validate`]); errors are [`ArmError::Config`] naming `source`, the field
+    /// (`links[2].mass_kg`) and the value. `cob_m` defaults to `com_m`, `displaced_volume_m3`
+    /// to 0.
+    pub fn from_toml_str_with_inertia(
+        text: &str,
+        source: &str,
+    ) -> Result<(ArmModel, Option<ArmInertia>), ArmError> {
         let de = toml::Deserializer::parse(text).map_err(|e| {
             let at = e
                 .span()
@@ -161,21 +199,40 @@ impl ArmModel {
             let message = format!("{}{at}", e.message().trim_end());
             config_error_from(source, "<document>", message, e)
         })?;
-        let raw: RawModel = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut raw: RawModel = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let (field, message) = field_and_message(&path, e.inner().message().trim_end());
             config_error_from(source, field, message, e)
         })?;
+        let links = std::mem::take(&mut raw.links);
         let model = from_raw(raw, source)?;
-        model.validate().map_err(|e| match e {
+        let to_config = |e| match e {
             ArmError::InvalidModel {
                 field,
                 value,
                 reason,
             } => config_error(source, field, format!("{reason} (got {value})")),
             other => other,
-        })?;
-        Ok(model)
+        };
+        model.validate().map_err(to_config)?;
+        if links.is_empty() {
+            return Ok((model, None));
+        }
+        let inertia = ArmInertia {
+            links: links
+                .into_iter()
+                .map(|l| LinkInertia {
+                    frame: l.frame,
+                    mass_kg: l.mass_kg,
+                    com_m: Vector3::from(l.com_m),
+                    inertia_kg_m2: Vector3::from(l.inertia_kg_m2),
+                    displaced_volume_m3: l.displaced_volume_m3,
+                    cob_m: Vector3::from(l.cob_m.unwrap_or(l.com_m)),
+                })
+                .collect(),
+        };
+        inertia.validate(&model).map_err(to_config)?;
+        Ok((model, Some(inertia)))
     }
 
     /// Reads and parses an arm model file (see [`ArmModel::from_toml_str`]); errors name the path.
@@ -190,7 +247,31 @@ impl ArmModel {
     /// Serialises the model in the TOML format read by [`ArmModel::from_toml_str`]. Numbers are
     /// written with round-trip precision, so reading the text back gives an equal model.
     pub fn to_toml_string(&self) -> Result<String, ArmError> {
+        self.to_toml_string_with_inertia(None)
+    }
+
+    /// [`ArmModel::to_toml_string`] with an `[[links]]` section for `inertia` (read back by
+    /// [`ArmModel::from_toml_str_with_inertia`]).
+    pub fn to_toml_string_with_inertia(
+        &self,
+        inertia: Option<&ArmInertia>,
+    ) -> Result<String, ArmError> {
         let raw = RawModel {
+            links: inertia
+                .map(|i| {
+                    i.links
+                        .iter()
+                        .map(|l| RawLink {
+                            frame: l.frame,
+                            mass_kg: l.mass_kg,
+                            com_m: l.com_m.into(),
+                            inertia_kg_m2: l.inertia_kg_m2.into(),
+                            displaced_volume_m3: l.displaced_volume_m3,
+                            cob_m: Some(l.cob_m.into()),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
             name: self.name.clone(),
             joints: self
                 .joints

@@ -51,6 +51,7 @@ mod config;
 mod control;
 mod error;
 pub mod ik;
+mod inertia;
 mod kinematics;
 mod model;
 
@@ -59,5 +60,6 @@ pub use control::{
     VelocityController, PIVOT_RTOL,
 };
 pub use error::ArmError;
+pub use inertia::{ArmInertia, LinkInertia};
 pub use kinematics::{forward_kinematics, frame_jacobian, ArmData};
 pub use model::{dh_matrix, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec};

@@ -231,6 +231,75 @@ impl ArmModel {
         }
     }
 
+    /// The ECA/CSIP Light-Weight ARM 5E of the Girona 500 (paper 2, §3.3.2), as standard DH
+    /// rows derived from UWSim's URDF, `uwsim/data/scenes/g500ARM5.urdf` in
+    /// `uji-ros-pkg/underwater_simulation` (commit `c557cb9a`); the derivation is in
+    /// `arms/eca_arm5e.toml`, and `tests/eca_arm5e.rs` checks that this table's FK equals the
+    /// URDF chain's to 1e-12.
+    ///
+    /// Frame 0 is the URDF's `part0` (the arm base). Rows `(d, θ, a, α)`, q in the URDF's
+    /// joint signs: 1 `(−0.130, −q1, 0.077, −π/2)` (slew, axis −z of `part0`, so scale −1);
+    /// 2 `(0, 0.209 + q2, 0.44278, 0)` (shoulder); 3 `(0, 0.262 − π/2 + q3, 0.077, −π/2)`
+    /// (elbow); 4 `(0.320, q4, 0, 0)` (wrist roll, `JawRotate`); 5 `(0.07, 0, 0, 0)` fixed: the
+    /// point midway between the two jaw hinges, where the claw closes (`"gripper"`, `"claw"`),
+    /// its z axis the approach direction. Named frames: `base` 0, `shoulder` 1, `elbow` 2,
+    /// `wrist` 4, `gripper` and `claw` 5.
+    ///
+    /// The URDF declares every joint `continuous` (no limits); the limits here are **seagrasp's
+    /// assumptions**: slew [−π/2, π/2], shoulder [−0.2, 1.6], elbow [0, 2.6], wrist roll
+    /// [−π, π] rad, 0.5 rad/s each; claw (`JawOpening`) closed 0, open 1.0 rad, 0.5 rad/s.
+    pub fn eca_arm5e() -> Self {
+        let joint = |name: &str, lower_rad: f64, upper_rad: f64| JointSpec {
+            name: name.to_owned(),
+            lower_rad,
+            upper_rad,
+            max_velocity_rad_s: 0.5,
+        };
+        let rows = vec![
+            DhRow {
+                d_m: -0.130,
+                theta_offset_rad: 0.0,
+                a_m: 0.077,
+                alpha_rad: -FRAC_PI_2,
+                variable: DhVariable::Joint {
+                    index: 0,
+                    scale: -1.0,
+                },
+            },
+            DhRow::joint(0.0, 0.209, 0.44278, 0.0, 1),
+            DhRow::joint(0.0, 0.262 - FRAC_PI_2, 0.077, -FRAC_PI_2, 2),
+            DhRow::joint(0.320, 0.0, 0.0, 0.0, 3),
+            DhRow::fixed(0.07, 0.0, 0.0, 0.0),
+        ];
+        let named_frames = [
+            ("base", 0),
+            ("shoulder", 1),
+            ("elbow", 2),
+            ("wrist", 4),
+            ("gripper", 5),
+            ("claw", 5),
+        ]
+        .into_iter()
+        .map(|(n, k)| (n.to_owned(), k))
+        .collect();
+        Self {
+            name: "eca_arm5e".to_owned(),
+            rows,
+            joints: vec![
+                joint("slew", -FRAC_PI_2, FRAC_PI_2),
+                joint("shoulder", -0.2, 1.6),
+                joint("elbow", 0.0, 2.6),
+                joint("wrist_roll", -PI, PI),
+            ],
+            gripper: Some(GripperSpec {
+                closed_rad: 0.0,
+                open_rad: 1.0,
+                max_velocity_rad_s: 0.5,
+            }),
+            named_frames,
+        }
+    }
+
     /// Number of joints (degrees of freedom of the Jacobian), `joints.len()`.
     pub fn dof(&self) -> usize {
         self.joints.len()
