@@ -122,6 +122,24 @@ pub enum ArmError {
         /// The tolerance it had to exceed.
         tolerance: f64,
     },
+    /// A computation met degenerate geometry or numerics (e.g. an SVD that did not converge).
+    #[error("degenerate {what}: {reason}")]
+    Degenerate {
+        /// What was being computed.
+        what: &'static str,
+        /// Why it failed.
+        reason: String,
+    },
+    /// A task of the task-priority controller is malformed.
+    #[error("task {index} ('{name}'): {reason}")]
+    InvalidTask {
+        /// Position of the task in the list.
+        index: usize,
+        /// The task's name.
+        name: String,
+        /// What is wrong, with the offending sizes or values.
+        reason: String,
+    },
     /// A numeric parameter is out of its valid range.
     #[error("invalid {name} = {value}: {reason}")]
     InvalidParameter {

@@ -49,7 +49,9 @@
 
 mod config;
 mod control;
+pub mod dynamics;
 mod error;
+pub mod floating;
 pub mod ik;
 mod inertia;
 mod kinematics;
