@@ -56,6 +56,7 @@ pub mod ik;
 mod inertia;
 mod kinematics;
 mod model;
+pub mod task_priority;
 
 pub use control::{
     dls_pseudo_inverse, pose_error, ReferenceLaw, Saturation, TaskRows, TaskTarget,

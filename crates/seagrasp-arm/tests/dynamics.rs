@@ -24,9 +24,21 @@ fn static_reaction_is_net_weight_with_hand_computed_moment() {
     let m = UvmsModel::girona500_arm5e();
     let inertia = ArmInertia::eca_arm5e();
     let env = Environment::default();
-    for (q, rpy) in [([0.0; 4], [0.0; 3]), ([0.4, 1.0, 1.5, 0.3], [0.2, -0.1, 1.0])] {
+    for (q, rpy) in [
+        ([0.0; 4], [0.0; 3]),
+        ([0.4, 1.0, 1.5, 0.3], [0.2, -0.1, 1.0]),
+    ] {
         let eta = pose([3.0, 1.0, 10.0], rpy);
-        let r = arm_reaction(&m, &inertia, &env, &VehicleState::at_rest(eta), &q, &[0.0; 4], &[0.0; 4]).unwrap();
+        let r = arm_reaction(
+            &m,
+            &inertia,
+            &env,
+            &VehicleState::at_rest(eta),
+            &q,
+            &[0.0; 4],
+            &[0.0; 4],
+        )
+        .unwrap();
         // By hand: each body pushes down (world +z) with m g at its CoM and is lifted by ρ V g
         // at its CoB; positions from the FK, moments about the vehicle origin.
         let mut d = UvmsData::new(&m);
@@ -41,7 +53,11 @@ fn static_reaction_is_net_weight_with_hand_computed_moment() {
             f += w + bu;
             t += c.coords.cross(&w) + b.coords.cross(&bu);
         }
-        assert!((r.on_vehicle_world.force_n - f).norm() < 1e-9, "{} vs {f}", r.on_vehicle_world.force_n);
+        assert!(
+            (r.on_vehicle_world.force_n - f).norm() < 1e-9,
+            "{} vs {f}",
+            r.on_vehicle_world.force_n
+        );
         assert!((r.on_vehicle_world.torque_nm - t).norm() < 1e-9);
         // Paper 2 §3.3.2: 12 kg in water, pushing down along world z.
         assert!((r.on_vehicle_world.force_n - Vector3::new(0.0, 0.0, 12.0 * G)).norm() < 1e-9);
@@ -60,12 +76,30 @@ fn static_moment_at_zero_configuration_by_hand() {
     let mut inertia = ArmInertia::eca_arm5e();
     inertia.links.retain(|l| l.frame == 2);
     inertia.links[0].displaced_volume_m3 = 0.0;
-    let r = arm_reaction(&m, &inertia, &Environment::default(), &VehicleState::at_rest(Pose::identity()), &[0.0; 4], &[0.0; 4], &[0.0; 4]).unwrap();
+    let r = arm_reaction(
+        &m,
+        &inertia,
+        &Environment::default(),
+        &VehicleState::at_rest(Pose::identity()),
+        &[0.0; 4],
+        &[0.0; 4],
+        &[0.0; 4],
+    )
+    .unwrap();
     let half = 0.2214; // the preset's CoM, −0.2214 from the elbow along x2 (≈ 0.44278/2)
     let dist = 0.44278 - half;
-    let c = Vector3::new(-0.077 - dist * 0.209f64.cos(), 0.0, 1.08 + dist * 0.209f64.sin());
+    let c = Vector3::new(
+        -0.077 - dist * 0.209f64.cos(),
+        0.0,
+        1.08 + dist * 0.209f64.sin(),
+    );
     let w = Vector3::new(0.0, 0.0, 10.0 * G);
-    assert!((r.on_vehicle.torque_nm - c.cross(&w)).norm() < 1e-9, "{} vs {}", r.on_vehicle.torque_nm, c.cross(&w));
+    assert!(
+        (r.on_vehicle.torque_nm - c.cross(&w)).norm() < 1e-9,
+        "{} vs {}",
+        r.on_vehicle.torque_nm,
+        c.cross(&w)
+    );
     assert!((r.on_vehicle.force_n - w).norm() < 1e-12);
 }
 
@@ -74,7 +108,12 @@ fn one_link(m: f64, l: f64, izz: f64) -> (UvmsModel, ArmInertia) {
     let arm = ArmModel {
         name: "rod".to_owned(),
         rows: vec![DhRow::joint(0.0, 0.0, l, 0.0, 0)],
-        joints: vec![JointSpec { name: "q".to_owned(), lower_rad: -3.0, upper_rad: 3.0, max_velocity_rad_s: 1.0 }],
+        joints: vec![JointSpec {
+            name: "q".to_owned(),
+            lower_rad: -3.0,
+            upper_rad: 3.0,
+            max_velocity_rad_s: 1.0,
+        }],
         gripper: None,
         named_frames: Default::default(),
     };
@@ -95,18 +134,43 @@ fn one_link(m: f64, l: f64, izz: f64) -> (UvmsModel, ArmInertia) {
 fn single_link_reaction_is_i_qddot_and_m_a() {
     let (m_kg, l, izz) = (2.0, 0.6, 0.06);
     let (model, inertia) = one_link(m_kg, l, izz);
-    let env = Environment { gravity_m_s2: 0.0, water_density_kg_m3: 0.0 };
+    let env = Environment {
+        gravity_m_s2: 0.0,
+        water_density_kg_m3: 0.0,
+    };
     let (q, qd, qdd) = (0.7, 0.0, 1.5);
-    let r = arm_reaction(&model, &inertia, &env, &VehicleState::at_rest(Pose::identity()), &[q], &[qd], &[qdd]).unwrap();
+    let r = arm_reaction(
+        &model,
+        &inertia,
+        &env,
+        &VehicleState::at_rest(Pose::identity()),
+        &[q],
+        &[qd],
+        &[qdd],
+    )
+    .unwrap();
     // CoM at radius l/2 along (cos q, sin q, 0): tangential acceleration (l/2) q̈ (−sin q, cos q).
     let a_c = Vector3::new(-q.sin(), q.cos(), 0.0) * (l / 2.0 * qdd);
-    assert!((r.on_vehicle.force_n + a_c * m_kg).norm() < 1e-12, "{}", r.on_vehicle.force_n);
+    assert!(
+        (r.on_vehicle.force_n + a_c * m_kg).norm() < 1e-12,
+        "{}",
+        r.on_vehicle.force_n
+    );
     // Moment about the axis: (I_zz + m (l/2)²) q̈, reacted on the vehicle with the opposite sign.
     let iz = izz + m_kg * (l / 2.0).powi(2);
     assert!((r.on_vehicle.torque_nm - Vector3::new(0.0, 0.0, -iz * qdd)).norm() < 1e-12);
     assert!((r.joint_torques_nm[0] - iz * qdd).abs() < 1e-12);
     // Spinning at constant rate: centripetal pull m (l/2) q̇² towards the axis, no moment.
-    let r = arm_reaction(&model, &inertia, &env, &VehicleState::at_rest(Pose::identity()), &[q], &[2.0], &[0.0]).unwrap();
+    let r = arm_reaction(
+        &model,
+        &inertia,
+        &env,
+        &VehicleState::at_rest(Pose::identity()),
+        &[q],
+        &[2.0],
+        &[0.0],
+    )
+    .unwrap();
     let pull = Vector3::new(q.cos(), q.sin(), 0.0) * (m_kg * l / 2.0 * 4.0);
     assert!((r.on_vehicle.force_n - pull).norm() < 1e-12);
     assert!(r.on_vehicle.torque_nm.norm() < 1e-12);
@@ -119,14 +183,32 @@ fn bad_input_is_an_error() {
     let s = VehicleState::at_rest(Pose::identity());
     let e = Environment::default();
     assert!(arm_reaction(&m, &i, &e, &s, &[0.0; 4], &[0.0; 3], &[0.0; 4]).is_err());
-    assert!(arm_reaction(&m, &i, &e, &s, &[0.0; 4], &[f64::NAN, 0.0, 0.0, 0.0], &[0.0; 4]).is_err());
-    let bad_env = Environment { gravity_m_s2: -1.0, ..e };
+    assert!(arm_reaction(
+        &m,
+        &i,
+        &e,
+        &s,
+        &[0.0; 4],
+        &[f64::NAN, 0.0, 0.0, 0.0],
+        &[0.0; 4]
+    )
+    .is_err());
+    let bad_env = Environment {
+        gravity_m_s2: -1.0,
+        ..e
+    };
     assert!(arm_reaction(&m, &i, &bad_env, &s, &[0.0; 4], &[0.0; 4], &[0.0; 4]).is_err());
 }
 
 /// The arm's linear momentum and angular momentum about the world origin, from the UVMS
 /// Jacobians (velocities of each body's CoM and its angular velocity).
-fn momentum(m: &UvmsModel, inertia: &ArmInertia, eta: &Pose, q: &[f64; 4], zeta: &DVector<f64>) -> (Vector3<f64>, Vector3<f64>) {
+fn momentum(
+    m: &UvmsModel,
+    inertia: &ArmInertia,
+    eta: &Pose,
+    q: &[f64; 4],
+    zeta: &DVector<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let mut d = UvmsData::new(m);
     d.update(m, eta, q).unwrap();
     let (mut p, mut l) = (Vector3::zeros(), Vector3::zeros());
@@ -134,13 +216,18 @@ fn momentum(m: &UvmsModel, inertia: &ArmInertia, eta: &Pose, q: &[f64; 4], zeta:
     for link in &inertia.links {
         d.frame_jacobian(m, link.frame, &mut j).unwrap();
         let tw = &j * zeta;
-        let (v_o, w) = (Vector3::new(tw[0], tw[1], tw[2]), Vector3::new(tw[3], tw[4], tw[5]));
+        let (v_o, w) = (
+            Vector3::new(tw[0], tw[1], tw[2]),
+            Vector3::new(tw[3], tw[4], tw[5]),
+        );
         let fr = d.frame(link.frame).unwrap();
         let rc = fr.rotation * link.com_m;
         let c = fr.translation.vector + rc;
         let v_c = v_o + w.cross(&rc);
         let rot = fr.rotation.to_rotation_matrix();
-        let i_w = rot.matrix() * nalgebra::Matrix3::from_diagonal(&link.inertia_kg_m2) * rot.matrix().transpose();
+        let i_w = rot.matrix()
+            * nalgebra::Matrix3::from_diagonal(&link.inertia_kg_m2)
+            * rot.matrix().transpose();
         p += v_c * link.mass_kg;
         l += c.cross(&(v_c * link.mass_kg)) + i_w * w;
     }
@@ -148,7 +235,15 @@ fn momentum(m: &UvmsModel, inertia: &ArmInertia, eta: &Pose, q: &[f64; 4], zeta:
 }
 
 /// The state after `dt` under constant ν̇ and q̈ (second-order accurate in dt).
-fn advance(eta: &Pose, nu: &Vector6<f64>, nud: &Vector6<f64>, q: &[f64; 4], qd: &[f64; 4], qdd: &[f64; 4], dt: f64) -> (Pose, Vector6<f64>, [f64; 4], [f64; 4]) {
+fn advance(
+    eta: &Pose,
+    nu: &Vector6<f64>,
+    nud: &Vector6<f64>,
+    q: &[f64; 4],
+    qd: &[f64; 4],
+    qdd: &[f64; 4],
+    dt: f64,
+) -> (Pose, Vector6<f64>, [f64; 4], [f64; 4]) {
     let mid = nu + nud * (dt / 2.0);
     let step = Pose::from_parts(
         Translation3::new(mid[0] * dt, mid[1] * dt, mid[2] * dt),

@@ -32,8 +32,14 @@ fn girona500_controls_surge_sway_heave_yaw_and_four_joints() {
     assert_eq!(m.nv_full(), 10);
     assert_eq!(m.controlled_columns(), vec![0, 1, 2, 5, 6, 7, 8, 9]);
     assert_eq!(m.nv(), 8);
-    assert_eq!(m.velocity_limits().as_slice(), &[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5]);
-    let fixed = UvmsModel { root: RootJoint::Fixed, ..m };
+    assert_eq!(
+        m.velocity_limits().as_slice(),
+        &[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5]
+    );
+    let fixed = UvmsModel {
+        root: RootJoint::Fixed,
+        ..m
+    };
     assert_eq!(fixed.controlled_columns(), vec![0, 1, 2, 3]);
 }
 
