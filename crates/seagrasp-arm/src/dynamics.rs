@@ -6,7 +6,7 @@
 //! Conventions: the world is NED (gravity along world +z), the vehicle pose is
 //! `world_from_vehicle` (η of Fossen), its velocity `ν = [v; ω]` in body coordinates and its
 //! acceleration `ν̇` the time derivative of those body components (Fossen's ν̇). Joint rates and
-//! accelerations in the joint order of the [`ArmModel`]. Hydrodynamic added mass and drag of
+//! accelerations in the joint order of the [`crate::ArmModel`]. Hydrodynamic added mass and drag of
 //! the links are not modelled.
 
 use nalgebra::{Matrix3, Vector3, Vector6};

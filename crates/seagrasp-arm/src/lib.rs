@@ -32,6 +32,19 @@
 //!   [`ReferenceLaw::PositionFeedback`] instead feeds back the pose error,
 //!   `σ̇_r = σ̇_d + γ e`, which is what drives a frame to a target pose.
 //!
+//! ## Vehicle–manipulator systems
+//!
+//! * [`ArmModel::eca_arm5e`] (`arms/eca_arm5e.toml`): the ECA/CSIP ARM 5E of the Girona 500,
+//!   DH rows derived from UWSim's `g500ARM5.urdf`; [`ArmInertia`] (the optional `[[links]]`
+//!   TOML section): mass, CoM, inertia, displaced volume and CoB per body.
+//! * [`floating`]: Pinocchio's root joint — [`floating::UvmsModel`] (arm + mount, fixed or
+//!   floating vehicle) and [`floating::UvmsData`]: world poses and the `6 × (6 + n)` world
+//!   Jacobian over `[ν; q̇]`, the 8 controlled columns `[u, v, w, r, q̇1..q̇4]` of the Girona 500.
+//! * [`dynamics`]: recursive Newton–Euler — the wrench the arm exerts on the vehicle, with
+//!   weight and buoyancy.
+//! * [`task_priority`]: recursive null-space task priority with damped least squares and
+//!   Moe et al.'s set-based tasks (joint limits), velocity limits by uniform scaling.
+//!
 //! ## Example
 //!
 //! ```
