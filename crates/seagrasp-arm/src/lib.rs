@@ -32,6 +32,19 @@
 //!   [`ReferenceLaw::PositionFeedback`] instead feeds back the pose error,
 //!   `σ̇_r = σ̇_d + γ e`, which is what drives a frame to a target pose.
 //!
+//! ## Vehicle–manipulator systems
+//!
+//! * [`ArmModel::eca_arm5e`] (`arms/eca_arm5e.toml`): the ECA/CSIP ARM 5E of the Girona 500,
+//!   DH rows derived from UWSim's `g500ARM5.urdf`; [`ArmInertia`] (the optional `[[links]]`
+//!   TOML section): mass, CoM, inertia, displaced volume and CoB per body.
+//! * [`floating`]: Pinocchio's root joint — [`floating::UvmsModel`] (arm + mount, fixed or
+//!   floating vehicle) and [`floating::UvmsData`]: world poses and the `6 × (6 + n)` world
+//!   Jacobian over `[ν; q̇]`, the 8 controlled columns `[u, v, w, r, q̇1..q̇4]` of the Girona 500.
+//! * [`dynamics`]: recursive Newton–Euler — the wrench the arm exerts on the vehicle, with
+//!   weight and buoyancy.
+//! * [`task_priority`]: recursive null-space task priority with damped least squares and
+//!   Moe et al.'s set-based tasks (joint limits), velocity limits by uniform scaling.
+//!
 //! ## Example
 //!
 //! ```
@@ -49,15 +62,20 @@
 
 mod config;
 mod control;
+pub mod dynamics;
 mod error;
+pub mod floating;
 pub mod ik;
+mod inertia;
 mod kinematics;
 mod model;
+pub mod task_priority;
 
 pub use control::{
     dls_pseudo_inverse, pose_error, ReferenceLaw, Saturation, TaskRows, TaskTarget,
     VelocityController, PIVOT_RTOL,
 };
 pub use error::ArmError;
+pub use inertia::{ArmInertia, LinkInertia};
 pub use kinematics::{forward_kinematics, frame_jacobian, ArmData};
 pub use model::{dh_matrix, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec};
