@@ -14,13 +14,29 @@
 //! | `/estimate` | JSON (`seagrasp.Estimate`) | the size/distance estimate after each sample |
 //! | `/mission/log` | `foxglove.Log` | mode changes and events |
 //!
+//! [`UvmsRecorder`] writes the log of a vehicle–manipulator run (paper 2 §5.3: a free-floating
+//! vehicle with an arm and a laser scanner grasping an amphora), world frame `tank` (NED):
+//!
+//! | topic | schema | what |
+//! |---|---|---|
+//! | `/tf` | `foxglove.FrameTransforms` | `tank → vehicle` (navigation), `tank → vehicle_true` (truth), `vehicle → arm_base`, `arm_base → arm_k`, `vehicle → scanner` |
+//! | `/scan/points` | `foxglove.PointCloud` | the scanner's points of each frame in `tank` (`x`, `y`, `z`, optionally `intensity`, float32) |
+//! | `/amphora` | `foxglove.SceneUpdate` | the object's mesh at the estimate (`estimate`, green) and the truth (`truth`, grey), the hull (`hull`, a cube in `vehicle`) |
+//! | `/vehicle/thrusts` | JSON (`seagrasp.Thrusts`) | `t_s`, `thrust_n` per thruster, body `wrench` `[X, Y, Z, K, M, N]` |
+//! | `/control/tasks` | JSON (`seagrasp.TaskErrors`) | the controller's task errors ([`TaskErrorsRecord`]) |
+//! | `/mission/log` | `foxglove.Log` | phase changes and events |
+//!
 //! Times are the run's clock (simulated or hardware seconds since start) as nanoseconds since
 //! the Unix epoch, both as each message's `timestamp` and as its MCAP log time.
 //!
 //! A run that fails halfway still leaves a readable file: [`McapRecorder`] finishes the file
 //! (summary and index included) when it is dropped, also during unwinding, and
 //! [`McapRecorder::flush`] pushes the buffered chunk to disk so a killed process loses at most
-//! the last chunk.
+//! the last chunk. [`UvmsRecorder`] does the same.
+
+mod uvms;
+
+pub use uvms::{LogLevel, TaskErrorsRecord, UvmsRecorder};
 
 use foxglove::messages::{
     Color, CompressedImage, FrameTransform, FrameTransforms, ImageAnnotations, JointState,
@@ -61,6 +77,24 @@ pub enum RecordError {
     BadTime {
         /// The time, seconds.
         t_s: f64,
+    },
+    /// A mesh triangle names a vertex that is not there.
+    #[error("mesh triangle index {index} is out of range for {vertices} vertices")]
+    BadMesh {
+        /// The offending index.
+        index: u32,
+        /// Number of vertices given.
+        vertices: usize,
+    },
+    /// Two inputs that go together have different lengths.
+    #[error("{what}: {got} values for {expected}")]
+    Length {
+        /// What was given.
+        what: &'static str,
+        /// How many were expected.
+        expected: usize,
+        /// How many were given.
+        got: usize,
     },
 }
 
