@@ -226,8 +226,8 @@ pub fn amphora_grasp_frames() -> Vec<Pose> {
 
 /// The scanner on the vehicle: the reference scanner's camera at a quarter of its resolution
 /// (320 × 256, same field of view), 16 mirror steps over its range, a frame every 50 ms (one
-/// sweep a second, back and forth), mounted in the payload area at the front of the lower hull
-/// looking 55° down.
+/// sweep a second, back and forth), fixed in the payload area under the hull, 0.25 m ahead of
+/// the origin, looking down and 25° aft, where the arm works.
 pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
     let mut model = ScannerModel::default();
     let k = model.camera.intrinsics;
@@ -244,28 +244,51 @@ pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
         distortion: model.camera.distortion,
     };
     let steps: Vec<i32> = StepRange::centred(1125, 16)
-        .map_err(|e| ExperimentError::Config {
-            field: "scanner.steps".into(),
-            reason: e.to_string(),
-        })?
+?
         .steps()
         .collect();
-    // {C}: z (line of sight) forward and 55° down, x (baseline) to starboard.
-    let down = 55f64.to_radians();
-    let z = Vector3::new(down.cos(), 0.0, down.sin());
+    // {C}: z (line of sight) down and 25° aft, x (baseline) to starboard.
+    let aft = 25f64.to_radians();
+    let z = Vector3::new(-aft.sin(), 0.0, aft.cos());
     let x = Vector3::y();
     let y = z.cross(&x);
     let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
     Ok(ScannerRig {
         model,
         vehicle_from_camera: Pose::from_parts(
-            Translation3::new(0.55, 0.0, 0.35),
+            Translation3::new(0.25, 0.0, 0.85),
             UnitQuaternion::from_rotation_matrix(&r),
         ),
         steps,
         frame_period_s: 0.05,
         stripe: StripeConfig::default(),
     })
+}
+
+/// The arm's ready posture: the claw straight down 0.8 m below the arm base, 0.53 m aft of the
+/// vehicle origin (the ECA ARM 5E's base faces aft on Girona 500, UWSim's `g500ARM5.urdf`), the
+/// jaws closing fore and aft.
+pub const READY_Q_RAD: [f64; 4] = [0.0, 0.5, 0.5, 0.0];
+
+/// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 5 cm beyond
+/// the jaw hinges along the approach (a neck of 4.5 cm radius sits there when the palm
+/// touches it), y along the claw frame's x (the jaws, hinged at ±4 cm along it in the URDF,
+/// close along x).
+pub fn claw_tool() -> Pose {
+    Pose::from_parts(
+        Translation3::new(0.0, 0.0, 0.05),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_2),
+    )
+}
+
+/// Girona 500's hull as a box for contacts (1.5 × 1.0 × 0.9 m; paper 2 §3.3.1 gives
+/// 1.5 × 1 × 1 m): the body origin is at its top as in UWSim's model, whose arm hangs 0.95 m
+/// below it.
+pub fn hull() -> HullBox {
+    HullBox {
+        centre_m: Vector3::new(0.0, 0.0, 0.45),
+        half_extents_m: Vector3::new(0.75, 0.5, 0.45),
+    }
 }
 
 /// The tank with the amphora at `amphora` (north, east, yaw) on its floor.
@@ -326,9 +349,11 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
     let mut shapes = vec![None; scene.objects.len()];
     shapes[amphora] = Some(amphora_contact_shape());
     let rig = scanner_rig()?;
-    let claw_frame = arm.frame_index("gripper")?;
-    let mount = seagrasp_arm::floating::girona500_arm_mount();
-    let ready_q = seagrasp_arm::ArmModel::eca_arm5e_ready_q();
+    let claw_frame = arm.frame_index("claw")?;
+    let mount = seagrasp_arm::floating::UvmsModel::girona500_arm5e().mount;
+    let ready_q = READY_Q_RAD.to_vec();
+    let inertia = seagrasp_arm::ArmInertia::eca_arm5e();
+    let trim = UvmsWorld::trim_for(&arm, &inertia, &mount, &ready_q)?;
     let start = VehicleState::at_rest(
         Vector3::new(
             setup.vehicle_start[0],
@@ -355,12 +380,12 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         nav: NavSensorConfig::default(),
         scanner: rig.clone(),
         vehicle_from_arm_base: mount,
-        hull: HullBox {
-            centre_m: Vector3::new(0.0, 0.0, 0.0),
-            half_extents_m: Vector3::new(0.75, 0.5, 0.5),
-        },
+        hull: hull(),
         link_radius_m: 0.05,
         claw_frame,
+        claw_tool: claw_tool(),
+        arm_inertia: inertia,
+        trim_wrench_body: trim,
         claw: Default::default(),
         held_wet_weight_n: 10.0,
     };
@@ -377,6 +402,7 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         arm,
         vehicle_from_arm_base: mount,
         claw_frame,
+        claw_tool: claw_tool(),
         vehicle,
         scanner,
         triangulation: Triangulation::RayRay,
@@ -395,6 +421,7 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         viewpoint_standoff_m: 1.6,
         pre_grasp_back_off_m: 0.2,
         ready_q_rad: ready_q,
+        max_grasp_tilt_rad: 30f64.to_radians(),
         max_position_sigma_m: 0.004,
         max_rotation_sigma_rad: 1f64.to_radians(),
         min_updates: 3,
@@ -625,16 +652,33 @@ pub fn setups(exp: &AmphoraExperiment) -> Vec<TrialSetup> {
 /// Runs the experiment.
 ///
 /// # Errors
-/// [`ExperimentError::Config`] for a bad current; a trial's failure to build or run.
+/// [`ExperimentError::InvalidArgument`] for a bad current; a trial's failure to build or run.
 pub fn run_experiment(exp: &AmphoraExperiment) -> Result<AmphoraReport, ExperimentError> {
+    run_experiment_with(exp, &|_| {})
+}
+
+/// Runs the experiment, handing every finished trial to `on_trial` (from the worker threads,
+/// in the order they finish).
+///
+/// # Errors
+/// As [`run_experiment`].
+pub fn run_experiment_with(
+    exp: &AmphoraExperiment,
+    on_trial: &(dyn Fn(&TrialResult) + Sync),
+) -> Result<AmphoraReport, ExperimentError> {
     if !(exp.current_max_m_s.is_finite() && exp.current_max_m_s >= 0.0) {
-        return Err(ExperimentError::Config {
-            field: "current_max_m_s".into(),
-            reason: format!("{} must be finite and ≥ 0", exp.current_max_m_s),
+        return Err(ExperimentError::InvalidArgument {
+            field: "current_max_m_s",
+            value: exp.current_max_m_s.to_string(),
+            reason: "must be finite and ≥ 0".into(),
         });
     }
     let draws = setups(exp);
-    let one = |s: &TrialSetup| run_trial(s, &mut seagrasp_mission::amphora::NoObserver).map(|r| r.0);
+    let one = |s: &TrialSetup| {
+        let r = run_trial(s, &mut seagrasp_mission::amphora::NoObserver).map(|r| r.0)?;
+        on_trial(&r);
+        Ok(r)
+    };
     let results: Result<Vec<TrialResult>, ExperimentError> = if exp.parallel {
         draws.par_iter().map(one).collect()
     } else {

@@ -30,6 +30,7 @@
 
 #![warn(missing_docs)]
 
+pub mod amphora;
 pub mod bench;
 pub mod calibration;
 pub mod calibration_data;
@@ -83,6 +84,12 @@ pub enum ExperimentError {
     /// A planning problem could not be built or solved.
     #[error("planning")]
     Plan(#[from] seagrasp_plan::PlanError),
+    /// An arm model failed (a frame name, the inertia, the kinematics).
+    #[error("arm")]
+    Arm(#[from] seagrasp_arm::ArmError),
+    /// A point-cloud step failed (model sampling).
+    #[error("point cloud")]
+    Cloud(#[from] seagrasp_cloud::CloudError),
     /// A file or program could not be used.
     #[error("{what} {}", path.display())]
     Io {

@@ -11,6 +11,7 @@
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
 mod control;
+pub mod amphora;
 pub mod grasp;
 pub mod perception;
 pub mod servo;
@@ -119,6 +120,20 @@ pub enum MissionError {
         /// The estimator's error.
         #[source]
         source: Box<seagrasp_ranging::RangingError>,
+    },
+    /// The vehicle's controller or allocator failed.
+    #[error("vehicle control")]
+    Vehicle {
+        /// The vehicle crate's error.
+        #[source]
+        source: seagrasp_geometry::Cause,
+    },
+    /// The navigation filter could not be built or failed.
+    #[error("navigation")]
+    Navigation {
+        /// The navigation crate's error.
+        #[source]
+        source: seagrasp_geometry::Cause,
     },
     /// No joint configuration puts the jaws on the object.
     #[error("the grasp is out of reach (best IK position error {position_error_m:.3} m)")]

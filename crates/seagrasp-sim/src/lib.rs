@@ -40,6 +40,7 @@ pub mod raycast;
 pub mod render;
 pub mod scene;
 pub mod vehicle;
+pub mod uvms;
 pub mod water;
 pub mod world;
 

@@ -29,7 +29,9 @@ use crate::scene::{Material, Scene};
 use crate::vehicle::{SimVehicle, SimVehicleConfig};
 use crate::SimError;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
-use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
+use seagrasp_arm::dynamics::{arm_reaction, Environment};
+use seagrasp_arm::floating::UvmsModel;
+use seagrasp_arm::{forward_kinematics, ArmData, ArmInertia, ArmModel};
 use seagrasp_geometry::Pose;
 use seagrasp_hal::{
     check_command, ArmDriver, Clock, GripperDriver, GripperState, HalError, JointState,
@@ -131,8 +133,17 @@ pub struct UvmsConfig {
     pub hull: HullBox,
     /// Radius of every arm link's capsule (contacts and what the scanner sees), metres.
     pub link_radius_m: f64,
-    /// Frame index of the claw point (between the jaws) in the arm model.
+    /// Frame index of the claw in the arm model (the ECA ARM 5E: midway between the jaw
+    /// hinges).
     pub claw_frame: usize,
+    /// The grasp point and axes relative to the claw frame (`claw_from_tool`): z the approach,
+    /// y the jaws' closing direction, the origin where a grasped neck's axis sits.
+    pub claw_tool: Pose,
+    /// The arm's links' masses, volumes and centres (its weight, buoyancy and reaction).
+    pub arm_inertia: ArmInertia,
+    /// Trim the operators set before the dive (floats and ballast on the payload), a constant
+    /// body wrench about the vehicle origin `[X, Y, Z, K, M, N]`; see [`UvmsWorld::trim_for`].
+    pub trim_wrench_body: Vector6<f64>,
     /// The claw's grasp rule.
     pub claw: ClawRule,
     /// Weight minus buoyancy of a held object, newtons (pulls the claw down).
@@ -191,6 +202,7 @@ pub struct UvmsWorld {
     sweep_dir: i64,
     frame_sequence: u64,
     data: ArmData,
+    uvms: UvmsModel,
     prev_qdot: Vec<f64>,
     config: UvmsConfig,
     time_s: f64,
@@ -291,6 +303,8 @@ impl UvmsWorld {
         let nav = NavSensorSim::new(config.nav.clone(), config.seed ^ 0x4E41)?;
         let data = ArmData::new(&arm_model);
         let n = arm_model.dof();
+        config.arm_inertia.validate(&arm_model)?;
+        let uvms = UvmsModel::floating((*arm_model).clone(), config.vehicle_from_arm_base);
         let mut world = Self {
             scene,
             shapes,
@@ -309,6 +323,7 @@ impl UvmsWorld {
             sweep_dir: 1,
             frame_sequence: 0,
             data,
+            uvms,
             prev_qdot: vec![0.0; n],
             config,
             time_s: 0.0,
@@ -391,10 +406,40 @@ impl UvmsWorld {
             .map(|f| self.world_from_vehicle() * self.config.vehicle_from_arm_base * f)
     }
 
-    /// `{N}_from_claw`: the point between the jaws, true.
+    /// `{N}_from_tool`: the grasp point between the jaws and its axes ([`UvmsConfig::claw_tool`]),
+    /// true.
     pub fn world_from_claw(&self) -> Pose {
         self.world_from_arm_frame(self.config.claw_frame)
             .unwrap_or_else(|| self.world_from_vehicle())
+            * self.config.claw_tool
+    }
+
+    /// The trim that cancels the arm's static wrench (weight and buoyancy) with the arm at
+    /// `q` and the vehicle level: what operators set with floats and ballast for the arm's
+    /// ready posture.
+    ///
+    /// # Errors
+    /// The arm's errors for a bad `q` or inertia.
+    pub fn trim_for(
+        arm: &ArmModel,
+        inertia: &ArmInertia,
+        vehicle_from_arm_base: &Pose,
+        q: &[f64],
+    ) -> Result<Vector6<f64>, SimError> {
+        let uvms = UvmsModel::floating(arm.clone(), *vehicle_from_arm_base);
+        let zero = vec![0.0; arm.dof()];
+        let r = arm_reaction(
+            &uvms,
+            inertia,
+            &Environment::default(),
+            &seagrasp_arm::dynamics::VehicleState::at_rest(Pose::identity()),
+            q,
+            &zero,
+            &zero,
+        )?;
+        let f = r.on_vehicle.force_n;
+        let m = r.on_vehicle.torque_nm;
+        Ok(-Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z))
     }
 
     /// `{N}_from_object` of object `i`, true.
@@ -456,21 +501,34 @@ impl UvmsWorld {
             .map(|(a, b)| (a - b) / dt)
             .collect();
         self.prev_qdot.clone_from(&qd);
-        let attitude = self.vehicle.state().attitude;
-        let mut w = seagrasp_arm::dynamics::reaction_wrench(
-            &self.arm_model,
-            &self.config.vehicle_from_arm_base,
-            &attitude,
+        let s = self.vehicle.state();
+        let attitude = s.attitude;
+        let vehicle = seagrasp_arm::dynamics::VehicleState {
+            pose: s.pose(),
+            velocity: s.velocity_body,
+            acceleration: Vector6::zeros(),
+        };
+        let mut w = arm_reaction(
+            &self.uvms,
+            &self.config.arm_inertia,
+            &Environment::default(),
+            &vehicle,
             &q,
             &qd,
             &qdd,
         )
+        .map(|r| {
+            let f = r.on_vehicle.force_n;
+            let m = r.on_vehicle.torque_nm;
+            Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z)
+        })
         .unwrap_or_else(|_| Vector6::zeros());
+        w += self.config.trim_wrench_body;
         if self.held.is_some() && self.config.held_wet_weight_n != 0.0 {
-            // The held object's net weight, straight down in {N}, at the claw.
+            // The held object's net weight, straight down in {N}, at the grasp point.
             let claw_b = self.config.vehicle_from_arm_base
                 * self.data.frames()[self.config.claw_frame]
-                * Point3::origin();
+                * (self.config.claw_tool * Point3::origin());
             let f_b = attitude.inverse() * Vector3::new(0.0, 0.0, self.config.held_wet_weight_n);
             let m_b = claw_b.coords.cross(&f_b);
             w += Vector6::new(f_b.x, f_b.y, f_b.z, m_b.x, m_b.y, m_b.z);
@@ -484,7 +542,9 @@ impl UvmsWorld {
         self.update_kinematics();
         let w = self.arm_reaction(dt);
         self.arm_wrench = w;
-        self.vehicle.step(dt, &w);
+        // A non-finite state is refused by the vehicle and the step is lost: the world stops
+        // there rather than integrating garbage.
+        let _ = self.vehicle.step(dt, &w);
         self.time_s += dt;
         self.update_claw();
         self.update_contacts();
@@ -498,24 +558,21 @@ impl UvmsWorld {
 
     fn truth(&self) -> TruthState {
         let s = self.vehicle.state();
+        let v = s.velocity_body;
         TruthState {
             position_ned_m: [s.position_ned_m.x, s.position_ned_m.y, s.position_ned_m.z],
-            attitude: s.attitude,
-            velocity_body: [
-                s.velocity_body[0],
-                s.velocity_body[1],
-                s.velocity_body[2],
-                s.velocity_body[3],
-                s.velocity_body[4],
-                s.velocity_body[5],
-            ],
+            rpy_rad: s.rpy(),
+            velocity_body_m_s: [v[0], v[1], v[2]],
+            angular_rate_rad_s: [v[3], v[4], v[5]],
             altitude_m: self.scene.pool.depth_m - s.position_ned_m.z,
         }
     }
 
     fn sample_nav(&mut self) {
         let truth = self.truth();
-        let r = self.nav.sample(self.time_s, &truth);
+        let Ok(r) = self.nav.sample(self.time_s, &truth) else {
+            return;
+        };
         self.nav_pending.dvl.extend(r.dvl);
         self.nav_pending.ahrs.extend(r.ahrs);
         self.nav_pending.depth.extend(r.depth);

@@ -16,11 +16,12 @@
 use crate::amphora::navigation::NavState;
 use crate::amphora::Phase;
 use crate::MissionError;
-use nalgebra::{DMatrix, DVector, Matrix6xX, Point3, Vector3, Vector6};
-use seagrasp_arm::task_priority::{SetBasedLimit, Task, TaskPrioritySolver};
-use seagrasp_arm::{forward_kinematics, pose_error, ArmData, ArmModel};
+use nalgebra::{DVector, UnitQuaternion, Vector3, Vector6};
+use seagrasp_arm::floating::{UvmsData, UvmsModel};
+use seagrasp_arm::task_priority::{Task, TaskKind, TaskPriorityController};
+use seagrasp_arm::{forward_kinematics, ArmData, ArmModel, TaskRows};
 use seagrasp_geometry::Pose;
-use seagrasp_vehicle::{Allocator, BodyVelocityController, VehicleModel};
+use seagrasp_vehicle::{Allocator, BodyVelocityController, BodyVelocityGains, VehicleModel, VehicleState};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -138,13 +139,15 @@ impl UvmsTick {
 #[derive(Debug, Clone)]
 pub struct UvmsController {
     arm: Arc<ArmModel>,
-    mount: Pose,
+    uvms: UvmsModel,
+    data: UvmsData,
     claw_frame: usize,
+    tool: Pose,
     config: UvmsControllerConfig,
-    data: ArmData,
+    vehicle: Arc<VehicleModel>,
     velocity: BodyVelocityController,
     allocator: Allocator,
-    solver: TaskPrioritySolver,
+    solver: TaskPriorityController,
 }
 
 fn wrap(a: f64) -> f64 {
@@ -153,34 +156,53 @@ fn wrap(a: f64) -> f64 {
 }
 
 impl UvmsController {
-    /// A controller for `arm` mounted at `mount` (`{B}_from_arm base`) on `vehicle`.
+    /// A controller for `arm` mounted at `mount` (`{B}_from_arm base`) on `vehicle`, steering
+    /// the tool `tool` (`claw frame_from_tool`: the grasp point between the jaws, z the
+    /// approach, y the jaws' closing direction) of the arm's frame `claw_frame`.
     ///
     /// # Errors
     /// [`MissionError::Config`] for an arm or vehicle the controller cannot use.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         arm: Arc<ArmModel>,
         mount: Pose,
         claw_frame: usize,
+        tool: Pose,
         vehicle: Arc<VehicleModel>,
         config: UvmsControllerConfig,
+        control_period_s: f64,
     ) -> Result<Self, MissionError> {
-        let allocator = Allocator::new(&vehicle).map_err(|e| MissionError::Config {
-            field: "vehicle.thrusters",
-            value: String::new(),
-            reason: leak_reason(e.to_string()),
+        let allocator = Allocator::new(&vehicle).map_err(|e| MissionError::Vehicle {
+            source: seagrasp_geometry::Cause::new(e),
         })?;
-        let velocity = BodyVelocityController::new(&vehicle);
-        let data = ArmData::new(&arm);
-        let n = arm.dof();
+        let velocity = BodyVelocityController::new(BodyVelocityGains::default())
+            .map_err(|e| MissionError::Vehicle {
+                source: seagrasp_geometry::Cause::new(e),
+            })?;
+        let mut uvms = UvmsModel::floating((*arm).clone(), mount);
+        uvms.controlled_vehicle_dofs = UvmsModel::SURGE_SWAY_HEAVE_YAW;
+        uvms.vehicle_max_velocity = [
+            config.max_vehicle_speed_m_s,
+            config.max_vehicle_speed_m_s,
+            config.max_vehicle_speed_m_s,
+            f64::INFINITY,
+            f64::INFINITY,
+            config.max_yaw_rate_rad_s,
+        ];
+        uvms.validate()?;
+        let data = UvmsData::new(&uvms);
+        let solver = TaskPriorityController::for_model(&uvms, control_period_s);
         Ok(Self {
             arm,
-            mount,
-            claw_frame,
-            config,
+            uvms,
             data,
+            claw_frame,
+            tool,
+            config,
+            vehicle,
             velocity,
             allocator,
-            solver: TaskPrioritySolver::new(4 + n),
+            solver,
         })
     }
 
@@ -194,20 +216,35 @@ impl UvmsController {
         Ok(data.frames().to_vec())
     }
 
-    /// `{B}_from_claw` at `q`.
+    /// `{B}_from_tool` at `q`.
     ///
     /// # Errors
     /// [`MissionError::Arm`] for a bad `q`.
     pub fn body_from_claw(&self, q: &[f64]) -> Result<Pose, MissionError> {
-        Ok(self.mount * self.arm.fk(q, 0.0, self.claw_frame)?)
+        Ok(self.uvms.mount * self.arm.fk(q, 0.0, self.claw_frame)? * self.tool)
     }
 
     /// Turns the vehicle's body velocity reference into thrusts.
-    fn thrusts(&mut self, nav: &NavState, reference: [f64; 4], dt: f64) -> (Vec<f64>, [f64; 6]) {
-        let desired = Vector6::new(reference[0], reference[1], reference[2], 0.0, 0.0, reference[3]);
-        let wrench = self.velocity.update(&desired, &nav.velocity_body(), dt);
-        let thrust = self.allocator.allocate(&wrench);
-        (thrust, [wrench[0], wrench[1], wrench[2], wrench[3], wrench[4], wrench[5]])
+    fn thrusts(
+        &mut self,
+        nav: &NavState,
+        reference: [f64; 4],
+        dt: f64,
+    ) -> Result<(Vec<f64>, [f64; 6]), MissionError> {
+        let pose = nav.pose();
+        let state = VehicleState {
+            position_ned_m: pose.translation.vector,
+            attitude: pose.rotation,
+            velocity_body: nav.velocity_body(),
+        };
+        let out = self
+            .velocity
+            .update(&self.vehicle, &self.allocator, &reference, &state, dt)
+            .map_err(|e| MissionError::Vehicle {
+                source: seagrasp_geometry::Cause::new(e),
+            })?;
+        let w = out.wrench_demanded;
+        Ok((out.allocation.thrust_n, [w[0], w[1], w[2], w[3], w[4], w[5]]))
     }
 
     fn tick_base(&self, nav: &NavState, q: &[f64], phase: Phase) -> UvmsTick {
@@ -247,7 +284,7 @@ impl UvmsController {
         let r = (c.yaw_gain * yaw_err).clamp(-c.max_yaw_rate_rad_s, c.max_yaw_rate_rad_s);
         let qdot = self.posture_rates(q, q_ref);
         let reference = [v_body.x, v_body.y, v_body.z, r];
-        let (thrust_n, wrench) = self.thrusts(nav, reference, dt);
+        let (thrust_n, wrench) = self.thrusts(nav, reference, dt)?;
         let mut tick = self.tick_base(nav, q, phase);
         tick.vehicle_velocity_ref = reference;
         tick.wrench = wrench;
@@ -289,7 +326,7 @@ impl UvmsController {
         let v_world = Vector3::new(0.0, 0.0, -speed_m_s);
         let v_body = nav.pose().rotation.inverse() * v_world;
         let reference = [v_body.x, v_body.y, v_body.z, 0.0];
-        let (thrust_n, wrench) = self.thrusts(nav, reference, dt);
+        let (thrust_n, wrench) = self.thrusts(nav, reference, dt)?;
         let mut tick = self.tick_base(nav, q, phase);
         tick.vehicle_velocity_ref = reference;
         tick.wrench = wrench;
@@ -298,169 +335,117 @@ impl UvmsController {
         Ok(tick)
     }
 
-    /// The claw's pose in `{N}` and its 6 × 8 Jacobian with respect to `ζ` (linear rows
-    /// first, `{N}` components), from the navigation pose and the measured joints.
-    fn claw_jacobian(
-        &mut self,
-        world_from_body: &Pose,
-        q: &[f64],
-    ) -> Result<(Pose, DMatrix<f64>), MissionError> {
-        forward_kinematics(&self.arm, q, 0.0, &mut self.data)?;
-        self.data.update_jacobian(&self.arm, self.claw_frame)?;
-        let arm_j: &Matrix6xX<f64> = self.data.jacobian();
-        let w_a = world_from_body * self.mount;
-        let claw = w_a * self.data.frame(self.claw_frame)?;
-        let j_full = seagrasp_arm::floating::world_jacobian(world_from_body, &w_a, arm_j, &claw)?;
-        // ζ = [u, v, w, r, q̇]: body columns 0, 1, 2 and 5, then the joints.
-        let n = q.len();
-        let mut j = DMatrix::zeros(6, 4 + n);
-        for (k, col) in [0usize, 1, 2, 5].iter().enumerate() {
-            j.set_column(k, &j_full.column(*col));
-        }
-        for i in 0..n {
-            j.set_column(4 + i, &j_full.column(6 + i));
-        }
-        Ok((claw, j))
-    }
-
-    /// A whole-body tick: the claw towards `target` (`{N}_from_claw`), by task priority.
+    /// A whole-body tick: the tool towards `target` (`{N}_from_tool`), by task priority:
+    /// joint limits (set-based) → tool pose → vehicle yaw → arm posture (towards `q_ref`).
     ///
     /// # Errors
     /// [`MissionError::Arm`] for a bad `q` or a failed solve.
+    #[allow(clippy::too_many_arguments)]
     pub fn claw_step(
         &mut self,
         nav: &NavState,
         q: &[f64],
         target: &Pose,
+        q_ref: &[f64],
         dt: f64,
         phase: Phase,
     ) -> Result<UvmsTick, MissionError> {
         let c = self.config.clone();
         let n = q.len();
         let w_b = nav.pose();
-        let (claw, j) = self.claw_jacobian(&w_b, q)?;
-        let e = pose_error(&claw, target);
-        let mut xdot = e * c.claw_gain;
-        let lin = xdot.fixed_rows::<3>(0).norm();
+        self.data.update(&self.uvms, &w_b, q)?;
+        let claw = *self.data.frame(self.claw_frame)? * self.tool;
+        let err = seagrasp_arm::pose_error(&claw, target);
+        // The claw frame's goal for the tool's (a rigid offset: same velocities' frame).
+        let goal = target * self.tool.inverse();
+        let mut claw_task = Task::frame_pose(
+            &self.uvms,
+            &mut self.data,
+            self.claw_frame,
+            &goal,
+            TaskRows::FULL,
+            c.claw_gain,
+            &Vector6::zeros(),
+        )?;
+        // Limit the asked claw speed and turn rate.
+        let r = &mut claw_task.reference;
+        let lin = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
         if lin > c.claw_max_speed_m_s {
             let s = c.claw_max_speed_m_s / lin;
-            xdot.fixed_rows_mut::<3>(0).scale_mut(s);
+            for i in 0..3 {
+                r[i] *= s;
+            }
         }
-        let ang = xdot.fixed_rows::<3>(3).norm();
+        let ang = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]).sqrt();
         if ang > c.claw_max_rate_rad_s {
             let s = c.claw_max_rate_rad_s / ang;
-            xdot.fixed_rows_mut::<3>(3).scale_mut(s);
+            for i in 3..6 {
+                r[i] *= s;
+            }
         }
-        // Weighting: the vehicle's columns scaled (solve in scaled variables, unscale after).
-        let mut weights = DVector::from_element(4 + n, 1.0);
-        for k in 0..4 {
-            weights[k] = c.vehicle_weight;
-        }
-        let mut jw = j.clone();
-        for k in 0..4 + n {
-            let w = weights[k];
-            jw.column_mut(k).scale_mut(w);
-        }
-        // The yaw and posture tasks below the claw.
-        let yaw_des = target_yaw_for(&claw, &w_b);
+        let yaw_des = target_yaw_for(&claw, &w_b, nav.yaw());
         let yaw_err = wrap(yaw_des - nav.yaw());
-        let mut j_yaw = DMatrix::zeros(1, 4 + n);
-        j_yaw[(0, 3)] = weights[3];
-        let yaw_task = Task::new(
-            j_yaw,
-            DVector::from_element(1, c.yaw_gain * yaw_err),
+        let yaw_task = Task::vehicle_attitude(
+            &self.uvms,
+            &self.data,
+            &(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des)
+                * UnitQuaternion::from_euler_angles(nav.rpy()[0], nav.rpy()[1], 0.0)),
+            c.yaw_gain,
         )?;
-        let mut j_post = DMatrix::zeros(n, 4 + n);
-        let mut post = DVector::zeros(n);
-        let mid: Vec<f64> = self
-            .arm
-            .joints
-            .iter()
-            .map(|jt| 0.5 * (jt.lower_rad + jt.upper_rad))
+        let posture_task = Task::joint_posture(&self.uvms, q, q_ref, c.posture_gain)?;
+        let mut tasks = Task::joint_limits(&self.uvms, q, c.joint_limit_margin_rad)?;
+        tasks.push(claw_task);
+        tasks.push(yaw_task);
+        tasks.push(posture_task);
+        // Weighting: the vehicle's columns scaled by `vehicle_weight` (the solve is in scaled
+        // velocities ζ' = ζ / w, with limits scaled alike), so the arm does the fine work.
+        let weights: Vec<f64> = (0..4 + n)
+            .map(|k| if k < 4 { c.vehicle_weight } else { 1.0 })
             .collect();
-        for i in 0..n {
-            j_post[(i, 4 + i)] = weights[4 + i];
-            post[i] = c.posture_gain * 0.2 * (mid[i] - q[i]);
-        }
-        let posture_task = Task::new(j_post, post)?;
-        let claw_task = Task::new(jw, DVector::from_column_slice(xdot.as_slice()))?;
-        let limits: Vec<SetBasedLimit> = self
-            .arm
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, jt)| SetBasedLimit {
-                column: 4 + i,
-                value: q[i],
-                lower: jt.lower_rad + c.joint_limit_margin_rad,
-                upper: jt.upper_rad - c.joint_limit_margin_rad,
-                scale: weights[4 + i],
-            })
-            .collect();
-        let sol = self.solver.solve(
-            &limits,
-            &[claw_task, yaw_task, posture_task],
-            c.damping,
-            dt,
-        )?;
-        let mut zeta: Vec<f64> = sol
-            .zeta
-            .iter()
-            .zip(weights.iter())
-            .map(|(z, w)| z * w)
-            .collect();
-        // Uniform scaling into the velocity limits (keeps the direction).
-        let mut scale: f64 = 1.0;
-        for k in 0..3 {
-            if zeta[k].abs() > c.max_vehicle_speed_m_s {
-                scale = scale.min(c.max_vehicle_speed_m_s / zeta[k].abs());
+        for t in &mut tasks {
+            for (k, w) in weights.iter().enumerate() {
+                t.jacobian.column_mut(k).scale_mut(*w);
             }
         }
-        if zeta[3].abs() > c.max_yaw_rate_rad_s {
-            scale = scale.min(c.max_yaw_rate_rad_s / zeta[3].abs());
-        }
-        for i in 0..n {
-            let vmax = self.arm.joints[i].max_velocity_rad_s;
-            if zeta[4 + i].abs() > vmax {
-                scale = scale.min(vmax / zeta[4 + i].abs());
-            }
-        }
-        for z in &mut zeta {
-            *z *= scale;
-        }
+        let limits = self.uvms.velocity_limits();
+        self.solver.velocity_limits =
+            DVector::from_iterator(4 + n, limits.iter().zip(&weights).map(|(l, w)| l / w));
+        self.solver.dt_s = dt;
+        let sol = self.solver.solve(&tasks)?;
+        let zeta: Vec<f64> = sol.zeta.iter().zip(&weights).map(|(z, w)| z * w).collect();
         let reference = [zeta[0], zeta[1], zeta[2], zeta[3]];
-        let (thrust_n, wrench) = self.thrusts(nav, reference, dt);
+        let (thrust_n, wrench) = self.thrusts(nav, reference, dt)?;
         let mut tick = self.tick_base(nav, q, phase);
         tick.vehicle_velocity_ref = reference;
         tick.wrench = wrench;
         tick.thrust_n = thrust_n;
         tick.qdot_rad_s = zeta[4..].to_vec();
-        tick.claw_error_m = e.fixed_rows::<3>(0).norm();
-        tick.claw_error_rad = e.fixed_rows::<3>(3).norm();
+        tick.claw_error_m = err.fixed_rows::<3>(0).norm();
+        tick.claw_error_rad = err.fixed_rows::<3>(3).norm();
         tick.yaw_error_rad = yaw_err;
         tick.posture_error_rad = q
             .iter()
-            .zip(&mid)
+            .zip(q_ref)
             .map(|(a, b)| (a - b).powi(2))
             .sum::<f64>()
             .sqrt();
-        tick.active_limits = sol.active_limits;
+        tick.active_limits = sol
+            .active_set_tasks
+            .iter()
+            .filter(|&&i| matches!(tasks[i].kind, TaskKind::SetBased { .. }))
+            .count();
         Ok(tick)
     }
 }
 
 /// The vehicle yaw that keeps the claw ahead of the vehicle: the heading from the vehicle to
 /// the claw in the horizontal plane (the arm then works straight ahead, in its best reach).
-fn target_yaw_for(claw: &Pose, world_from_body: &Pose) -> f64 {
+fn target_yaw_for(claw: &Pose, world_from_body: &Pose, yaw_now: f64) -> f64 {
+    // The ready posture reaches aft (the ECA ARM 5E's base faces aft on Girona 500): keep
+    // the claw straight behind the vehicle origin; near the vertical of the origin, hold.
     let d: Vector3<f64> = claw.translation.vector - world_from_body.translation.vector;
     if d.x.hypot(d.y) < 0.2 {
-        let f = world_from_body.rotation * Vector3::x();
-        return f.y.atan2(f.x);
+        return yaw_now;
     }
-    let _ = Point3::<f64>::origin();
-    d.y.atan2(d.x)
-}
-
-fn leak_reason(s: String) -> &'static str {
-    Box::leak(s.into_boxed_str())
+    wrap((-d.y).atan2(-d.x))
 }

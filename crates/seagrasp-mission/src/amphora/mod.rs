@@ -26,10 +26,10 @@ pub mod navigation;
 pub mod perception;
 
 use crate::MissionError;
-use control::{UvmsController, UvmsControllerConfig, UvmsTick};
+pub use control::{UvmsController, UvmsControllerConfig, UvmsTick};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use navigation::NavigationAdapter;
-use perception::{ObjectEstimate, PerceptionConfig, ScanPerception};
+pub use perception::{ObjectEstimate, PerceptionConfig, ScanPerception};
 use seagrasp_arm::ArmModel;
 use seagrasp_cloud::{Capsule, ModelCloud};
 use seagrasp_geometry::Pose;
@@ -167,8 +167,11 @@ pub struct AmphoraMissionConfig {
     pub arm: Arc<ArmModel>,
     /// The arm base's pose in the vehicle body frame.
     pub vehicle_from_arm_base: Pose,
-    /// Frame index of the claw point.
+    /// Frame index of the claw (the ECA ARM 5E: the point midway between the jaw hinges).
     pub claw_frame: usize,
+    /// The grasp point and axes relative to the claw frame (`claw_from_tool`): z the
+    /// approach, y the jaws' closing direction, the origin where the grasped neck's axis sits.
+    pub claw_tool: Pose,
     /// The vehicle (its thrusters, for allocation; its damping, for the velocity controller).
     pub vehicle: Arc<VehicleModel>,
     /// The scanner's model (calibrated) and how its points are triangulated.
@@ -432,7 +435,7 @@ where
     /// Reads the sensors, measures new frames, commands one tick towards `goal`, sleeps.
     fn tick(&mut self, goal: &Goal) -> Result<UvmsTick, Stop> {
         let readings = self.platform.read_navigation()?;
-        self.nav.process(&readings);
+        self.nav.process(&readings)?;
         let joints = self.platform.read_joints()?;
         let q = joints.position_rad.clone();
         let frames = self.platform.take_frames()?;
@@ -475,7 +478,11 @@ where
                 self.controller
                     .vehicle_step(&nav, &q, ned, *yaw, q_ref, dt, self.phase)
             }
-            Goal::Claw { target } => self.controller.claw_step(&nav, &q, target, dt, self.phase),
+            Goal::Claw { target } => {
+                let q_ref = self.config.ready_q_rad.clone();
+                self.controller
+                    .claw_step(&nav, &q, target, &q_ref, dt, self.phase)
+            }
             Goal::Rise { speed_m_s } => {
                 self.controller.rise_step(&nav, &q, *speed_m_s, dt, self.phase)
             }
@@ -748,8 +755,10 @@ where
         config.arm.clone(),
         config.vehicle_from_arm_base,
         config.claw_frame,
+        config.claw_tool,
         config.vehicle.clone(),
         config.control.clone(),
+        config.control_period_s,
     )?;
     let perception = ScanPerception::new(
         config.perception.clone(),

@@ -6,7 +6,9 @@ use crate::MissionError;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
 use seagrasp_geometry::Pose;
 use seagrasp_hal::NavigationReadings;
-use seagrasp_nav::{NavConfig, Navigator};
+use seagrasp_nav::{
+    AhrsMeasurement, DepthMeasurement, DvlMeasurement, FixMeasurement, NavConfig, Navigator,
+};
 
 /// The vehicle's navigated state at one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,19 +66,62 @@ impl NavigationAdapter {
     /// [`MissionError::Config`] for a bad filter configuration.
     pub fn new(config: NavConfig) -> Result<Self, MissionError> {
         let nav = Navigator::new(config).map_err(|e| MissionError::Navigation {
-            message: e.to_string(),
+            source: seagrasp_geometry::Cause::new(e),
         })?;
         Ok(Self { nav })
     }
 
     /// Feeds the readings in time order (bad readings are refused by the filter and skipped).
-    pub fn process(&mut self, readings: &NavigationReadings) {
-        self.nav.process_hal(readings);
+    ///
+    /// # Errors
+    /// [`MissionError::Navigation`] when the filter fails numerically.
+    pub fn process(&mut self, r: &NavigationReadings) -> Result<(), MissionError> {
+        let dvl: Vec<DvlMeasurement> = r
+            .dvl
+            .iter()
+            .map(|m| DvlMeasurement {
+                t_s: m.t_s,
+                velocity_body_m_s: m.velocity_body_m_s,
+            })
+            .collect();
+        let ahrs: Vec<AhrsMeasurement> = r
+            .ahrs
+            .iter()
+            .map(|m| AhrsMeasurement {
+                t_s: m.t_s,
+                rpy_rad: m.rpy_rad,
+                angular_rate_rad_s: m.angular_rate_rad_s,
+            })
+            .collect();
+        let depth: Vec<DepthMeasurement> = r
+            .depth
+            .iter()
+            .map(|m| DepthMeasurement {
+                t_s: m.t_s,
+                depth_m: m.depth_m,
+            })
+            .collect();
+        let fixes: Vec<FixMeasurement> = r
+            .fixes
+            .iter()
+            .map(|m| FixMeasurement {
+                t_s: m.t_s,
+                north_east_m: m.north_east_m,
+                yaw_rad: m.yaw_rad,
+                sigma_m: m.sigma_m,
+            })
+            .collect();
+        self.nav
+            .process(&dvl, &ahrs, &depth, &fixes)
+            .map_err(|e| MissionError::Navigation {
+                source: seagrasp_geometry::Cause::new(e),
+            })?;
+        Ok(())
     }
 
     /// The estimate, once the filter has initialised.
     pub fn estimate(&self) -> Option<NavState> {
-        let e = self.nav.estimate()?;
+        let e = self.nav.estimate().ok()?;
         Some(NavState {
             t_s: e.t_s,
             position: Vector3::from(e.position_ned_m),
