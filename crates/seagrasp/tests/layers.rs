@@ -123,6 +123,7 @@ fn the_table_forbids_what_the_layers_forbid() {
         "seagrasp-plan",
         "seagrasp-calib",
         "seagrasp-record",
+        "seagrasp-nav",
         "seagrasp-hal",
         "seagrasp-geometry",
     ] {
