@@ -33,6 +33,7 @@ pub mod grasp;
 pub mod gripper;
 pub mod laser_scan;
 pub mod mesh;
+pub mod nav_sensors;
 pub mod raycast;
 pub mod render;
 pub mod scene;
