@@ -208,7 +208,10 @@ pub fn amphora_contact_shape() -> ContactShape {
     }
     ContactShape {
         spheres,
-        grasp_axis: [Point3::new(NECK_M.0, 0.0, 0.0), Point3::new(NECK_M.1, 0.0, 0.0)],
+        grasp_axis: [
+            Point3::new(NECK_M.0, 0.0, 0.0),
+            Point3::new(NECK_M.1, 0.0, 0.0),
+        ],
     }
 }
 
@@ -243,10 +246,7 @@ pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
         },
         distortion: model.camera.distortion,
     };
-    let steps: Vec<i32> = StepRange::centred(1125, 16)
-?
-        .steps()
-        .collect();
+    let steps: Vec<i32> = StepRange::centred(1125, 16)?.steps().collect();
     // {C}: z (line of sight) down and 25° aft, x (baseline) to starboard.
     let aft = 25f64.to_radians();
     let z = Vector3::new(-aft.sin(), 0.0, aft.cos());
@@ -270,6 +270,10 @@ pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
 /// jaws closing fore and aft.
 pub const READY_Q_RAD: [f64; 4] = [0.0, 0.5, 0.5, 0.0];
 
+/// The arm stowed for the search and transit: nearly straight aft, its lowest point 1.24 m
+/// below the vehicle origin (0.56 m above the ready posture's claw).
+pub const STOW_Q_RAD: [f64; 4] = [0.0, -0.1, 0.1, 0.0];
+
 /// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 5 cm beyond
 /// the jaw hinges along the approach (a neck of 4.5 cm radius sits there when the palm
 /// touches it), y along the claw frame's x (the jaws, hinged at ±4 cm along it in the URDF,
@@ -291,7 +295,11 @@ pub fn hull() -> HullBox {
     }
 }
 
-/// The tank with the amphora at `amphora` (north, east, yaw) on its floor.
+/// The amphora's middle along its axis (object frame x), metres: where the draw puts it.
+pub const AMPHORA_MIDDLE_M: f64 = 0.35;
+
+/// The tank with the amphora's middle at `amphora` (north, east, and the yaw of its axis
+/// from toe to mouth) on its floor.
 pub fn tank_scene(amphora: [f64; 3]) -> Result<Scene, ExperimentError> {
     let mut scene = Scene::empty("cirs-tank");
     scene.pool.length_m = 16.0;
@@ -301,9 +309,14 @@ pub fn tank_scene(amphora: [f64; 3]) -> Result<Scene, ExperimentError> {
     // The amphora lies on its side: its axis horizontal, resting on the body's widest ring.
     let r_max = seagrasp_sim::mesh::AMPHORA_MAX_RADIUS_M;
     // Scene frame is z up with y = −east.
+    let yaw = -amphora[2];
     let pose = Pose::from_parts(
-        Translation3::new(amphora[0], -amphora[1], r_max),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, -amphora[2]),
+        Translation3::new(
+            amphora[0] - AMPHORA_MIDDLE_M * yaw.cos(),
+            -amphora[1] - AMPHORA_MIDDLE_M * yaw.sin(),
+            r_max,
+        ),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
     );
     scene.add_amphora("amphora", pose);
     Ok(scene)
@@ -322,9 +335,25 @@ fn draw(seed: u64, current_max: f64) -> TrialSetup {
     TrialSetup {
         seed,
         amphora: [an, ae, ayaw],
-        vehicle_start: [an + d * bearing.cos(), ae + d * bearing.sin(), 2.0, heading],
+        vehicle_start: [an + d * bearing.cos(), ae + d * bearing.sin(), 1.5, heading],
         current_m_s: [cs * cdir.cos(), cs * cdir.sin()],
     }
+}
+
+/// The scan pipeline for the reduced scanner: its points at 1–1.2 m carry a few millimetres of
+/// noise (a 440 px focal length over a 0.15 m baseline: about 2 cm of range per pixel), so the
+/// registration's inlier band and residual bound are set to a centimetre.
+pub fn perception_config() -> seagrasp_mission::amphora::PerceptionConfig {
+    let mut p = seagrasp_mission::amphora::PerceptionConfig::default();
+    p.tracker.icp.inlier_threshold_m = 0.012;
+    p.tracker.icp.min_correspondence_m = 0.015;
+    p.max_rmse_m = 0.012;
+    // Successive registrations scatter more than one scan's covariance says (the noise of
+    // neighbouring points is correlated): a wide gate keeps them, a flipped one (half a turn
+    // off) stays far outside it.
+    p.tracker.gate_chi2 = 400.0;
+    p.tracker.max_rejections = 6;
+    p
 }
 
 /// The world, the mission's configuration and what the referee needs, for one draw.
@@ -373,7 +402,7 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
             encoder_noise_rad: 0.0005,
             velocity_noise_rad_s: 0.005,
         },
-        initial_q_rad: ready_q.clone(),
+        initial_q_rad: STOW_Q_RAD.to_vec(),
         initial_gripper_rad: open,
         vehicle_start: start,
         current_ned_m_s: Vector3::new(setup.current_m_s[0], setup.current_m_s[1], 0.0),
@@ -391,13 +420,8 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
     };
     let world = UvmsWorld::new(scene, shapes, arm.clone(), vehicle.clone(), config)?;
     let mesh = TriMesh::amphora();
-    let model = ModelCloud::from_mesh(
-        &mesh.positions,
-        &mesh.triangles,
-        0.01,
-        setup.seed ^ 0x3D,
-    )?;
-    let scanner = seagrasp_scanner::Scanner::new(rig.model.clone())?;
+    let model = ModelCloud::from_mesh(&mesh.positions, &mesh.triangles, 0.01, setup.seed ^ 0x3D)?;
+    let scanner = seagrasp_scanner::Scanner::new(rig.model)?;
     let mission = AmphoraMissionConfig {
         arm,
         vehicle_from_arm_base: mount,
@@ -406,8 +430,13 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         vehicle,
         scanner,
         triangulation: Triangulation::RayRay,
-        perception: Default::default(),
-        nav: NavConfig::default(),
+        perception: perception_config(),
+        // The filter does not know the thrust: a vehicle that accelerates at up to ~0.5 m/s²
+        // needs a white-acceleration density of that order, or its DVL readings are gated out.
+        nav: NavConfig {
+            velocity_random_walk_m_s_per_sqrt_s: 0.5,
+            ..NavConfig::default()
+        },
         control: Default::default(),
         object: ObjectSpec {
             model,
@@ -418,15 +447,17 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
             half_size_m: 1.0,
         },
         survey_depth_m: 3.0,
-        viewpoint_standoff_m: 1.6,
+        viewpoint_standoff_m: 1.0,
+        footprint_offset_m: -0.3,
         pre_grasp_back_off_m: 0.2,
         ready_q_rad: ready_q,
+        stow_q_rad: STOW_Q_RAD.to_vec(),
         max_grasp_tilt_rad: 30f64.to_radians(),
         max_position_sigma_m: 0.004,
         max_rotation_sigma_rad: 1f64.to_radians(),
         min_updates: 3,
-        reach_tolerance_m: 0.01,
-        reach_tolerance_rad: 3f64.to_radians(),
+        reach_tolerance_m: 0.02,
+        reach_tolerance_rad: 4f64.to_radians(),
         descent_speed_m_s: 0.05,
         claw_open_rad: open,
         claw_empty_rad: 0.05,

@@ -10,8 +10,8 @@
 //! Every control tick is logged ([`Telemetry`]): desired (commanded) and measured joint
 //! velocities, positions, the mode — what paper 1 plots in Figs. 6b and 9.
 
-mod control;
 pub mod amphora;
+mod control;
 pub mod grasp;
 pub mod perception;
 pub mod servo;

@@ -40,8 +40,8 @@ pub mod nav_sensors;
 pub mod raycast;
 pub mod render;
 pub mod scene;
-pub mod vehicle;
 pub mod uvms;
+pub mod vehicle;
 pub mod water;
 pub mod world;
 

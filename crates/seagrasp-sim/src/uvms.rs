@@ -269,23 +269,26 @@ impl UvmsWorld {
             ));
         }
         let Some(gspec) = arm_model.gripper.clone() else {
-            return Err(bad("arm.gripper", "none".into(), "the UVMS arm needs a claw"));
+            return Err(bad(
+                "arm.gripper",
+                "none".into(),
+                "the UVMS arm needs a claw",
+            ));
         };
         let vehicle = SimVehicle::new(
             vehicle_model.clone(),
-            config.vehicle_start.clone(),
+            config.vehicle_start,
             SimVehicleConfig {
                 physics_dt_s: config.physics_dt_s,
                 current_ned_m_s: config.current_ned_m_s,
             },
         )?;
-        let scanner = Scanner::new(config.scanner.model.clone()).map_err(|e| {
-            SimError::InvalidParameter {
+        let scanner =
+            Scanner::new(config.scanner.model).map_err(|e| SimError::InvalidParameter {
                 name: "scanner.model".into(),
                 value: String::new(),
                 reason: e.to_string(),
-            }
-        })?;
+            })?;
         let scan = ScanSimulator::new(
             scanner,
             &scene,
@@ -488,7 +491,7 @@ impl UvmsWorld {
         let q = self.arm.true_positions().to_vec();
         let g = self.gripper.angle_rad();
         // The arm model validated at construction and q has its length.
-        let _ = forward_kinematics(&self.arm_model, &q, g, &mut self.data);
+        let _ = forward_kinematics(&self.arm_model, &mut self.data, &q, g);
     }
 
     /// The arm's and held object's wrench on the vehicle (body frame, about its origin).
@@ -717,7 +720,11 @@ impl UvmsWorld {
         let n_links = links.len();
         for (k, (name, a, b)) in links.iter().enumerate() {
             let is_claw = k + 1 == n_links;
-            let body = if is_claw { "claw".to_string() } else { name.clone() };
+            let body = if is_claw {
+                "claw".to_string()
+            } else {
+                name.clone()
+            };
             let d = a.z.max(b.z) + r_link - floor_z;
             if d > 0.0 {
                 now.push((body.clone(), "floor".into(), d));

@@ -23,6 +23,13 @@ impl Report for AmphoraText {
     fn write_text(&self, out: &mut String) -> std::fmt::Result {
         let r = &self.0;
         let l = &r.localization_error;
+        let f = |v: f64, digits: usize| {
+            if v.is_finite() {
+                format!("{v:.digits$}")
+            } else {
+                "—".to_string()
+            }
+        };
         writeln!(
             out,
             "{} trials: {} grasped and surfaced, {} collisions before the claw closed",
@@ -30,16 +37,25 @@ impl Report for AmphoraText {
         )?;
         writeln!(
             out,
-            "  amphora localisation at the final approach: {:.1} mm median ({:.1} max) relative to the vehicle, {:.2}° yaw median ({:.2} max); {:.1} mm median in the tank frame",
-            l.position_mm.median, l.position_mm.max, l.yaw_deg.median, l.yaw_deg.max,
-            l.world_position_mm.median
+            "  amphora localisation at the final approach: {} mm median ({} max) relative to the vehicle, {}° yaw median ({} max); {} mm median in the tank frame",
+            f(l.position_mm.median, 1),
+            f(l.position_mm.max, 1),
+            f(l.yaw_deg.median, 2),
+            f(l.yaw_deg.max, 2),
+            f(l.world_position_mm.median, 1)
         )?;
         writeln!(
             out,
-            "  claw error at closing: {:.1} mm median ({:.1} max); time to grasp {:.1} s median",
-            r.grasp_error_mm.median, r.grasp_error_mm.max, r.time_to_grasp_s.median
+            "  claw error at closing: {} mm median ({} max); time to grasp {} s median",
+            f(r.grasp_error_mm.median, 1),
+            f(r.grasp_error_mm.max, 1),
+            f(r.time_to_grasp_s.median, 1)
         )?;
-        for t in r.per_trial.iter().filter(|t| !t.success || t.collisions > 0) {
+        for t in r
+            .per_trial
+            .iter()
+            .filter(|t| !t.success || t.collisions > 0)
+        {
             writeln!(
                 out,
                 "  seed {}: {}{}",
@@ -65,8 +81,7 @@ pub fn run_experiment(a: AmphoraArgs) -> Result<()> {
     }
     let lines = match &a.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("creating {}", dir.display()))?;
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             let path = dir.join("trials.jsonl");
             let f = std::fs::File::create(&path)
                 .with_context(|| format!("creating {}", path.display()))?;

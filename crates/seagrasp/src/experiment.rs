@@ -18,6 +18,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         ExperimentCommand::Peaks(a) => return crate::prism_cmd::run_peaks(a),
         ExperimentCommand::Framerate(a) => return crate::prism_cmd::run_framerate(a),
         ExperimentCommand::Waypoints(a) => return crate::waypoints_cmd::run(a),
+        ExperimentCommand::Amphora(a) => return crate::amphora_cmd::run_experiment(a),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");

@@ -5,6 +5,7 @@
 
 #![allow(clippy::print_stdout)] // the CLI is the one crate that prints
 
+mod amphora_cmd;
 mod args;
 mod arm_cmd;
 mod bench_cmd;

@@ -21,7 +21,9 @@ use seagrasp_arm::floating::{UvmsData, UvmsModel};
 use seagrasp_arm::task_priority::{Task, TaskKind, TaskPriorityController};
 use seagrasp_arm::{forward_kinematics, ArmData, ArmModel, TaskRows};
 use seagrasp_geometry::Pose;
-use seagrasp_vehicle::{Allocator, BodyVelocityController, BodyVelocityGains, VehicleModel, VehicleState};
+use seagrasp_vehicle::{
+    Allocator, BodyVelocityController, BodyVelocityGains, VehicleModel, VehicleState,
+};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -175,10 +177,11 @@ impl UvmsController {
         let allocator = Allocator::new(&vehicle).map_err(|e| MissionError::Vehicle {
             source: seagrasp_geometry::Cause::new(e),
         })?;
-        let velocity = BodyVelocityController::new(BodyVelocityGains::default())
-            .map_err(|e| MissionError::Vehicle {
+        let velocity = BodyVelocityController::new(BodyVelocityGains::default()).map_err(|e| {
+            MissionError::Vehicle {
                 source: seagrasp_geometry::Cause::new(e),
-            })?;
+            }
+        })?;
         let mut uvms = UvmsModel::floating((*arm).clone(), mount);
         uvms.controlled_vehicle_dofs = UvmsModel::SURGE_SWAY_HEAVE_YAW;
         uvms.vehicle_max_velocity = [
@@ -212,7 +215,7 @@ impl UvmsController {
     /// [`MissionError::Arm`] for a bad `q`.
     pub fn frames(&self, q: &[f64]) -> Result<Vec<Pose>, MissionError> {
         let mut data = ArmData::new(&self.arm);
-        forward_kinematics(&self.arm, q, 0.0, &mut data)?;
+        forward_kinematics(&self.arm, &mut data, q, 0.0)?;
         Ok(data.frames().to_vec())
     }
 
@@ -244,7 +247,10 @@ impl UvmsController {
                 source: seagrasp_geometry::Cause::new(e),
             })?;
         let w = out.wrench_demanded;
-        Ok((out.allocation.thrust_n, [w[0], w[1], w[2], w[3], w[4], w[5]]))
+        Ok((
+            out.allocation.thrust_n,
+            [w[0], w[1], w[2], w[3], w[4], w[5]],
+        ))
     }
 
     fn tick_base(&self, nav: &NavState, q: &[f64], phase: Phase) -> UvmsTick {
@@ -448,4 +454,12 @@ fn target_yaw_for(claw: &Pose, world_from_body: &Pose, yaw_now: f64) -> f64 {
         return yaw_now;
     }
     wrap((-d.y).atan2(-d.x))
+}
+
+impl From<seagrasp_arm::ArmError> for MissionError {
+    fn from(e: seagrasp_arm::ArmError) -> Self {
+        MissionError::Control {
+            source: Box::new(e),
+        }
+    }
 }

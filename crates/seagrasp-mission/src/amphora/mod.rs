@@ -190,10 +190,17 @@ pub struct AmphoraMissionConfig {
     pub search: SearchArea,
     /// Depth of the search, metres.
     pub survey_depth_m: f64,
-    /// Horizontal distance of the viewpoint short of the area's centre, metres.
+    /// How far the search lanes run past the area on both sides, metres (the scanner's
+    /// footprint trails the vehicle).
     pub viewpoint_standoff_m: f64,
+    /// Where the scanner's footprint centre lies ahead of the vehicle origin at the survey
+    /// depth, metres (negative: aft).
+    pub footprint_offset_m: f64,
     /// Distance of the pre-grasp pose back along the grasp pose's z (paper 2 §5.3: ≈ 0.2 m).
     pub pre_grasp_back_off_m: f64,
+    /// The arm's stowed posture for the search and the transit (folded up, clear of the
+    /// floor and the object).
+    pub stow_q_rad: Vec<f64>,
     /// Largest angle of a grasp's approach from straight down, radians.
     pub max_grasp_tilt_rad: f64,
     /// The arm's ready posture (the approach, and the reference the vehicle is placed for).
@@ -238,6 +245,10 @@ pub trait AmphoraObserver {
     /// A frame's points in `{N}` (after the self-filter).
     fn scan(&mut self, t_s: f64, points: &[Point3<f64>]) {
         let _ = (t_s, points);
+    }
+    /// The scan window was processed.
+    fn processed(&mut self, t_s: f64, report: &perception::ScanReport) {
+        let _ = (t_s, report);
     }
     /// A new estimate of the object.
     fn estimate(&mut self, estimate: &ObjectEstimate) {
@@ -307,6 +318,13 @@ fn check_config(c: &AmphoraMissionConfig) -> Result<(), MissionError> {
     for b in c.budgets_s {
         pos("budgets_s", b)?;
     }
+    if c.stow_q_rad.len() != c.arm.dof() {
+        return Err(bad(
+            "stow_q_rad",
+            c.stow_q_rad.len() as f64,
+            "needs one value per joint",
+        ));
+    }
     if c.ready_q_rad.len() != c.arm.dof() {
         return Err(bad(
             "ready_q_rad",
@@ -315,10 +333,18 @@ fn check_config(c: &AmphoraMissionConfig) -> Result<(), MissionError> {
         ));
     }
     if c.object.grasp_frames.is_empty() {
-        return Err(bad("object.grasp_frames", 0.0, "needs at least one grasp frame"));
+        return Err(bad(
+            "object.grasp_frames",
+            0.0,
+            "needs at least one grasp frame",
+        ));
     }
     if c.claw_frame > c.arm.max_frame() {
-        return Err(bad("claw_frame", c.claw_frame as f64, "beyond the arm's frames"));
+        return Err(bad(
+            "claw_frame",
+            c.claw_frame as f64,
+            "beyond the arm's frames",
+        ));
     }
     if c.frames_per_update == 0 {
         return Err(bad("frames_per_update", 0.0, "must be at least 1"));
@@ -441,9 +467,10 @@ where
         let frames = self.platform.take_frames()?;
         let now = self.platform.now_s();
         if let Some(nav) = self.nav.estimate() {
-            let world_from_body = nav.pose();
             for f in &frames {
-                // The frame's own time: the vehicle moved little since (a control period).
+                // The vehicle where it was at the frame's own time: the navigation's pose
+                // taken back along its velocity (the frames of a sweep are taken while moving).
+                let world_from_body = nav.pose_at(f.t_s);
                 let caps = self.arm_capsules(&world_from_body, &q);
                 let w_c = world_from_body * self.platform.mount();
                 let pts = self.perception.add_frame(f, &w_c, &caps);
@@ -456,7 +483,9 @@ where
             {
                 self.frames_since_update = 0;
                 let up = -Vector3::z();
-                if self.perception.process(now, &up).registered {
+                let registered = self.perception.process(now, &up).registered;
+                self.observer.processed(now, self.perception.last_report());
+                if registered {
                     self.outcome.registrations += 1;
                     if let Some(e) = self.perception.estimate() {
                         self.observer.estimate(e);
@@ -474,18 +503,17 @@ where
         };
         let dt = self.config.control_period_s;
         let tick = match goal {
-            Goal::Vehicle { ned, yaw, q: q_ref } => {
-                self.controller
-                    .vehicle_step(&nav, &q, ned, *yaw, q_ref, dt, self.phase)
-            }
+            Goal::Vehicle { ned, yaw, q: q_ref } => self
+                .controller
+                .vehicle_step(&nav, &q, ned, *yaw, q_ref, dt, self.phase),
             Goal::Claw { target } => {
                 let q_ref = self.config.ready_q_rad.clone();
                 self.controller
                     .claw_step(&nav, &q, target, &q_ref, dt, self.phase)
             }
-            Goal::Rise { speed_m_s } => {
-                self.controller.rise_step(&nav, &q, *speed_m_s, dt, self.phase)
-            }
+            Goal::Rise { speed_m_s } => self
+                .controller
+                .rise_step(&nav, &q, *speed_m_s, dt, self.phase),
         }
         .map_err(Stop::Error)?;
         if let Some(reason) = tick.bad_command() {
@@ -516,7 +544,11 @@ where
     }
 
     /// The grasp pose and the vehicle pose it is flown from, for the current estimate.
-    fn plan_grasp(&self, estimate: &ObjectEstimate, vehicle_yaw: f64) -> Result<(Pose, Pose), Stop> {
+    fn plan_grasp(
+        &self,
+        estimate: &ObjectEstimate,
+        vehicle_yaw: f64,
+    ) -> Result<(Pose, Pose), Stop> {
         let c = self.config;
         let body_from_claw = self
             .controller
@@ -563,6 +595,7 @@ where
         // Init: wait for the navigation filter.
         self.enter(Phase::Init);
         let ready = c.ready_q_rad.clone();
+        let stow = c.stow_q_rad.clone();
         while self.nav.estimate().is_none() {
             self.check_time()?;
             let hold = Goal::Rise { speed_m_s: 0.0 };
@@ -572,20 +605,12 @@ where
             Some(n) => n.position_ned(),
             None => Vector3::zeros(),
         };
-        // Search: the viewpoint short of the area's centre, facing it.
+        // Search: a lawnmower over the area at the survey depth, lanes along the line from
+        // the start to the area's centre, extended by the scanner's trailing footprint.
         self.enter(Phase::Search);
         self.platform.set_pwm(-1.0)?;
-        let centre = Vector3::new(c.search.centre_ne_m[0], c.search.centre_ne_m[1], 0.0);
-        let mut dir = centre - Vector3::new(start.x, start.y, 0.0);
-        if dir.norm() < 1e-6 {
-            dir = Vector3::x();
-        }
-        let dist = dir.norm();
-        let dir = dir / dist;
-        let yaw = dir.y.atan2(dir.x);
-        let stand = (dist - c.viewpoint_standoff_m).max(0.0);
-        let view = Vector3::new(start.x, start.y, 0.0) + dir * stand;
-        let view = Vector3::new(view.x, view.y, c.survey_depth_m);
+        let lanes = search_lanes(&c.search, &start, c.viewpoint_standoff_m, c.survey_depth_m);
+        let mut leg = 0;
         loop {
             self.check_time().map_err(|s| match s {
                 Stop::Abort(AbortReason::Timeout { .. }) => Stop::Abort(AbortReason::NotFound {
@@ -598,18 +623,45 @@ where
                 }),
                 other => other,
             })?;
+            let (mut target, mut yaw) = lanes[leg % lanes.len()];
+            // A cluster of the object's size: hover with the scanner's footprint on it until
+            // the registration settles (scans taken while moving fast smear).
+            let hover = self.perception.candidate().zip(self.nav.estimate());
+            if let Some(((cand, axis), n)) = &hover {
+                // Across the object's axis: the footprint is widest across the track.
+                let across = [
+                    axis + std::f64::consts::FRAC_PI_2,
+                    axis - std::f64::consts::FRAC_PI_2,
+                ];
+                yaw = if wrap(across[0] - n.yaw()).abs() <= wrap(across[1] - n.yaw()).abs() {
+                    wrap(across[0])
+                } else {
+                    wrap(across[1])
+                };
+                let rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+                let t = cand.coords - rot * Vector3::new(c.footprint_offset_m, 0.0, 0.0);
+                target = Vector3::new(t.x, t.y, c.survey_depth_m);
+            }
             let goal = Goal::Vehicle {
-                ned: view,
+                ned: target,
                 yaw,
-                q: ready.clone(),
+                q: stow.clone(),
             };
             self.tick(&goal)?;
             if self.estimate_ok().is_some() {
                 break;
             }
+            if let Some(n) = self.nav.estimate() {
+                let e = n.position_ned() - target;
+                if hover.is_none() && e.norm() < 0.15 {
+                    leg += 1;
+                }
+            }
         }
-        // Approach: the vehicle to where the ready posture reaches the pre-grasp pose.
+        // Approach: the vehicle (arm stowed) to where the ready posture reaches the pre-grasp
+        // pose, then the arm unfolds to the ready posture there.
         self.enter(Phase::Approach);
+        let mut unfolding = false;
         loop {
             self.check_time()?;
             let Some(est) = self.perception.estimate().cloned() else {
@@ -625,13 +677,20 @@ where
             let goal = Goal::Vehicle {
                 ned: t,
                 yaw: vyaw,
-                q: ready.clone(),
+                q: if unfolding {
+                    ready.clone()
+                } else {
+                    stow.clone()
+                },
             };
-            self.tick(&goal)?;
+            let tick = self.tick(&goal)?;
             if let Some(n) = self.nav.estimate() {
                 let e = n.position_ned() - t;
                 let yaw_err = wrap(n.yaw() - vyaw).abs();
-                if e.norm() < 0.05 && yaw_err < 3f64.to_radians() && n.speed() < 0.03 {
+                let there = e.norm() < 0.05 && yaw_err < 3f64.to_radians() && n.speed() < 0.03;
+                if there && !unfolding {
+                    unfolding = true;
+                } else if unfolding && tick.posture_error_rad < 0.03 && e.norm() < 0.05 {
                     break;
                 }
             }
@@ -650,13 +709,14 @@ where
             let (grasp, _) = self.plan_grasp(&est, yaw_now)?;
             let pre = seagrasp_cloud::pre_grasp(&grasp, c.pre_grasp_back_off_m);
             let tick = self.tick(&Goal::Claw { target: pre })?;
-            if tick.claw_error_m < c.reach_tolerance_m && tick.claw_error_rad < c.reach_tolerance_rad
+            if tick.claw_error_m < c.reach_tolerance_m
+                && tick.claw_error_rad < c.reach_tolerance_rad
             {
                 settled += c.control_period_s;
             } else {
                 settled = 0.0;
             }
-            if settled >= 1.0 {
+            if settled >= 0.5 {
                 break;
             }
         }
@@ -727,6 +787,38 @@ where
         self.outcome.surfaced_s = Some(self.platform.now_s());
         Ok(())
     }
+}
+
+/// The way-points of the search: three lanes across the area (north–south or east–west, the
+/// one facing the start), each extended by `overrun_m` at both ends (the scanner looks aft),
+/// at `depth_m`, with the heading along the lane.
+fn search_lanes(
+    area: &SearchArea,
+    start: &Vector3<f64>,
+    overrun_m: f64,
+    depth_m: f64,
+) -> Vec<(Vector3<f64>, f64)> {
+    let c = Vector3::new(area.centre_ne_m[0], area.centre_ne_m[1], depth_m);
+    let d = c - Vector3::new(start.x, start.y, depth_m);
+    // Lanes run along the axis nearer the start's direction, starting at the near end.
+    let along = if d.x.abs() >= d.y.abs() {
+        Vector3::new(d.x.signum(), 0.0, 0.0)
+    } else {
+        Vector3::new(0.0, d.y.signum(), 0.0)
+    };
+    let across = Vector3::new(-along.y, along.x, 0.0);
+    let h = area.half_size_m;
+    let reach = h + overrun_m;
+    let heading = |v: &Vector3<f64>| v.y.atan2(v.x);
+    // Three lanes 0.6 h apart (the scanner's footprint is ≈ 0.8 m wide from the survey depth).
+    let mut out = Vec::new();
+    for (k, off) in [-0.6 * h, 0.0, 0.6 * h].iter().enumerate() {
+        // One heading throughout (the vehicle backs along the return lanes: no turns).
+        let dir = if k % 2 == 0 { along } else { -along };
+        out.push((c - dir * reach + across * *off, heading(&along)));
+        out.push((c + dir * reach + across * *off, heading(&along)));
+    }
+    out
 }
 
 fn wrap(a: f64) -> f64 {

@@ -44,6 +44,22 @@ impl NavState {
     pub fn speed(&self) -> f64 {
         self.velocity.fixed_rows::<3>(0).norm()
     }
+    /// `{N}_from_{B}` at time `t_s` near the estimate's: the pose moved along the body
+    /// velocity and turned at the yaw rate for `t_s − t` (constant velocity).
+    pub fn pose_at(&self, t_s: f64) -> Pose {
+        let dt = t_s - self.t_s;
+        if !dt.is_finite() || dt.abs() > 1.0 {
+            return self.pose();
+        }
+        let p = self.pose();
+        let v_world = p.rotation * self.velocity.fixed_rows::<3>(0).into_owned();
+        let yaw = self.rpy[2] + self.velocity[5] * dt;
+        Pose::from_parts(
+            (self.position + v_world * dt).into(),
+            UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], yaw),
+        )
+    }
+
     /// `{N}_from_{B}`.
     pub fn pose(&self) -> Pose {
         Pose::from_parts(

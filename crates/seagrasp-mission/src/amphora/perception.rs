@@ -130,6 +130,7 @@ pub struct ScanPerception {
     window: VecDeque<(f64, Vec<Point3<f64>>)>,
     tracker: PoseTracker,
     estimate: Option<ObjectEstimate>,
+    candidate: Option<(Point3<f64>, f64)>,
     last_report: ScanReport,
     runs: u64,
 }
@@ -150,6 +151,7 @@ impl ScanPerception {
             model,
             window: VecDeque::new(),
             estimate: None,
+            candidate: None,
             last_report: ScanReport::default(),
             runs: 0,
         }
@@ -158,6 +160,12 @@ impl ScanPerception {
     /// The estimate, once the object was registered.
     pub fn estimate(&self) -> Option<&ObjectEstimate> {
         self.estimate.as_ref()
+    }
+
+    /// The centroid (`{N}`) and the horizontal direction of the principal axis (radians, in
+    /// `[0, π)`) of the last cluster of the object's size, registered or not.
+    pub fn candidate(&self) -> Option<(Point3<f64>, f64)> {
+        self.candidate
     }
 
     /// The last processing's report.
@@ -279,8 +287,8 @@ impl ScanPerception {
             if extent < c.object_extent_m.0 || extent > c.object_extent_m.1 {
                 continue;
             }
-            let centroid = members.iter().fold(Vector3::zeros(), |s, p| s + p.coords)
-                / members.len() as f64;
+            let centroid =
+                members.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / members.len() as f64;
             let score = match prior {
                 Some(p) => (centroid - p).norm(),
                 None => -(members.len() as f64),
@@ -289,6 +297,7 @@ impl ScanPerception {
                 best = Some((score, members));
             }
         }
+        self.candidate = best.as_ref().map(|(_, m)| horizontal_axis(m));
         let Some((_, cluster)) = best else {
             report.rejected = Some("no cluster of the object's size".into());
             self.last_report = report;
@@ -329,6 +338,22 @@ impl ScanPerception {
         self.last_report = report;
         &self.last_report
     }
+}
+
+/// The centroid and the direction (in `[0, π)`) of the principal axis of the points' horizontal
+/// (north–east) spread.
+fn horizontal_axis(points: &[Point3<f64>]) -> (Point3<f64>, f64) {
+    let n = points.len().max(1) as f64;
+    let c = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (dx, dy) = (p.x - c.x, p.y - c.y);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    (Point3::from(c), angle.rem_euclid(std::f64::consts::PI))
 }
 
 /// The largest side of the points' axis-aligned box, metres.

@@ -17,6 +17,28 @@ pub enum ExperimentCommand {
     Framerate(super::prism::FramerateArgs),
     /// Paper 2, §5.2: the 8-DoF gantry + arm cycling three way-points among unknown obstacles.
     Waypoints(super::waypoints::WaypointsArgs),
+    /// Paper 2, §5.3: Girona 500 + ECA ARM 5E find, grasp and surface with an amphora.
+    Amphora(AmphoraArgs),
+}
+
+/// `seagrasp experiment amphora`'s options.
+#[derive(Debug, Args)]
+pub struct AmphoraArgs {
+    /// Number of trials.
+    #[arg(long, default_value_t = 100)]
+    pub trials: usize,
+    /// Seed of the first trial (trial k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Largest water current, m/s, in any horizontal direction.
+    #[arg(long, default_value_t = 0.1)]
+    pub current_max: f64,
+    /// Write `report.json` and one line per trial (`trials.jsonl`) into this folder.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The case studies' options.
