@@ -71,17 +71,7 @@ fn main() {
         world: &mut world,
         truth: Vec::new(),
     };
-    let o = run_amphora_mission(
-        &mut refereed,
-        &mission,
-        &mut Log {
-            next: 0.0,
-            near: 0,
-            high: 0,
-            target: [s.amphora[0], s.amphora[1]],
-        },
-    )
-    .unwrap();
+    let o = run_amphora_mission(&mut refereed, &mission, &mut Log { next: 0.0 }).unwrap();
     let truth = std::mem::take(&mut refereed.truth);
     for (t, v, c) in truth.iter().step_by(20) {
         let p = v.translation.vector;
