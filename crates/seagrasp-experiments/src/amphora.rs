@@ -274,13 +274,13 @@ pub const READY_Q_RAD: [f64; 4] = [0.0, 0.5, 0.5, 0.0];
 /// below the vehicle origin (0.56 m above the ready posture's claw).
 pub const STOW_Q_RAD: [f64; 4] = [0.0, -0.1, 0.1, 0.0];
 
-/// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 5 cm beyond
-/// the jaw hinges along the approach (a neck of 4.5 cm radius sits there when the palm
-/// touches it), y along the claw frame's x (the jaws, hinged at ±4 cm along it in the URDF,
+/// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 6 cm beyond
+/// the jaw hinges along the approach (a neck of 4.5 cm radius sits there with 1.5 cm between
+/// it and the palm), y along the claw frame's x (the jaws, hinged at ±4 cm along it in the URDF,
 /// close along x).
 pub fn claw_tool() -> Pose {
     Pose::from_parts(
-        Translation3::new(0.0, 0.0, 0.05),
+        Translation3::new(0.0, 0.0, 0.06),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_2),
     )
 }
@@ -327,8 +327,17 @@ fn draw(seed: u64, current_max: f64) -> TrialSetup {
     let an = rng.random_range(-1.0..1.0);
     let ae = rng.random_range(-1.0..1.0);
     let ayaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-    let d = rng.random_range(2.0..4.0);
-    let bearing = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    // The start 2–4 m away, at least 1.5 m from the tank's walls (16 × 8 m, centred): draws
+    // outside are drawn again (the stream stays seeded).
+    let (mut d, mut bearing);
+    loop {
+        d = rng.random_range(2.0..4.0);
+        bearing = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        let (n, e) = (an + d * f64::cos(bearing), ae + d * f64::sin(bearing));
+        if n.abs() <= 6.5 && e.abs() <= 2.5 {
+            break;
+        }
+    }
     let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
     let cs = rng.random_range(0.0..=current_max.max(0.0));
     let cdir = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
@@ -431,10 +440,11 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         scanner,
         triangulation: Triangulation::RayRay,
         perception: perception_config(),
-        // The filter does not know the thrust: a vehicle that accelerates at up to ~0.5 m/s²
-        // needs a white-acceleration density of that order, or its DVL readings are gated out.
+        // The filter does not know the thrust: a vehicle that accelerates at a few tenths of
+        // m/s² needs a white-acceleration density of that order, or its DVL readings are gated
+        // out (the default, 0.02, suits a vehicle cruising steadily).
         nav: NavConfig {
-            velocity_random_walk_m_s_per_sqrt_s: 0.5,
+            velocity_random_walk_m_s_per_sqrt_s: 0.15,
             ..NavConfig::default()
         },
         control: Default::default(),
@@ -464,7 +474,7 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         close_time_s: 2.0,
         surface_depth_m: 0.5,
         link_radius_m: 0.05,
-        budgets_s: [90.0, 60.0, 45.0, 30.0, 5.0, 60.0],
+        budgets_s: [150.0, 60.0, 45.0, 30.0, 5.0, 60.0],
         control_period_s: 0.05,
         frames_per_update: 16,
     };
@@ -589,22 +599,29 @@ pub fn referee(
             })
     };
     let mut loc = (None, None, None, None);
-    if let (Some(est), Some(nav), Some(t0), Some(truth_obj)) = (
+    if let (Some(est), Some(odom_b), Some(w_o), Some(t0), Some(truth_obj)) = (
         &outcome.final_estimate,
         &outcome.final_nav_pose,
-        outcome.descent_start_s,
+        &outcome.world_from_odom,
+        outcome.final_estimate_s,
         amphora_true,
     ) {
         if let Some((_, veh, _)) = truth
             .iter()
             .min_by(|a, b| (a.0 - t0).abs().total_cmp(&(b.0 - t0).abs()))
         {
-            let rel_est = nav.inverse() * est.pose;
-            let rel_true = veh.inverse() * truth_obj;
-            let rel = (rel_est.translation.vector - rel_true.translation.vector).norm();
-            let world_err = (est.pose.translation.vector - truth_obj.translation.vector).norm();
-            let yaw = wrap(yaw_of_axis(&est.pose) - yaw_of_axis(&truth_obj)).abs();
-            let nav_err = (nav.translation.vector - veh.translation.vector).norm();
+            // Relative to the vehicle, both in the odometry frame; in the tank frame through
+            // the tank filter's `world_from_odom`.
+            // The amphora's position is the middle of its axis.
+            let middle = Point3::new(AMPHORA_MIDDLE_M, 0.0, 0.0);
+            let rel_est = odom_b.inverse() * (est.pose * middle);
+            let rel_true = veh.inverse() * (truth_obj * middle);
+            let rel = (rel_est - rel_true).norm();
+            let est_world = w_o * est.pose;
+            let world_err = (est_world * middle - truth_obj * middle).norm();
+            let yaw = wrap(yaw_of_axis(&est_world) - yaw_of_axis(&truth_obj)).abs();
+            let nav_world = w_o * odom_b;
+            let nav_err = (nav_world.translation.vector - veh.translation.vector).norm();
             loc = (
                 Some(rel * 1e3),
                 Some(yaw.to_degrees()),
@@ -738,4 +755,98 @@ pub fn summarise(per_trial: Vec<TrialResult>) -> AmphoraReport {
         },
         per_trial,
     }
+}
+
+/// One trial of [`amphora_bench`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AmphoraTrialBench {
+    /// Seed.
+    pub seed: u64,
+    /// Simulated seconds.
+    pub sim_time_s: f64,
+    /// CPU seconds of the process (one thread).
+    pub cpu_time_s: f64,
+    /// Simulated over CPU time.
+    pub realtime_factor_one_core: f64,
+    /// Stripe frames rendered and measured.
+    pub frames: usize,
+    /// Whether it grasped and surfaced.
+    pub success: bool,
+}
+
+/// What [`amphora_bench`] measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AmphoraBench {
+    /// Trials.
+    pub trials: usize,
+    /// Total simulated seconds.
+    pub sim_time_s: f64,
+    /// Total CPU seconds.
+    pub cpu_time_s: f64,
+    /// Simulated over CPU time, all trials.
+    pub realtime_factor_one_core: f64,
+    /// CPU milliseconds per stripe frame (rendering, measuring and everything else of the
+    /// trial, over the frames).
+    pub cpu_ms_per_frame: f64,
+    /// Per trial.
+    pub per_trial: Vec<AmphoraTrialBench>,
+}
+
+/// Whole amphora trials one after another on one thread (rayon's pool of one thread, so the
+/// scanner's rendering runs on it too): simulated time over the process's CPU time.
+///
+/// # Errors
+/// [`ExperimentError::InvalidArgument`] for no trials; a trial's failure to build or run.
+pub fn amphora_bench(
+    trials: usize,
+    seed: u64,
+    mut on_trial: impl FnMut(&AmphoraTrialBench),
+) -> Result<AmphoraBench, ExperimentError> {
+    if trials == 0 {
+        return Err(ExperimentError::InvalidArgument {
+            field: "trials",
+            value: "0".into(),
+            reason: "must be at least 1".into(),
+        });
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| ExperimentError::InvalidArgument {
+            field: "threads",
+            value: "1".into(),
+            reason: e.to_string(),
+        })?;
+    let exp = AmphoraExperiment {
+        trials,
+        seed,
+        ..AmphoraExperiment::default()
+    };
+    let mut per_trial = Vec::with_capacity(trials);
+    for s in setups(&exp) {
+        let cpu0 = crate::bench::process_cpu_s();
+        let (r, o) = pool.install(|| run_trial(&s, &mut seagrasp_mission::amphora::NoObserver))?;
+        let cpu = crate::bench::process_cpu_s() - cpu0;
+        let t = AmphoraTrialBench {
+            seed: s.seed,
+            sim_time_s: r.sim_s,
+            cpu_time_s: cpu,
+            realtime_factor_one_core: r.sim_s / cpu.max(1e-9),
+            frames: o.frames,
+            success: r.success,
+        };
+        on_trial(&t);
+        per_trial.push(t);
+    }
+    let sim: f64 = per_trial.iter().map(|t| t.sim_time_s).sum();
+    let cpu: f64 = per_trial.iter().map(|t| t.cpu_time_s).sum();
+    let frames: usize = per_trial.iter().map(|t| t.frames).sum();
+    Ok(AmphoraBench {
+        trials,
+        sim_time_s: sim,
+        cpu_time_s: cpu,
+        realtime_factor_one_core: sim / cpu.max(1e-9),
+        cpu_ms_per_frame: 1e3 * cpu / frames.max(1) as f64,
+        per_trial,
+    })
 }

@@ -2,12 +2,13 @@
 //! the ECA ARM 5E grasping an amphora, over randomised trials
 //! ([`seagrasp_experiments::amphora`]).
 
+use crate::args::bench::AmphoraBenchArgs;
 use crate::args::experiment::AmphoraArgs;
 use crate::output::{emit, Report};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use seagrasp_experiments::amphora::{
-    run_experiment_with, AmphoraExperiment, AmphoraReport, TrialResult,
+    amphora_bench, run_experiment_with, AmphoraBench, AmphoraExperiment, AmphoraReport, TrialResult,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -122,4 +123,48 @@ pub fn run_experiment(a: AmphoraArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     emit(&report, a.json)
+}
+
+/// `bench amphora`: simulated time over CPU time.
+#[derive(Debug, Serialize)]
+#[serde(transparent)]
+pub struct AmphoraBenchText(pub AmphoraBench);
+
+impl Report for AmphoraBenchText {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let b = &self.0;
+        writeln!(
+            out,
+            "{} amphora trials: {:.1} s simulated in {:.1} s CPU ({:.1}× real time on one core), {:.2} ms CPU per stripe frame",
+            b.trials, b.sim_time_s, b.cpu_time_s, b.realtime_factor_one_core, b.cpu_ms_per_frame
+        )?;
+        for t in &b.per_trial {
+            writeln!(
+                out,
+                "  seed {}: {:.1} s in {:.1} s CPU ({:.1}×), {} frames, {}",
+                t.seed,
+                t.sim_time_s,
+                t.cpu_time_s,
+                t.realtime_factor_one_core,
+                t.frames,
+                if t.success { "grasped" } else { "not grasped" }
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs `seagrasp bench amphora`.
+pub fn run_bench(a: AmphoraBenchArgs) -> Result<()> {
+    if a.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let bar = if a.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(a.trials as u64)
+    };
+    let b = amphora_bench(a.trials, a.seed, |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    emit(&AmphoraBenchText(b), a.json)
 }

@@ -22,6 +22,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Map(a) => emit(&bench_map(&a)?, a.json),
         BenchCommand::Grasp(a) => emit(&bench_grasp(&a)?, a.json),
         BenchCommand::Plan(a) => crate::bench_plan_cmd::bench_plan(a),
+        BenchCommand::Amphora(a) => crate::amphora_cmd::run_bench(a),
     }
 }
 

@@ -129,6 +129,9 @@ const START_Q: [f64; 4] = [0.3, 1.2, -1.4, 0.2];
 
 /// Runs `seagrasp demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
+    if a.mission == "amphora" {
+        return crate::amphora_demo::run_demo(&a.out, a.seed, a.json);
+    }
     if !(a.frame_interval_s.is_finite() && a.frame_interval_s >= 0.0) {
         anyhow::bail!("--frame-interval-s must be ≥ 0, got {}", a.frame_interval_s);
     }

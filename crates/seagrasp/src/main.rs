@@ -6,6 +6,7 @@
 #![allow(clippy::print_stdout)] // the CLI is the one crate that prints
 
 mod amphora_cmd;
+mod amphora_demo;
 mod args;
 mod arm_cmd;
 mod bench_cmd;

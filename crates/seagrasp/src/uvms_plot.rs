@@ -5,9 +5,6 @@
 //! Plain data in (no mission types): [`UvmsSeries`] for the time series, [`Fig15Snapshot`] for
 //! the snapshots. The world is the tank's NED frame (x north, y east, z down).
 
-// Wired by the amphora demo command, which is not there yet.
-#![allow(dead_code)]
-
 use crate::plot::{e, register_font};
 use anyhow::Result;
 use nalgebra::{Isometry3, Point3};

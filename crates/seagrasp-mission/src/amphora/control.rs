@@ -53,6 +53,9 @@ pub struct UvmsControllerConfig {
     /// Weight of the vehicle's velocities against the joints' in the claw task (smaller moves
     /// the vehicle less).
     pub vehicle_weight: f64,
+    /// How far the claw's goal may turn about the tool's x (a grasp on a cylinder about it is
+    /// the same grasp turned), radians; 0 holds the goal's orientation exactly.
+    pub free_turn_about_tool_x_rad: f64,
 }
 
 impl Default for UvmsControllerConfig {
@@ -69,6 +72,7 @@ impl Default for UvmsControllerConfig {
             damping: 1e-3,
             joint_limit_margin_rad: 0.1,
             vehicle_weight: 0.5,
+            free_turn_about_tool_x_rad: 0.35,
         }
     }
 }
@@ -361,6 +365,20 @@ impl UvmsController {
         let w_b = nav.pose();
         self.data.update(&self.uvms, &w_b, q)?;
         let claw = *self.data.frame(self.claw_frame)? * self.tool;
+        // The neck is a cylinder about the tool's x: any turn about it grasps as well, so the
+        // goal turns about its own x to meet the claw's approach (within the set bound), and
+        // the hierarchy spends nothing on that rotation.
+        let target = &if c.free_turn_about_tool_x_rad > 0.0 {
+            let x_t = target.rotation * Vector3::x();
+            let z_t = target.rotation * Vector3::z();
+            let z_c = claw.rotation * Vector3::z();
+            let z_p = z_c - x_t * z_c.dot(&x_t);
+            let phi = z_t.cross(&z_p).dot(&x_t).atan2(z_t.dot(&z_p));
+            let phi = phi.clamp(-c.free_turn_about_tool_x_rad, c.free_turn_about_tool_x_rad);
+            target * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), phi)
+        } else {
+            *target
+        };
         let err = seagrasp_arm::pose_error(&claw, target);
         // The claw frame's goal for the tool's (a rigid offset: same velocities' frame).
         let goal = target * self.tool.inverse();

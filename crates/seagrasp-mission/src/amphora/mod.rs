@@ -273,10 +273,14 @@ pub struct AmphoraOutcome {
     pub abort: Option<AbortReason>,
     /// Start time of every phase entered, seconds.
     pub phases: Vec<(Phase, f64)>,
-    /// The estimate the final approach (the grasp descent) was flown on.
+    /// The estimate the claw closed on (the last of the descent).
     #[serde(skip)]
     pub final_estimate: Option<ObjectEstimate>,
-    /// The navigation's vehicle pose at the start of the descent (`{N}_from_{B}`).
+    /// `tank_from_odom` when the claw closed (see [`navigation`]): the estimate and the
+    /// vehicle pose above are in the odometry frame.
+    #[serde(skip)]
+    pub world_from_odom: Option<Pose>,
+    /// The odometry's vehicle pose when the claw closed on it (`odom_from_{B}`).
     #[serde(skip)]
     pub final_nav_pose: Option<Pose>,
     /// The grasp pose the descent was flown to (`{N}_from_claw`).
@@ -284,6 +288,8 @@ pub struct AmphoraOutcome {
     pub grasp_pose: Option<Pose>,
     /// Time of the start of the descent, seconds.
     pub descent_start_s: Option<f64>,
+    /// Time the final estimate was taken (the end of the descent), seconds.
+    pub final_estimate_s: Option<f64>,
     /// Time the claw was commanded to close, seconds.
     pub close_s: Option<f64>,
     /// Time the vehicle surfaced, seconds.
@@ -466,7 +472,7 @@ where
         let q = joints.position_rad.clone();
         let frames = self.platform.take_frames()?;
         let now = self.platform.now_s();
-        if let Some(nav) = self.nav.estimate() {
+        if let Some(nav) = self.nav.odometry() {
             for f in &frames {
                 // The vehicle where it was at the frame's own time: the navigation's pose
                 // taken back along its velocity (the frames of a sweep are taken while moving).
@@ -479,7 +485,7 @@ where
                 self.frames_since_update += 1;
             }
             if self.frames_since_update >= self.config.frames_per_update
-                && !matches!(self.phase, Phase::Grasp | Phase::Close | Phase::Surface)
+                && !matches!(self.phase, Phase::Close | Phase::Surface)
             {
                 self.frames_since_update = 0;
                 let up = -Vector3::z();
@@ -493,7 +499,7 @@ where
                 }
             }
         }
-        let Some(nav) = self.nav.estimate() else {
+        let Some(nav) = self.nav.odometry() else {
             // Not initialised: hold still.
             self.platform
                 .command_thrusts(&vec![0.0; self.platform.thruster_count()])?;
@@ -596,7 +602,7 @@ where
         self.enter(Phase::Init);
         let ready = c.ready_q_rad.clone();
         let stow = c.stow_q_rad.clone();
-        while self.nav.estimate().is_none() {
+        while self.nav.odometry().is_none() {
             self.check_time()?;
             let hold = Goal::Rise { speed_m_s: 0.0 };
             self.tick(&hold)?;
@@ -623,10 +629,19 @@ where
                 }),
                 other => other,
             })?;
-            let (mut target, mut yaw) = lanes[leg % lanes.len()];
+            let (lane_target, lane_yaw) = lanes[leg % lanes.len()];
+            // The lanes are in the tank frame; the mission flies in the odometry frame.
+            let (mut target, mut yaw) = match self.nav.world_from_odom() {
+                Some(w_o) => {
+                    let p = w_o.inverse_transform_point(&Point3::from(lane_target));
+                    let (_, _, dyaw) = w_o.rotation.euler_angles();
+                    (p.coords, wrap(lane_yaw - dyaw))
+                }
+                None => (lane_target, lane_yaw),
+            };
             // A cluster of the object's size: hover with the scanner's footprint on it until
             // the registration settles (scans taken while moving fast smear).
-            let hover = self.perception.candidate().zip(self.nav.estimate());
+            let hover = self.perception.candidate().zip(self.nav.odometry());
             if let Some(((cand, axis), n)) = &hover {
                 // Across the object's axis: the footprint is widest across the track.
                 let across = [
@@ -651,9 +666,10 @@ where
             if self.estimate_ok().is_some() {
                 break;
             }
-            if let Some(n) = self.nav.estimate() {
+            if let Some(n) = self.nav.odometry() {
                 let e = n.position_ned() - target;
-                if hover.is_none() && e.norm() < 0.15 {
+                // Way-points are passed, not stopped at (the footprint covers the corners).
+                if hover.is_none() && e.norm() < 0.4 {
                     leg += 1;
                 }
             }
@@ -669,7 +685,7 @@ where
                     last: "estimate lost".into(),
                 }));
             };
-            let yaw_now = self.nav.estimate().map_or(0.0, |n| n.yaw());
+            let yaw_now = self.nav.odometry().map_or(0.0, |n| n.yaw());
             let (_, vehicle) = self.plan_grasp(&est, yaw_now)?;
             let t = vehicle.translation.vector;
             let fwd = vehicle.rotation * Vector3::x();
@@ -684,7 +700,7 @@ where
                 },
             };
             let tick = self.tick(&goal)?;
-            if let Some(n) = self.nav.estimate() {
+            if let Some(n) = self.nav.odometry() {
                 let e = n.position_ned() - t;
                 let yaw_err = wrap(n.yaw() - vyaw).abs();
                 let there = e.norm() < 0.05 && yaw_err < 3f64.to_radians() && n.speed() < 0.03;
@@ -705,7 +721,7 @@ where
                     last: "estimate lost".into(),
                 }));
             };
-            let yaw_now = self.nav.estimate().map_or(0.0, |n| n.yaw());
+            let yaw_now = self.nav.odometry().map_or(0.0, |n| n.yaw());
             let (grasp, _) = self.plan_grasp(&est, yaw_now)?;
             let pre = seagrasp_cloud::pre_grasp(&grasp, c.pre_grasp_back_off_m);
             let tick = self.tick(&Goal::Claw { target: pre })?;
@@ -720,26 +736,30 @@ where
                 break;
             }
         }
-        // Grasp: descend along the grasp z on the estimate at the start of the descent (the
-        // claw hides the neck from the scanner from here on).
-        let Some(est) = self.estimate_ok().cloned() else {
+        // Grasp: descend along the grasp z, the goal recomputed from every new registration
+        // (the scans keep coming; the self-filter takes the claw out of them), so that the
+        // claw follows the amphora as the vehicle sees it now, navigation drift included.
+        if self.estimate_ok().is_none() {
             let e = self.perception.estimate();
             return Err(Stop::Abort(AbortReason::Uncertain {
                 position_sigma_m: e.map_or(f64::INFINITY, ObjectEstimate::position_sigma_m),
                 rotation_sigma_rad: e.map_or(f64::INFINITY, ObjectEstimate::rotation_sigma_rad),
             }));
-        };
+        }
         self.enter(Phase::Grasp);
-        let yaw_now = self.nav.estimate().map_or(0.0, |n| n.yaw());
-        let (grasp, _) = self.plan_grasp(&est, yaw_now)?;
-        self.outcome.final_estimate = Some(est);
-        self.outcome.grasp_pose = Some(grasp);
-        self.outcome.final_nav_pose = self.nav.estimate().map(|n| n.pose());
         self.outcome.descent_start_s = Some(self.platform.now_s());
         let t0 = self.platform.now_s();
         let mut settled = 0.0;
+        let mut grasp;
         loop {
             self.check_time()?;
+            let Some(est) = self.perception.estimate().cloned() else {
+                return Err(Stop::Abort(AbortReason::NotFound {
+                    last: "estimate lost".into(),
+                }));
+            };
+            let yaw_now = self.nav.odometry().map_or(0.0, |n| n.yaw());
+            grasp = self.plan_grasp(&est, yaw_now)?.0;
             let travelled = (self.platform.now_s() - t0) * c.descent_speed_m_s;
             let back = (c.pre_grasp_back_off_m - travelled).max(0.0);
             let target = seagrasp_cloud::pre_grasp(&grasp, back);
@@ -753,6 +773,11 @@ where
                 settled = 0.0;
             }
             if settled >= 0.5 {
+                self.outcome.final_estimate = Some(est);
+                self.outcome.grasp_pose = Some(grasp);
+                self.outcome.final_nav_pose = self.nav.odometry().map(|n| n.pose());
+                self.outcome.world_from_odom = self.nav.world_from_odom();
+                self.outcome.final_estimate_s = Some(self.platform.now_s());
                 break;
             }
         }
@@ -810,9 +835,9 @@ fn search_lanes(
     let h = area.half_size_m;
     let reach = h + overrun_m;
     let heading = |v: &Vector3<f64>| v.y.atan2(v.x);
-    // Three lanes 0.6 h apart (the scanner's footprint is ≈ 0.8 m wide from the survey depth).
+    // Three lanes 0.7 h apart (the scanner's footprint is ≈ 0.8 m wide from the survey depth).
     let mut out = Vec::new();
-    for (k, off) in [-0.6 * h, 0.0, 0.6 * h].iter().enumerate() {
+    for (k, off) in [-0.7 * h, 0.0, 0.7 * h].iter().enumerate() {
         // One heading throughout (the vehicle backs along the return lanes: no turns).
         let dir = if k % 2 == 0 { along } else { -along };
         out.push((c - dir * reach + across * *off, heading(&along)));
@@ -871,8 +896,10 @@ where
             phases: Vec::new(),
             final_estimate: None,
             final_nav_pose: None,
+            world_from_odom: None,
             grasp_pose: None,
             descent_start_s: None,
+            final_estimate_s: None,
             close_s: None,
             surfaced_s: None,
             registrations: 0,

@@ -1,6 +1,13 @@
 //! The vehicle's own pose from its navigation sensors: the HAL's readings (DVL, AHRS, depth,
 //! floor-marker fixes) in time order into `seagrasp_nav`'s filter. The mission never sees the
 //! simulator's truth.
+//!
+//! Two filters, as ROS's REP 105 has a `map` and an `odom` frame: the **tank** filter takes
+//! every reading (its pose is right on average but jumps by the fixes' noise), the **odometry**
+//! filter takes the first fix only, to start, and then dead-reckons on the DVL, the AHRS and the
+//! depth: smooth, drifting slowly. The mission works in the odometry frame (scans, the
+//! amphora's pose, the claw), where a fix's jump cannot move the claw relative to what the
+//! scanner saw; the operator's search area is carried into it by `world_from_odom`.
 
 use crate::MissionError;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
@@ -73,6 +80,7 @@ impl NavState {
 #[derive(Debug, Clone)]
 pub struct NavigationAdapter {
     nav: Navigator,
+    odom: Navigator,
 }
 
 impl NavigationAdapter {
@@ -81,10 +89,12 @@ impl NavigationAdapter {
     /// # Errors
     /// [`MissionError::Config`] for a bad filter configuration.
     pub fn new(config: NavConfig) -> Result<Self, MissionError> {
-        let nav = Navigator::new(config).map_err(|e| MissionError::Navigation {
+        let err = |e| MissionError::Navigation {
             source: seagrasp_geometry::Cause::new(e),
-        })?;
-        Ok(Self { nav })
+        };
+        let nav = Navigator::new(config.clone()).map_err(err)?;
+        let odom = Navigator::new(config).map_err(err)?;
+        Ok(Self { nav, odom })
     }
 
     /// Feeds the readings in time order (bad readings are refused by the filter and skipped).
@@ -127,17 +137,40 @@ impl NavigationAdapter {
                 sigma_m: m.sigma_m,
             })
             .collect();
-        self.nav
-            .process(&dvl, &ahrs, &depth, &fixes)
-            .map_err(|e| MissionError::Navigation {
-                source: seagrasp_geometry::Cause::new(e),
-            })?;
+        let err = |e| MissionError::Navigation {
+            source: seagrasp_geometry::Cause::new(e),
+        };
+        self.nav.process(&dvl, &ahrs, &depth, &fixes).map_err(err)?;
+        let odom_fixes: &[FixMeasurement] = if self.odom.is_initialised() {
+            &[]
+        } else {
+            &fixes[..fixes.len().min(1)]
+        };
+        self.odom
+            .process(&dvl, &ahrs, &depth, odom_fixes)
+            .map_err(err)?;
         Ok(())
     }
 
-    /// The estimate, once the filter has initialised.
+    /// The vehicle in the odometry frame (see the module docs), once initialised.
+    pub fn odometry(&self) -> Option<NavState> {
+        state(&self.odom)
+    }
+
+    /// `tank_from_odom`: the tank filter's pose composed with the odometry's inverse.
+    pub fn world_from_odom(&self) -> Option<Pose> {
+        Some(self.estimate()?.pose() * self.odometry()?.pose().inverse())
+    }
+
+    /// The tank filter's estimate, once initialised.
     pub fn estimate(&self) -> Option<NavState> {
-        let e = self.nav.estimate().ok()?;
+        state(&self.nav)
+    }
+}
+
+fn state(nav: &Navigator) -> Option<NavState> {
+    {
+        let e = nav.estimate().ok()?;
         Some(NavState {
             t_s: e.t_s,
             position: Vector3::from(e.position_ned_m),

@@ -42,6 +42,8 @@ pub struct PerceptionConfig {
     pub min_cluster_points: usize,
     /// The object's size: its cluster's largest extent must lie within this range, metres.
     pub object_extent_m: (f64, f64),
+    /// Largest height of the object above the floor, metres.
+    pub object_max_height_m: f64,
     /// Registration and fusion settings (the floor hint is set from each scan's floor).
     pub tracker: TrackerConfig,
     /// Largest RMS residual of an accepted registration, metres.
@@ -64,6 +66,7 @@ impl Default for PerceptionConfig {
             cluster_tolerance_m: 0.04,
             min_cluster_points: 60,
             object_extent_m: (0.3, 1.1),
+            object_max_height_m: 0.4,
             tracker: TrackerConfig::default(),
             max_rmse_m: 0.006,
             seed: 0,
@@ -286,6 +289,16 @@ impl ScanPerception {
             let extent = largest_extent(&members);
             if extent < c.object_extent_m.0 || extent > c.object_extent_m.1 {
                 continue;
+            }
+            // Lying on the floor: no taller than the object's largest extent allows, and
+            // reaching down near the floor (a wall or a piece of the robot does neither).
+            if let Some(f) = &floor {
+                let heights: Vec<f64> = members.iter().map(|p| f.signed_distance(p)).collect();
+                let top = heights.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let bottom = heights.iter().copied().fold(f64::INFINITY, f64::min);
+                if top > c.object_max_height_m || bottom > 0.5 * c.object_max_height_m {
+                    continue;
+                }
             }
             let centroid =
                 members.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / members.len() as f64;

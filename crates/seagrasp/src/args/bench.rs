@@ -14,6 +14,22 @@ pub enum BenchCommand {
     /// RRT-Connect on the §5.2 tank; with `--peer`, side by side with OMPL RRTConnect + FCL
     /// (bench/ompl/run.sh builds the peer and runs this).
     Plan(PlanBenchArgs),
+    /// Whole amphora trials (paper 2 §5.3: Girona 500 + ECA ARM 5E, laser scanner on every
+    /// frame) one after another on one thread: simulated time over CPU time.
+    Amphora(AmphoraBenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct AmphoraBenchArgs {
+    /// Trials (those of `seagrasp experiment amphora --seed S`, in order).
+    #[arg(long, default_value_t = 2)]
+    pub trials: usize,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

@@ -18,6 +18,11 @@ pub struct DemoArgs {
     /// camera runs at 10 Hz).
     #[arg(long, default_value_t = 1.0)]
     pub frame_interval_s: f64,
+    /// Which paper's mission: `grasp` (paper 1: SeaArm-2 grasps a fish in the pool) or
+    /// `amphora` (paper 2 §5.3: Girona 500 + ECA ARM 5E and the laser scanner; `--scene` and
+    /// `--frame-interval-s` do not apply).
+    #[arg(long, default_value = "grasp", value_parser = ["grasp", "amphora"])]
+    pub mission: String,
     /// Machine-readable report on stdout.
     #[arg(long)]
     pub json: bool,
