@@ -261,7 +261,12 @@ pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
         ),
         steps,
         frame_period_s: 0.05,
-        stripe: StripeConfig::default(),
+        // Two laser samples per image row: the stripe stays continuous (σ ≥ 0.8 px) at two
+        // thirds of the default's ray casting.
+        stripe: StripeConfig {
+            samples_per_row: 2.0,
+            ..StripeConfig::default()
+        },
     })
 }
 
@@ -274,13 +279,13 @@ pub const READY_Q_RAD: [f64; 4] = [0.0, 0.5, 0.5, 0.0];
 /// below the vehicle origin (0.56 m above the ready posture's claw).
 pub const STOW_Q_RAD: [f64; 4] = [0.0, -0.1, 0.1, 0.0];
 
-/// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 6 cm beyond
-/// the jaw hinges along the approach (a neck of 4.5 cm radius sits there with 1.5 cm between
+/// The grasp point and axes on the ECA ARM 5E's claw frame (`claw_from_tool`): 7 cm beyond
+/// the jaw hinges along the approach (a neck of 4.5 cm radius sits there with 2.5 cm between
 /// it and the palm), y along the claw frame's x (the jaws, hinged at ±4 cm along it in the URDF,
 /// close along x).
 pub fn claw_tool() -> Pose {
     Pose::from_parts(
-        Translation3::new(0.0, 0.0, 0.06),
+        Translation3::new(0.0, 0.0, 0.07),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_2),
     )
 }

@@ -1,14 +1,15 @@
 //! Paper 2 §5.3 end to end on the simulator: Girona 500 + ECA ARM 5E search the tank with the
 //! laser scanner (rendered stripe frames, measured by `seagrasp_scanner::measure_frame`),
-//! register the amphora and fly the claw to the pre-grasp pose by task priority. Scored against
-//! the simulator's truth, which the mission never reads.
+//! register the amphora, fly the claw to the pre-grasp pose and down to the neck by task
+//! priority, close the claw and surface with the amphora. Scored against the simulator's truth,
+//! which the mission never reads.
 #![allow(clippy::unwrap_used, clippy::print_stdout)]
 
 use seagrasp_experiments::amphora::{run_trial, setups, AmphoraExperiment};
 use seagrasp_mission::amphora::{NoObserver, Phase};
 
 #[test]
-fn the_amphora_is_found_registered_and_the_claw_reaches_the_pre_grasp_pose() {
+fn the_amphora_is_found_grasped_by_its_neck_and_brought_up() {
     let exp = AmphoraExperiment {
         trials: 1,
         seed: 0,
@@ -30,8 +31,11 @@ fn the_amphora_is_found_registered_and_the_claw_reaches_the_pre_grasp_pose() {
     assert!(world_mm < 20.0, "amphora localisation {world_mm} mm");
     let yaw = result.localization_yaw_deg.unwrap();
     assert!(yaw < 3.0, "amphora yaw error {yaw}°");
-    // Nothing touched anything before the descent.
-    let descent = outcome.descent_start_s.unwrap();
-    let trial_contacts = result.first_collision.as_deref().unwrap_or("");
-    println!("first contact: {trial_contacts}; descent at {descent:.1} s");
+    // The claw closed on the neck by the simulator's geometric rule, the vehicle surfaced with
+    // it, and nothing touched the floor or the amphora before the claw closed.
+    assert!(result.success, "{:?}", result.failure);
+    assert_eq!(result.collisions, 0, "{:?}", result.first_collision);
+    let claw_mm = result.grasp_error_mm.unwrap();
+    assert!(claw_mm < 25.0, "claw {claw_mm} mm from the planned grasp point");
+    assert!(phases.contains(&Phase::Surface));
 }

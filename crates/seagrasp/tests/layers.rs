@@ -169,6 +169,9 @@ fn the_simulator_uses_models_not_estimators() {
         "seagrasp_vehicle::allocation",
         "seagrasp_vehicle::control",
         "Allocator",
+        "seagrasp_arm::task_priority",
+        "seagrasp_nav",
+        "seagrasp_cloud",
     ];
     let mut files = Vec::new();
     rust_files(&workspace_root().join("crates/seagrasp-sim"), &mut files);

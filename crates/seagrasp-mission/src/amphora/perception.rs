@@ -38,8 +38,12 @@ pub struct PerceptionConfig {
     pub floor_inlier_m: f64,
     /// Cluster tolerance, metres.
     pub cluster_tolerance_m: f64,
-    /// Fewest points a cluster of the object may have.
+    /// Fewest points a cluster of the object may have to be registered.
     pub min_cluster_points: usize,
+    /// Fewest points of a candidate (a cluster worth hovering over).
+    pub candidate_min_points: usize,
+    /// Smallest largest extent of a candidate, metres.
+    pub candidate_min_extent_m: f64,
     /// The object's size: its cluster's largest extent must lie within this range, metres.
     pub object_extent_m: (f64, f64),
     /// Largest height of the object above the floor, metres.
@@ -65,6 +69,8 @@ impl Default for PerceptionConfig {
             floor_inlier_m: 0.02,
             cluster_tolerance_m: 0.04,
             min_cluster_points: 60,
+            candidate_min_points: 25,
+            candidate_min_extent_m: 0.12,
             object_extent_m: (0.3, 1.1),
             object_max_height_m: 0.4,
             tracker: TrackerConfig::default(),
@@ -270,7 +276,7 @@ impl ScanPerception {
         let clusters = match seagrasp_cloud::euclidean_clusters(
             &above,
             c.cluster_tolerance_m,
-            c.min_cluster_points,
+            c.candidate_min_points,
             usize::MAX,
         ) {
             Ok(cl) => cl,
@@ -287,7 +293,9 @@ impl ScanPerception {
         for idx in &clusters {
             let members: Vec<Point3<f64>> = idx.iter().map(|&i| above[i]).collect();
             let extent = largest_extent(&members);
-            if extent < c.object_extent_m.0 || extent > c.object_extent_m.1 {
+            // A cluster smaller than the object may be the part of it the footprint's edge
+            // shows: a candidate to look at (`candidate`), not yet one to register.
+            if extent < c.candidate_min_extent_m || extent > c.object_extent_m.1 {
                 continue;
             }
             // Lying on the floor: no taller than the object's largest extent allows, and
@@ -311,6 +319,9 @@ impl ScanPerception {
             }
         }
         self.candidate = best.as_ref().map(|(_, m)| horizontal_axis(m));
+        let best = best.filter(|(_, m)| {
+            m.len() >= c.min_cluster_points && largest_extent(m) >= c.object_extent_m.0
+        });
         let Some((_, cluster)) = best else {
             report.rejected = Some("no cluster of the object's size".into());
             self.last_report = report;
