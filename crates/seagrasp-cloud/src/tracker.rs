@@ -80,6 +80,12 @@ impl PoseTracker {
         }
     }
 
+    /// Forgets the estimate: the next registration starts it again.
+    pub fn reset(&mut self) {
+        self.estimate = None;
+        self.rejections = 0;
+    }
+
     /// Replaces the settings (e.g. a new floor hint for the next scan); the estimate is kept.
     pub fn set_config(&mut self, config: TrackerConfig) {
         self.config = config;

@@ -36,6 +36,9 @@ fn the_amphora_is_found_grasped_by_its_neck_and_brought_up() {
     assert!(result.success, "{:?}", result.failure);
     assert_eq!(result.collisions, 0, "{:?}", result.first_collision);
     let claw_mm = result.grasp_error_mm.unwrap();
-    assert!(claw_mm < 25.0, "claw {claw_mm} mm from the planned grasp point");
+    assert!(
+        claw_mm < 25.0,
+        "claw {claw_mm} mm from the planned grasp point"
+    );
     assert!(phases.contains(&Phase::Surface));
 }

@@ -814,7 +814,7 @@ where
     }
 }
 
-/// The way-points of the search: three lanes across the area (north–south or east–west, the
+/// The way-points of the search: five lanes across the area (north–south or east–west, the
 /// one facing the start), each extended by `overrun_m` at both ends (the scanner looks aft),
 /// at `depth_m`, with the heading along the lane.
 fn search_lanes(
@@ -835,9 +835,10 @@ fn search_lanes(
     let h = area.half_size_m;
     let reach = h + overrun_m;
     let heading = |v: &Vector3<f64>| v.y.atan2(v.x);
-    // Three lanes 0.7 h apart (the scanner's footprint is ≈ 0.8 m wide from the survey depth).
+    // Five lanes h / 2 apart, the outer ones on the area's edges (the scanner's footprint is
+    // ≈ 0.8 m wide from the survey depth: an object whose middle is on the edge is seen whole).
     let mut out = Vec::new();
-    for (k, off) in [-0.7 * h, 0.0, 0.7 * h].iter().enumerate() {
+    for (k, off) in [-h, -0.5 * h, 0.0, 0.5 * h, h].iter().enumerate() {
         // One heading throughout (the vehicle backs along the return lanes: no turns).
         let dir = if k % 2 == 0 { along } else { -along };
         out.push((c - dir * reach + across * *off, heading(&along)));

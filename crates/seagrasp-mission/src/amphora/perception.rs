@@ -127,6 +127,8 @@ pub struct ScanReport {
     pub registered: bool,
     /// Why not, when it was tried and refused.
     pub rejected: Option<String>,
+    /// Whether the half-turn check replaced the estimate.
+    pub flipped: bool,
 }
 
 /// The scan pipeline's state: the window of points and the object's estimate.
@@ -330,6 +332,24 @@ impl ScanPerception {
         let mut tracker_config = c.tracker;
         tracker_config.icp.floor = floor;
         self.tracker.set_config(tracker_config);
+        // The half-turn check: an object seen in part from above can fit the wrong way round
+        // (both ends alike). The registration started from the estimate turned half a turn about
+        // the vertical through the model's centroid competes with the tracker's; when it fits
+        // clearly better (more inliers, a smaller residual), the tracker restarts on it.
+        if let Some((pose, _)) = self.tracker.estimate() {
+            let flipped = self.half_turn(&pose, up);
+            let ours =
+                seagrasp_cloud::register(&self.model, &cluster, Some(pose), &tracker_config.icp);
+            let theirs =
+                seagrasp_cloud::register(&self.model, &cluster, Some(flipped), &tracker_config.icp);
+            if let (Ok(a), Ok(b)) = (ours, theirs) {
+                if b.inlier_fraction > a.inlier_fraction + 0.05 && b.rmse_m < a.rmse_m {
+                    self.tracker.reset();
+                    let _ = self.tracker.fuse(b);
+                    report.flipped = true;
+                }
+            }
+        }
         match self.tracker.update(&self.model, &cluster) {
             Ok(u) if u.accepted && u.registration.rmse_m <= c.max_rmse_m => {
                 if let Some((pose, covariance)) = self.tracker.estimate() {
@@ -361,6 +381,22 @@ impl ScanPerception {
         }
         self.last_report = report;
         &self.last_report
+    }
+}
+
+impl ScanPerception {
+    /// `pose` turned half a turn about the world vertical `up` through the model's centroid.
+    fn half_turn(&self, pose: &Pose, up: &Vector3<f64>) -> Pose {
+        let pts = self.model.points();
+        let n = pts.len().max(1) as f64;
+        let c_obj = Point3::from(pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n);
+        let c = pose * c_obj;
+        let turn = nalgebra::UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(*up),
+            std::f64::consts::PI,
+        );
+        let t = nalgebra::Translation3::from(c.coords - turn * c.coords);
+        Pose::from_parts(t, turn) * pose
     }
 }
 
