@@ -8,10 +8,7 @@
 
 use seagrasp_hal::NavigationReadings;
 use seagrasp_nav::filter::wrap_angle;
-use seagrasp_nav::{
-    AhrsMeasurement, DepthMeasurement, DvlMeasurement, FixMeasurement, NavConfig, Navigator,
-    ProcessSummary,
-};
+use seagrasp_nav::{NavConfig, Navigator, ProcessSummary};
 use seagrasp_sim::nav_sensors::{NavSensorConfig, NavSensorSim, TruthState};
 
 /// A circle of radius 1.5 m about the tank's origin at 0.2 m/s, 3 m deep, 2 m above the floor,
@@ -29,44 +26,10 @@ fn circle(t: f64) -> TruthState {
     }
 }
 
-/// The HAL readings as the navigator's measurements (field for field).
+/// The HAL readings into the navigator, by the mission's own conversion.
 fn process(nav: &mut Navigator, r: &NavigationReadings) -> ProcessSummary {
-    let dvl: Vec<_> = r
-        .dvl
-        .iter()
-        .map(|d| DvlMeasurement {
-            t_s: d.t_s,
-            velocity_body_m_s: d.velocity_body_m_s,
-        })
-        .collect();
-    let ahrs: Vec<_> = r
-        .ahrs
-        .iter()
-        .map(|a| AhrsMeasurement {
-            t_s: a.t_s,
-            rpy_rad: a.rpy_rad,
-            angular_rate_rad_s: a.angular_rate_rad_s,
-        })
-        .collect();
-    let depth: Vec<_> = r
-        .depth
-        .iter()
-        .map(|d| DepthMeasurement {
-            t_s: d.t_s,
-            depth_m: d.depth_m,
-        })
-        .collect();
-    let fixes: Vec<_> = r
-        .fixes
-        .iter()
-        .map(|f| FixMeasurement {
-            t_s: f.t_s,
-            north_east_m: f.north_east_m,
-            yaw_rad: f.yaw_rad,
-            sigma_m: f.sigma_m,
-        })
-        .collect();
-    nav.process(&dvl, &ahrs, &depth, &fixes).unwrap()
+    let m = seagrasp_mission::amphora::navigation::measurements(r);
+    nav.process(&m.dvl, &m.ahrs, &m.depth, &m.fixes).unwrap()
 }
 
 struct Scores {

@@ -76,6 +76,61 @@ impl NavState {
     }
 }
 
+/// The HAL's readings as `seagrasp-nav`'s measurements, field for field (the navigation crate
+/// sits below the HAL and has its own types).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Measurements {
+    /// DVL velocities.
+    pub dvl: Vec<DvlMeasurement>,
+    /// AHRS attitudes and rates.
+    pub ahrs: Vec<AhrsMeasurement>,
+    /// Depths.
+    pub depth: Vec<DepthMeasurement>,
+    /// Absolute fixes.
+    pub fixes: Vec<FixMeasurement>,
+}
+
+/// Converts one batch of HAL readings ([`Measurements`]).
+pub fn measurements(r: &NavigationReadings) -> Measurements {
+    Measurements {
+        dvl: r
+            .dvl
+            .iter()
+            .map(|m| DvlMeasurement {
+                t_s: m.t_s,
+                velocity_body_m_s: m.velocity_body_m_s,
+            })
+            .collect(),
+        ahrs: r
+            .ahrs
+            .iter()
+            .map(|m| AhrsMeasurement {
+                t_s: m.t_s,
+                rpy_rad: m.rpy_rad,
+                angular_rate_rad_s: m.angular_rate_rad_s,
+            })
+            .collect(),
+        depth: r
+            .depth
+            .iter()
+            .map(|m| DepthMeasurement {
+                t_s: m.t_s,
+                depth_m: m.depth_m,
+            })
+            .collect(),
+        fixes: r
+            .fixes
+            .iter()
+            .map(|m| FixMeasurement {
+                t_s: m.t_s,
+                north_east_m: m.north_east_m,
+                yaw_rad: m.yaw_rad,
+                sigma_m: m.sigma_m,
+            })
+            .collect(),
+    }
+}
+
 /// The filter and the readings' conversion.
 #[derive(Debug, Clone)]
 pub struct NavigationAdapter {
@@ -102,41 +157,12 @@ impl NavigationAdapter {
     /// # Errors
     /// [`MissionError::Navigation`] when the filter fails numerically.
     pub fn process(&mut self, r: &NavigationReadings) -> Result<(), MissionError> {
-        let dvl: Vec<DvlMeasurement> = r
-            .dvl
-            .iter()
-            .map(|m| DvlMeasurement {
-                t_s: m.t_s,
-                velocity_body_m_s: m.velocity_body_m_s,
-            })
-            .collect();
-        let ahrs: Vec<AhrsMeasurement> = r
-            .ahrs
-            .iter()
-            .map(|m| AhrsMeasurement {
-                t_s: m.t_s,
-                rpy_rad: m.rpy_rad,
-                angular_rate_rad_s: m.angular_rate_rad_s,
-            })
-            .collect();
-        let depth: Vec<DepthMeasurement> = r
-            .depth
-            .iter()
-            .map(|m| DepthMeasurement {
-                t_s: m.t_s,
-                depth_m: m.depth_m,
-            })
-            .collect();
-        let fixes: Vec<FixMeasurement> = r
-            .fixes
-            .iter()
-            .map(|m| FixMeasurement {
-                t_s: m.t_s,
-                north_east_m: m.north_east_m,
-                yaw_rad: m.yaw_rad,
-                sigma_m: m.sigma_m,
-            })
-            .collect();
+        let Measurements {
+            dvl,
+            ahrs,
+            depth,
+            fixes,
+        } = measurements(r);
         let err = |e| MissionError::Navigation {
             source: seagrasp_geometry::Cause::new(e),
         };
