@@ -248,6 +248,40 @@ pub trait LaserScannerSource {
     fn take_frames(&mut self) -> Result<Vec<StripeFrame>, HalError>;
 }
 
+/// Checks a [`Clock::sleep`] duration: finite and ≥ 0; shared by clocks.
+///
+/// # Errors
+/// [`HalError::OutOfRange`] naming the duration.
+pub fn check_duration(dt_s: f64) -> Result<(), HalError> {
+    if dt_s.is_finite() && dt_s >= 0.0 {
+        Ok(())
+    } else {
+        Err(HalError::OutOfRange {
+            what: "sleep duration (s)",
+            value: dt_s,
+            min: 0.0,
+            max: f64::INFINITY,
+        })
+    }
+}
+
+/// Checks a [`GripperDriver::set_pwm`] duty: finite and in [-1, 1]; shared by grippers.
+///
+/// # Errors
+/// [`HalError::OutOfRange`] naming the duty.
+pub fn check_duty(what: &'static str, duty: f64) -> Result<(), HalError> {
+    if duty.is_finite() && (-1.0..=1.0).contains(&duty) {
+        Ok(())
+    } else {
+        Err(HalError::OutOfRange {
+            what,
+            value: duty,
+            min: -1.0,
+            max: 1.0,
+        })
+    }
+}
+
 /// Checks a command vector's length and finiteness; shared by drivers.
 ///
 /// # Errors
@@ -283,5 +317,23 @@ mod tests {
             Err(HalError::NonFinite { index: 1, .. })
         ));
         assert!(check_command("velocity", &[1.0, 2.0, 3.0], 3).is_ok());
+    }
+
+    #[test]
+    fn duration_and_duty_checks_name_the_value() {
+        assert!(check_duration(0.0).is_ok() && check_duration(0.05).is_ok());
+        for bad in [-1e-9, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                check_duration(bad),
+                Err(HalError::OutOfRange { min, .. }) if min == 0.0
+            ));
+        }
+        assert!(check_duty("duty", -1.0).is_ok() && check_duty("duty", 1.0).is_ok());
+        for bad in [1.0 + 1e-12, -1.5, f64::NAN] {
+            assert!(matches!(
+                check_duty("duty", bad),
+                Err(HalError::OutOfRange { what: "duty", .. })
+            ));
+        }
     }
 }

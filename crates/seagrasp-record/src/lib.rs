@@ -139,12 +139,75 @@ const ESTIMATE_SCHEMA: &str = r#"{"type":"object","title":"seagrasp.Estimate","p
 "distance_m":{"type":["number","null"]},
 "position_base_m":{"type":["array","null"],"items":{"type":"number"}}}}"#;
 
+/// One MCAP file being written: its path and the SDK's writer, finished exactly once (by
+/// [`McapFile::close`] or, for a run that failed, on drop). Both recorders write through it.
+pub(crate) struct McapFile {
+    pub(crate) path: PathBuf,
+    handle: Option<McapWriterHandle<BufWriter<File>>>,
+}
+
+impl McapFile {
+    /// Creates (or truncates) `path` as `ctx`'s MCAP sink.
+    pub(crate) fn create(ctx: &Arc<Context>, path: &Path) -> Result<Self, RecordError> {
+        let handle = ctx
+            .mcap_writer()
+            .create_new_buffered_file(path)
+            .map_err(|e| RecordError::Mcap {
+                path: path.to_path_buf(),
+                source: Box::new(e),
+            })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            handle: Some(handle),
+        })
+    }
+
+    /// A writer's (or serialiser's) error on this file.
+    pub(crate) fn error(&self, e: impl std::error::Error + Send + Sync + 'static) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            source: Box::new(e),
+        }
+    }
+
+    pub(crate) fn metadata(&self, name: &str, pairs: &[(&str, String)]) -> Result<(), RecordError> {
+        let Some(h) = &self.handle else {
+            return Ok(());
+        };
+        let map = pairs
+            .iter()
+            .map(|(k, v)| ((*k).to_string(), v.clone()))
+            .collect();
+        h.write_metadata(name, map).map_err(|e| self.error(e))
+    }
+
+    pub(crate) fn flush(&self) -> Result<(), RecordError> {
+        match &self.handle {
+            Some(h) => h.flush().map_err(|e| self.error(e)),
+            None => Ok(()),
+        }
+    }
+
+    pub(crate) fn close(&mut self) -> Result<(), RecordError> {
+        match self.handle.take() {
+            Some(h) => h.close().map(|_| ()).map_err(|e| self.error(e)),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for McapFile {
+    fn drop(&mut self) {
+        // Nobody to tell: finishing on drop is the best effort for a run that failed.
+        let _ = self.close();
+    }
+}
+
 /// Writes one run's MCAP log. Create it, feed it as the run goes, [`finish`](Self::finish) it
 /// (or let it drop: the file is finished either way).
 pub struct McapRecorder {
-    path: PathBuf,
     // Declared before the context so that it is closed while the channels are still attached.
-    handle: Option<McapWriterHandle<BufWriter<File>>>,
+    file: McapFile,
     image: Channel<CompressedImage>,
     annotations: Channel<ImageAnnotations>,
     joints: Channel<JointStates>,
@@ -158,7 +221,7 @@ pub struct McapRecorder {
 impl std::fmt::Debug for McapRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("McapRecorder")
-            .field("path", &self.path)
+            .field("path", &self.file.path)
             .finish_non_exhaustive()
     }
 }
@@ -211,10 +274,7 @@ impl McapRecorder {
             path: path.to_path_buf(),
             source: Box::new(e),
         };
-        let handle = ctx
-            .mcap_writer()
-            .create_new_buffered_file(path)
-            .map_err(err)?;
+        let file = McapFile::create(&ctx, path)?;
         let estimate = ctx
             .channel_builder("/estimate")
             .message_encoding("json")
@@ -226,14 +286,13 @@ impl McapRecorder {
             .build_raw()
             .map_err(err)?;
         Ok(Self {
-            path: path.to_path_buf(),
+            file,
             image: ctx.channel_builder("/camera/image").build(),
             annotations: ctx.channel_builder("/camera/annotations").build(),
             joints: ctx.channel_builder("/arm/joint_states").build(),
             tf: ctx.channel_builder("/tf").build(),
             log: ctx.channel_builder("/mission/log").build(),
             estimate,
-            handle: Some(handle),
             jpeg_quality: 85,
             _ctx: ctx,
         })
@@ -241,7 +300,7 @@ impl McapRecorder {
 
     /// The file being written.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.file.path
     }
 
     /// JPEG quality of the camera images, 1–100 (default 85).
@@ -378,10 +437,7 @@ impl McapRecorder {
     /// [`RecordError::BadTime`], [`RecordError::Mcap`] if it cannot be serialised.
     pub fn estimate(&self, record: &EstimateRecord) -> Result<(), RecordError> {
         stamp(record.t_s)?;
-        let json = serde_json::to_vec(record).map_err(|e| RecordError::Mcap {
-            path: self.path.clone(),
-            source: Box::new(e),
-        })?;
+        let json = serde_json::to_vec(record).map_err(|e| self.file.error(e))?;
         self.estimate.log_with_meta(
             &json,
             foxglove::PartialMetadata::with_log_time(nanos(record.t_s)),
@@ -422,17 +478,7 @@ impl McapRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn metadata(&self, name: &str, pairs: &[(&str, String)]) -> Result<(), RecordError> {
-        let Some(h) = &self.handle else {
-            return Ok(());
-        };
-        let map = pairs
-            .iter()
-            .map(|(k, v)| ((*k).to_string(), v.clone()))
-            .collect();
-        h.write_metadata(name, map).map_err(|e| RecordError::Mcap {
-            path: self.path.clone(),
-            source: Box::new(e),
-        })
+        self.file.metadata(name, pairs)
     }
 
     /// Pushes what is buffered to the file.
@@ -440,13 +486,7 @@ impl McapRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn flush(&self) -> Result<(), RecordError> {
-        match &self.handle {
-            Some(h) => h.flush().map_err(|e| RecordError::Mcap {
-                path: self.path.clone(),
-                source: Box::new(e),
-            }),
-            None => Ok(()),
-        }
+        self.file.flush()
     }
 
     /// Finishes the file (summary, index, footer) and returns its path.
@@ -454,21 +494,7 @@ impl McapRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
-        if let Some(h) = self.handle.take() {
-            h.close().map_err(|e| RecordError::Mcap {
-                path: self.path.clone(),
-                source: Box::new(e),
-            })?;
-        }
-        Ok(self.path.clone())
-    }
-}
-
-impl Drop for McapRecorder {
-    fn drop(&mut self) {
-        if let Some(h) = self.handle.take() {
-            // Nobody to tell: finishing on drop is the best effort for a run that failed.
-            let _ = h.close();
-        }
+        self.file.close()?;
+        Ok(self.file.path.clone())
     }
 }

@@ -14,17 +14,15 @@
 //! | `/control/tasks` | JSON (`seagrasp.TaskErrors`) | [`TaskErrorsRecord`] |
 //! | `/mission/log` | `foxglove.Log` | phase changes and events |
 
-use crate::{nanos, stamp, transform, RecordError};
+use crate::{nanos, stamp, transform, McapFile, RecordError};
 use foxglove::messages::{
     packed_element_field::NumericType, Color, CubePrimitive, FrameTransform, FrameTransforms, Log,
     PackedElementField, Point3, PointCloud, Pose, Quaternion, SceneEntity, SceneEntityDeletion,
     SceneUpdate, SpherePrimitive, Timestamp, TriangleListPrimitive, Vector3,
 };
-use foxglove::{Channel, Context, McapWriterHandle, RawChannel, Schema};
+use foxglove::{Channel, Context, RawChannel, Schema};
 use nalgebra::Isometry3;
 use serde::Serialize;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -135,9 +133,8 @@ fn pose(p: &Isometry3<f64>) -> Pose {
 /// object's mesh and the hull once, feed it as the run goes, [`finish`](Self::finish) it (or let
 /// it drop: the file is finished either way, also while unwinding).
 pub struct UvmsRecorder {
-    path: PathBuf,
     // Declared before the context so that it is closed while the channels are still attached.
-    handle: Option<McapWriterHandle<BufWriter<File>>>,
+    file: McapFile,
     tf: Channel<FrameTransforms>,
     points: Channel<PointCloud>,
     scene: Channel<SceneUpdate>,
@@ -153,7 +150,7 @@ pub struct UvmsRecorder {
 impl std::fmt::Debug for UvmsRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("UvmsRecorder")
-            .field("path", &self.path)
+            .field("path", &self.file.path)
             .field("mesh_vertices", &self.mesh_points.len())
             .field("hull", &self.hull)
             .finish_non_exhaustive()
@@ -171,10 +168,7 @@ impl UvmsRecorder {
             path: path.to_path_buf(),
             source: Box::new(e),
         };
-        let handle = ctx
-            .mcap_writer()
-            .create_new_buffered_file(path)
-            .map_err(err)?;
+        let file = McapFile::create(&ctx, path)?;
         let json = |topic: &str, name: &str, schema: &str| {
             ctx.channel_builder(topic)
                 .message_encoding("json")
@@ -185,7 +179,7 @@ impl UvmsRecorder {
         let thrusts = json("/vehicle/thrusts", "seagrasp.Thrusts", THRUSTS_SCHEMA)?;
         let tasks = json("/control/tasks", "seagrasp.TaskErrors", TASKS_SCHEMA)?;
         Ok(Self {
-            path: path.to_path_buf(),
+            file,
             tf: ctx.channel_builder("/tf").build(),
             points: ctx.channel_builder("/scan/points").build(),
             scene: ctx.channel_builder("/amphora").build(),
@@ -195,14 +189,13 @@ impl UvmsRecorder {
             mesh_points: Vec::new(),
             mesh_indices: Vec::new(),
             hull: None,
-            handle: Some(handle),
             _ctx: ctx,
         })
     }
 
     /// The file being written.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.file.path
     }
 
     /// The object's mesh in its own frame: vertex positions (metres) and triangles (indices into
@@ -430,10 +423,7 @@ impl UvmsRecorder {
         value: &T,
     ) -> Result<(), RecordError> {
         stamp(t_s)?;
-        let json = serde_json::to_vec(value).map_err(|e| RecordError::Mcap {
-            path: self.path.clone(),
-            source: Box::new(e),
-        })?;
+        let json = serde_json::to_vec(value).map_err(|e| self.file.error(e))?;
         channel.log_with_meta(&json, foxglove::PartialMetadata::with_log_time(nanos(t_s)));
         Ok(())
     }
@@ -492,17 +482,7 @@ impl UvmsRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn metadata(&self, name: &str, pairs: &[(&str, String)]) -> Result<(), RecordError> {
-        let Some(h) = &self.handle else {
-            return Ok(());
-        };
-        let map = pairs
-            .iter()
-            .map(|(k, v)| ((*k).to_string(), v.clone()))
-            .collect();
-        h.write_metadata(name, map).map_err(|e| RecordError::Mcap {
-            path: self.path.clone(),
-            source: Box::new(e),
-        })
+        self.file.metadata(name, pairs)
     }
 
     /// Pushes what is buffered to the file.
@@ -510,13 +490,7 @@ impl UvmsRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn flush(&self) -> Result<(), RecordError> {
-        match &self.handle {
-            Some(h) => h.flush().map_err(|e| RecordError::Mcap {
-                path: self.path.clone(),
-                source: Box::new(e),
-            }),
-            None => Ok(()),
-        }
+        self.file.flush()
     }
 
     /// Finishes the file (summary, index, footer) and returns its path.
@@ -524,21 +498,7 @@ impl UvmsRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
-        if let Some(h) = self.handle.take() {
-            h.close().map_err(|e| RecordError::Mcap {
-                path: self.path.clone(),
-                source: Box::new(e),
-            })?;
-        }
-        Ok(self.path.clone())
-    }
-}
-
-impl Drop for UvmsRecorder {
-    fn drop(&mut self) {
-        if let Some(h) = self.handle.take() {
-            // Nobody to tell: finishing on drop is the best effort for a run that failed.
-            let _ = h.close();
-        }
+        self.file.close()?;
+        Ok(self.file.path.clone())
     }
 }

@@ -816,14 +816,7 @@ impl Clock for UvmsWorld {
     }
 
     fn sleep(&mut self, dt_s: f64) -> Result<(), HalError> {
-        if !(dt_s.is_finite() && dt_s >= 0.0) {
-            return Err(HalError::OutOfRange {
-                what: "sleep duration",
-                value: dt_s,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        seagrasp_hal::check_duration(dt_s)?;
         let end = self.time_s + dt_s;
         while self.time_s < end - 1e-12 {
             let dt = self.config.physics_dt_s.min(end - self.time_s);
@@ -860,14 +853,7 @@ impl ArmDriver for UvmsWorld {
 
 impl GripperDriver for UvmsWorld {
     fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
-        if !(duty.is_finite() && (-1.0..=1.0).contains(&duty)) {
-            return Err(HalError::OutOfRange {
-                what: "claw PWM duty",
-                value: duty,
-                min: -1.0,
-                max: 1.0,
-            });
-        }
+        seagrasp_hal::check_duty("claw PWM duty", duty)?;
         self.gripper.set_duty(duty);
         Ok(())
     }

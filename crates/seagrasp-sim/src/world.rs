@@ -461,14 +461,7 @@ impl Clock for SimWorld {
     }
 
     fn sleep(&mut self, dt_s: f64) -> Result<(), HalError> {
-        if !(dt_s.is_finite() && dt_s >= 0.0) {
-            return Err(HalError::OutOfRange {
-                what: "sleep duration (s)",
-                value: dt_s,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        seagrasp_hal::check_duration(dt_s)?;
         let steps = (dt_s / self.physics_dt_s).ceil().max(0.0) as usize;
         if steps == 0 {
             return Ok(());
@@ -509,14 +502,7 @@ impl ArmDriver for SimWorld {
 
 impl GripperDriver for SimWorld {
     fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
-        if !(duty.is_finite() && (-1.0..=1.0).contains(&duty)) {
-            return Err(HalError::OutOfRange {
-                what: "gripper PWM duty",
-                value: duty,
-                min: -1.0,
-                max: 1.0,
-            });
-        }
+        seagrasp_hal::check_duty("gripper PWM duty", duty)?;
         let closing = self.gripper.as_ref().is_some_and(|g| g.duty() > 0.0);
         if duty > 0.0 && !closing && self.gripper.is_some() {
             self.begin_attempt();
