@@ -230,7 +230,8 @@ pub fn amphora_grasp_frames() -> Vec<Pose> {
 /// The scanner on the vehicle: the reference scanner's camera at a quarter of its resolution
 /// (320 × 256, same field of view), 16 mirror steps over its range, a frame every 50 ms (one
 /// sweep a second, back and forth), fixed in the payload area under the hull, 0.25 m ahead of
-/// the origin, looking down and 25° aft, where the arm works.
+/// the origin, looking down and 35° aft, where the arm works (the grasp is scanned as it
+/// happens).
 pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
     let mut model = ScannerModel::default();
     let k = model.camera.intrinsics;
@@ -247,8 +248,10 @@ pub fn scanner_rig() -> Result<ScannerRig, ExperimentError> {
         distortion: model.camera.distortion,
     };
     let steps: Vec<i32> = StepRange::centred(1125, 16)?.steps().collect();
-    // {C}: z (line of sight) down and 25° aft, x (baseline) to starboard.
-    let aft = 25f64.to_radians();
+    // {C}: z (line of sight) down and 35° aft, x (baseline) to starboard: the claw over the
+    // neck, 0.55 m aft and 0.95 m below the scanner at the grasp, lies 7° from the optical axis,
+    // inside the camera's ±15° (in water) along the track, so the descent is scanned.
+    let aft = 35f64.to_radians();
     let z = Vector3::new(-aft.sin(), 0.0, aft.cos());
     let x = Vector3::y();
     let y = z.cross(&x);
@@ -463,7 +466,11 @@ pub fn build_trial(setup: &TrialSetup) -> Result<TrialRig, ExperimentError> {
         },
         survey_depth_m: 3.0,
         viewpoint_standoff_m: 1.0,
-        footprint_offset_m: -0.3,
+        // The footprint over a flat floor at the survey depth (the vehicle trimmed 5.7° nose up
+        // with the arm stowed): body x −0.83…0.02 m, y −0.45…0.18 m, 2 % to 98 % of the points
+        // (`examples/amphora_trial.rs` prints it).
+        footprint_offset_m: -0.4,
+        footprint_lateral_m: -0.13,
         pre_grasp_back_off_m: 0.2,
         ready_q_rad: ready_q,
         stow_q_rad: STOW_Q_RAD.to_vec(),

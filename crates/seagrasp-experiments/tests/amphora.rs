@@ -26,6 +26,19 @@ fn the_amphora_is_found_grasped_by_its_neck_and_brought_up() {
         "phases {phases:?}, {result:?}"
     );
     assert!(outcome.registrations >= 3);
+    // The scanner watched the descent: the estimate the claw closed on came from a sweep taken
+    // after the descent began.
+    let (est, descent) = (
+        outcome.final_estimate.as_ref().unwrap(),
+        outcome.descent_start_s.unwrap(),
+    );
+    assert!(
+        est.t_s > descent,
+        "last registration at {:.1} s, descent from {descent:.1} s",
+        est.t_s
+    );
+    // Its orientation was confirmed against the fit half a turn round.
+    assert!(est.orientation_margin >= 0.05, "{}", est.orientation_margin);
     // The estimate the descent was flown on, against the truth in the tank frame.
     let world_mm = result.localization_world_mm.unwrap();
     assert!(world_mm < 20.0, "amphora localisation {world_mm} mm");

@@ -7,7 +7,8 @@
 //!
 //! 1. **Search**: hold the survey depth and fly to a viewpoint short of the search area the
 //!    operator gave, facing it, scanning; done when the amphora's pose is registered with a
-//!    small enough uncertainty ([`perception`]).
+//!    small enough uncertainty and its orientation is confirmed against the fit half a turn
+//!    round ([`perception`]).
 //! 2. **Approach**: fly the vehicle (arm in its ready posture) to where the pre-grasp pose is
 //!    in the arm's comfortable reach, still scanning.
 //! 3. **Pre-grasp**: the task-priority controller ([`control`]) moves the claw to the pre-grasp
@@ -196,6 +197,10 @@ pub struct AmphoraMissionConfig {
     /// Where the scanner's footprint centre lies ahead of the vehicle origin at the survey
     /// depth, metres (negative: aft).
     pub footprint_offset_m: f64,
+    /// Where the scanner's footprint centre lies to starboard of the vehicle origin at the
+    /// survey depth, metres (negative: to port; a triangulating scanner's footprint is off
+    /// centre across its baseline).
+    pub footprint_lateral_m: f64,
     /// Distance of the pre-grasp pose back along the grasp pose's z (paper 2 §5.3: ≈ 0.2 m).
     pub pre_grasp_back_off_m: f64,
     /// The arm's stowed posture for the search and the transit (folded up, clear of the
@@ -544,6 +549,7 @@ where
         let c = self.config;
         self.perception.estimate().filter(|e| {
             e.updates >= c.min_updates
+                && e.orientation_margin >= c.perception.half_turn_threshold
                 && e.position_sigma_m() <= c.max_position_sigma_m
                 && e.rotation_sigma_rad() <= c.max_rotation_sigma_rad
         })
@@ -643,18 +649,17 @@ where
             // the registration settles (scans taken while moving fast smear).
             let hover = self.perception.candidate().zip(self.nav.odometry());
             if let Some(((cand, axis), n)) = &hover {
-                // Across the object's axis: the footprint is widest across the track.
-                let across = [
-                    axis + std::f64::consts::FRAC_PI_2,
-                    axis - std::f64::consts::FRAC_PI_2,
-                ];
-                yaw = if wrap(across[0] - n.yaw()).abs() <= wrap(across[1] - n.yaw()).abs() {
-                    wrap(across[0])
+                // Along the object's axis: the footprint is longest along the track (the
+                // camera's and the laser fan's field), so the whole object fits in it.
+                let along = [*axis, axis + std::f64::consts::PI];
+                yaw = if wrap(along[0] - n.yaw()).abs() <= wrap(along[1] - n.yaw()).abs() {
+                    wrap(along[0])
                 } else {
-                    wrap(across[1])
+                    wrap(along[1])
                 };
                 let rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
-                let t = cand.coords - rot * Vector3::new(c.footprint_offset_m, 0.0, 0.0);
+                let t = cand.coords
+                    - rot * Vector3::new(c.footprint_offset_m, c.footprint_lateral_m, 0.0);
                 target = Vector3::new(t.x, t.y, c.survey_depth_m);
             }
             let goal = Goal::Vehicle {
@@ -714,6 +719,7 @@ where
         // Pre-grasp: whole-body task priority to the pre-grasp pose, goal from every update.
         self.enter(Phase::PreGrasp);
         let mut settled = 0.0;
+        let mut smooth = ErrorFilter::new(c.control_period_s);
         loop {
             self.check_time()?;
             let Some(est) = self.perception.estimate().cloned() else {
@@ -725,9 +731,8 @@ where
             let (grasp, _) = self.plan_grasp(&est, yaw_now)?;
             let pre = seagrasp_cloud::pre_grasp(&grasp, c.pre_grasp_back_off_m);
             let tick = self.tick(&Goal::Claw { target: pre })?;
-            if tick.claw_error_m < c.reach_tolerance_m
-                && tick.claw_error_rad < c.reach_tolerance_rad
-            {
+            let (e_m, e_rad) = smooth.update(tick.claw_error_m, tick.claw_error_rad);
+            if e_m < c.reach_tolerance_m && e_rad < c.reach_tolerance_rad {
                 settled += c.control_period_s;
             } else {
                 settled = 0.0;
@@ -750,6 +755,7 @@ where
         self.outcome.descent_start_s = Some(self.platform.now_s());
         let t0 = self.platform.now_s();
         let mut settled = 0.0;
+        let mut smooth = ErrorFilter::new(c.control_period_s);
         let mut grasp;
         loop {
             self.check_time()?;
@@ -764,10 +770,8 @@ where
             let back = (c.pre_grasp_back_off_m - travelled).max(0.0);
             let target = seagrasp_cloud::pre_grasp(&grasp, back);
             let tick = self.tick(&Goal::Claw { target })?;
-            if back == 0.0
-                && tick.claw_error_m < 0.5 * c.reach_tolerance_m
-                && tick.claw_error_rad < c.reach_tolerance_rad
-            {
+            let (e_m, e_rad) = smooth.update(tick.claw_error_m, tick.claw_error_rad);
+            if back == 0.0 && e_m < 0.5 * c.reach_tolerance_m && e_rad < c.reach_tolerance_rad {
                 settled += c.control_period_s;
             } else if back == 0.0 {
                 settled = 0.0;
@@ -847,6 +851,36 @@ fn search_lanes(
     out
 }
 
+/// A first-order low-pass of the claw's pose error, for deciding that a reach has settled:
+/// the error is computed through the navigation's attitude, whose noise the claw's 1.8 m
+/// lever arm below the vehicle turns into centimetres from one tick to the next.
+struct ErrorFilter {
+    alpha: f64,
+    state: Option<(f64, f64)>,
+}
+
+impl ErrorFilter {
+    /// Time constant of the filter, seconds.
+    const TAU_S: f64 = 0.2;
+
+    fn new(dt_s: f64) -> Self {
+        Self {
+            alpha: dt_s / (Self::TAU_S + dt_s),
+            state: None,
+        }
+    }
+
+    /// The filtered (metres, radians) after one more sample.
+    fn update(&mut self, e_m: f64, e_rad: f64) -> (f64, f64) {
+        let next = match self.state {
+            None => (e_m, e_rad),
+            Some((m, r)) => (m + self.alpha * (e_m - m), r + self.alpha * (e_rad - r)),
+        };
+        self.state = Some(next);
+        next
+    }
+}
+
 fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI
@@ -924,6 +958,52 @@ where
         Err(Stop::Error(e)) => {
             run.stop_all();
             Err(e)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_filter_is_a_first_order_low_pass() {
+        // dt = 0.05 s, τ = 0.2 s: α = 0.05 / 0.25 = 0.2. The first sample passes unchanged; a
+        // unit step after it reaches 1 − 0.8ⁿ after n samples.
+        let mut f = ErrorFilter::new(0.05);
+        assert_eq!(f.update(0.0, 0.0), (0.0, 0.0));
+        let mut expected = 0.0;
+        for n in 1..=20 {
+            let (m, r) = f.update(1.0, 2.0);
+            expected = 1.0 - 0.8f64.powi(n);
+            assert!((m - expected).abs() < 1e-12, "step {n}: {m} vs {expected}");
+            assert!((r - 2.0 * expected).abs() < 1e-12);
+        }
+        assert!(expected > 0.98);
+    }
+
+    #[test]
+    fn search_lanes_cover_the_area_edge_to_edge() {
+        // Area centred (1, 2), half side 1 m, start due south-west but farther north: lanes run
+        // north, 0.5 m apart from east 1 to east 3, each overrunning by 0.5 m.
+        let area = SearchArea {
+            centre_ne_m: [1.0, 2.0],
+            half_size_m: 1.0,
+        };
+        let lanes = search_lanes(&area, &Vector3::new(-3.0, 1.0, 0.0), 0.5, 2.5);
+        assert_eq!(lanes.len(), 10);
+        let easts: Vec<f64> = lanes.iter().step_by(2).map(|(p, _)| p.y).collect();
+        for (e, want) in easts.iter().zip([1.0, 1.5, 2.0, 2.5, 3.0]) {
+            assert!((e - want).abs() < 1e-12, "{easts:?}");
+        }
+        for (p, yaw) in &lanes {
+            assert!((p.z - 2.5).abs() < 1e-12);
+            assert!(yaw.abs() < 1e-12, "heading north");
+            assert!((p.x - 1.0).abs() <= 1.5 + 1e-12);
+        }
+        // Each lane spans the area plus the overrun at both ends.
+        for pair in lanes.chunks(2) {
+            assert!(((pair[0].0.x - pair[1].0.x).abs() - 3.0).abs() < 1e-12);
         }
     }
 }

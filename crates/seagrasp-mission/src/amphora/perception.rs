@@ -6,7 +6,10 @@
 //! [`PerceptionConfig::window_s`]. After every sweep the window is down-sampled, the floor plane
 //! removed, the points clustered, the cluster of the amphora's size registered to the model
 //! (`seagrasp_cloud`: global start, then point-to-plane ICP) and the result fused into the
-//! pose estimate with its covariance.
+//! pose estimate with its covariance. Two checks guard the fusion: a poor fit (a large
+//! residual, or the object not resting on the floor) competes with a fresh global start and is
+//! never fused; and a sequential test against the fit half a turn round decides which way
+//! round the object lies ([`ScanPerception::process`]).
 
 use nalgebra::{Matrix6, Point3, Vector3};
 use seagrasp_cloud::{Capsule, ModelCloud, PlaneConfig, PoseTracker, TrackerConfig};
@@ -52,6 +55,20 @@ pub struct PerceptionConfig {
     pub tracker: TrackerConfig,
     /// Largest RMS residual of an accepted registration, metres.
     pub max_rmse_m: f64,
+    /// A fit from the estimate with a larger RMS residual than this, or not resting on the
+    /// floor, is a poor fit: a fresh global start competes with it, and no poor fit is fused
+    /// (good fits of the simulated amphora leave 3.5–6 mm), metres.
+    pub refit_rmse_m: f64,
+    /// How far the fitted object's lowest point may lie from the floor plane: an object on the
+    /// floor rests on it, metres.
+    pub floor_contact_m: f64,
+    /// The half-turn test's allowance: the part of the turned fit's inlier-fraction advantage
+    /// per sweep that is taken as noise (Page's CUSUM drift `k`).
+    pub half_turn_drift: f64,
+    /// The half-turn test's threshold on the accumulated inlier-fraction advantage: the turned
+    /// fit replaces the estimate when its CUSUM passes it, and the estimate's orientation is
+    /// confirmed when its own accumulated advantage does (CUSUM threshold `h`).
+    pub half_turn_threshold: f64,
     /// Seed of the randomised steps (plane fit).
     pub seed: u64,
 }
@@ -75,6 +92,10 @@ impl Default for PerceptionConfig {
             object_max_height_m: 0.4,
             tracker: TrackerConfig::default(),
             max_rmse_m: 0.006,
+            refit_rmse_m: 0.007,
+            floor_contact_m: 0.03,
+            half_turn_drift: 0.005,
+            half_turn_threshold: 0.05,
             seed: 0,
         }
     }
@@ -95,6 +116,11 @@ pub struct ObjectEstimate {
     pub rmse_m: f64,
     /// Points of the object's cluster in the last registration.
     pub cluster_points: usize,
+    /// The evidence for the estimate's orientation against the one half a turn about the
+    /// vertical: the sum, over the sweeps since the estimate (re)started, of the estimate's
+    /// inlier-fraction advantage over the turned fit. The orientation is confirmed once this
+    /// passes [`PerceptionConfig::half_turn_threshold`].
+    pub orientation_margin: f64,
 }
 
 impl ObjectEstimate {
@@ -129,6 +155,25 @@ pub struct ScanReport {
     pub rejected: Option<String>,
     /// Whether the half-turn check replaced the estimate.
     pub flipped: bool,
+    /// The half-turn check's two registrations, when it ran.
+    pub half_turn: Option<HalfTurnCheck>,
+    /// Length of the object's cluster along its horizontal principal axis, metres (0 when
+    /// there is none).
+    pub cluster_span_m: f64,
+}
+
+/// The half-turn check's evidence: the registration started from the estimate against the one
+/// started from the estimate turned half a turn about the vertical.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HalfTurnCheck {
+    /// Inlier fraction from the estimate.
+    pub ours_inliers: f64,
+    /// RMS residual from the estimate, metres.
+    pub ours_rmse_m: f64,
+    /// Inlier fraction from the turned estimate.
+    pub turned_inliers: f64,
+    /// RMS residual from the turned estimate, metres.
+    pub turned_rmse_m: f64,
 }
 
 /// The scan pipeline's state: the window of points and the object's estimate.
@@ -144,6 +189,7 @@ pub struct ScanPerception {
     candidate: Option<(Point3<f64>, f64)>,
     last_report: ScanReport,
     runs: u64,
+    half_turn_test: HalfTurnTest,
 }
 
 impl ScanPerception {
@@ -156,6 +202,7 @@ impl ScanPerception {
     ) -> Self {
         Self {
             tracker: PoseTracker::new(config.tracker),
+            half_turn_test: HalfTurnTest::new(config.half_turn_drift, config.half_turn_threshold),
             config,
             scanner,
             method,
@@ -321,6 +368,9 @@ impl ScanPerception {
             }
         }
         self.candidate = best.as_ref().map(|(_, m)| horizontal_axis(m));
+        if let (Some((_, m)), Some((_, axis))) = (&best, self.candidate) {
+            report.cluster_span_m = horizontal_span(m, axis);
+        }
         let best = best.filter(|(_, m)| {
             m.len() >= c.min_cluster_points && largest_extent(m) >= c.object_extent_m.0
         });
@@ -332,10 +382,16 @@ impl ScanPerception {
         let mut tracker_config = c.tracker;
         tracker_config.icp.floor = floor;
         self.tracker.set_config(tracker_config);
-        // The half-turn check: an object seen in part from above can fit the wrong way round
-        // (both ends alike). The registration started from the estimate turned half a turn about
-        // the vertical through the model's centroid competes with the tracker's; when it fits
-        // clearly better (more inliers, a smaller residual), the tracker restarts on it.
+        // The half-turn test: an object seen in part from above can fit the wrong way round
+        // (its ends look alike from above; only the handles tell them apart, and only when
+        // they are in view). Every sweep, the registration started from the estimate competes
+        // with the one started from the estimate turned half a turn about the vertical through
+        // the model's centroid. One sweep's difference is small (a few per cent of inliers)
+        // and noisy, so the evidence is accumulated: the turned fit's advantage drives Page's
+        // CUSUM (Page 1954, *Continuous inspection schemes*, Biometrika 41), which restarts
+        // the tracker on the turned fit when it passes the threshold; the estimate's own
+        // advantage adds up to its orientation margin, which the mission waits on.
+        let mut turned_wins = false;
         if let Some((pose, _)) = self.tracker.estimate() {
             let flipped = self.half_turn(&pose, up);
             let ours =
@@ -343,17 +399,80 @@ impl ScanPerception {
             let theirs =
                 seagrasp_cloud::register(&self.model, &cluster, Some(flipped), &tracker_config.icp);
             if let (Ok(a), Ok(b)) = (ours, theirs) {
-                if b.inlier_fraction > a.inlier_fraction + 0.05 && b.rmse_m < a.rmse_m {
+                report.half_turn = Some(HalfTurnCheck {
+                    ours_inliers: a.inlier_fraction,
+                    ours_rmse_m: a.rmse_m,
+                    turned_inliers: b.inlier_fraction,
+                    turned_rmse_m: b.rmse_m,
+                });
+                let turn = self
+                    .half_turn_test
+                    .observe(b.inlier_fraction - a.inlier_fraction);
+                if turn && b.rmse_m <= c.max_rmse_m {
                     self.tracker.reset();
                     let _ = self.tracker.fuse(b);
                     report.flipped = true;
+                    turned_wins = true;
+                } else if turn {
+                    // The turned fit won on inliers but is no registration to accept: neither
+                    // orientation has the evidence now.
+                    self.half_turn_test.restart();
                 }
             }
         }
-        match self.tracker.update(&self.model, &cluster) {
+        // The fit from the estimate (the global start without one); a poor fit (a large
+        // residual, or floating above or sunk into the floor, as a partial view can leave it)
+        // competes with a fresh global start, and is never fused.
+        let initial = self.tracker.estimate().map(|e| e.0);
+        let model = &self.model;
+        let poor = |r: &seagrasp_cloud::Registration| {
+            r.rmse_m > c.refit_rmse_m
+                || floor
+                    .as_ref()
+                    .and_then(|f| floor_gap(model, &r.pose, f))
+                    .is_some_and(|g| g.abs() > c.floor_contact_m)
+        };
+        let mut registration =
+            seagrasp_cloud::register(&self.model, &cluster, initial, &tracker_config.icp);
+        let mut restarted = false;
+        if let (Ok(r), Some(_)) = (&registration, initial) {
+            if poor(r) {
+                if let Ok(g) =
+                    seagrasp_cloud::register(&self.model, &cluster, None, &tracker_config.icp)
+                {
+                    if !poor(&g) {
+                        self.tracker.reset();
+                        self.half_turn_test.restart();
+                        restarted = true;
+                        registration = Ok(g);
+                    }
+                }
+            }
+        }
+        if let Ok(r) = &registration {
+            if poor(r) {
+                let gap = floor.as_ref().and_then(|f| floor_gap(model, &r.pose, f));
+                report.rejected = Some(format!(
+                    "poor fit (residual {:.1} mm, {} from the floor)",
+                    r.rmse_m * 1e3,
+                    gap.map_or("unknown".into(), |g| format!("{:.0} mm", g * 1e3))
+                ));
+                self.last_report = report;
+                return &self.last_report;
+            }
+        }
+        match registration.map(|r| {
+            let mut u = self.tracker.fuse(r);
+            u.restarted |= restarted;
+            u
+        }) {
             Ok(u) if u.accepted && u.registration.rmse_m <= c.max_rmse_m => {
                 if let Some((pose, covariance)) = self.tracker.estimate() {
-                    let updates = if u.restarted {
+                    if u.restarted && !turned_wins {
+                        // A fresh global start: the evidence so far was about another fit.
+                        self.half_turn_test.restart();
+                    }
+                    let updates = if u.restarted || turned_wins {
                         1
                     } else {
                         self.estimate.as_ref().map_or(1, |e| e.updates + 1)
@@ -365,6 +484,7 @@ impl ScanPerception {
                         updates,
                         rmse_m: u.registration.rmse_m,
                         cluster_points: cluster.len(),
+                        orientation_margin: self.half_turn_test.margin(),
                     });
                     report.registered = true;
                 }
@@ -384,6 +504,57 @@ impl ScanPerception {
     }
 }
 
+/// The half-turn test's sequential evidence (see [`ScanPerception::process`]): Page's CUSUM
+/// `S ← max(0, S + a − k)` of the turned fit's inlier-fraction advantage `a` per sweep, which
+/// turns the estimate when `S > h`, and the estimate's margin `M ← M − a`, which confirms its
+/// orientation once `M ≥ h` (Page 1954, *Continuous inspection schemes*, Biometrika 41).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HalfTurnTest {
+    drift: f64,
+    threshold: f64,
+    cusum: f64,
+    margin: f64,
+}
+
+impl HalfTurnTest {
+    fn new(drift: f64, threshold: f64) -> Self {
+        Self {
+            drift,
+            threshold,
+            cusum: 0.0,
+            margin: 0.0,
+        }
+    }
+
+    /// One sweep's advantage of the turned fit; `true` when the estimate should turn. After a
+    /// turn, the evidence that turned it becomes the new orientation's margin.
+    fn observe(&mut self, advantage: f64) -> bool {
+        if !advantage.is_finite() {
+            return false;
+        }
+        self.cusum = (self.cusum + advantage - self.drift).max(0.0);
+        self.margin -= advantage;
+        if self.cusum > self.threshold {
+            self.margin = self.cusum;
+            self.cusum = 0.0;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Forgets the evidence (the estimate restarted from scratch).
+    fn restart(&mut self) {
+        self.cusum = 0.0;
+        self.margin = 0.0;
+    }
+
+    /// The estimate's accumulated advantage.
+    fn margin(&self) -> f64 {
+        self.margin
+    }
+}
+
 impl ScanPerception {
     /// `pose` turned half a turn about the world vertical `up` through the model's centroid.
     fn half_turn(&self, pose: &Pose, up: &Vector3<f64>) -> Pose {
@@ -398,6 +569,16 @@ impl ScanPerception {
         let t = nalgebra::Translation3::from(c.coords - turn * c.coords);
         Pose::from_parts(t, turn) * pose
     }
+}
+
+/// The signed distance from `floor` of `model`'s lowest point at `pose` (negative: sunk into
+/// it), metres; `None` for an empty model.
+fn floor_gap(model: &ModelCloud, pose: &Pose, floor: &seagrasp_cloud::Plane) -> Option<f64> {
+    model
+        .points()
+        .iter()
+        .map(|p| floor.signed_distance(&(pose * p)))
+        .min_by(f64::total_cmp)
 }
 
 /// The centroid and the direction (in `[0, π)`) of the principal axis of the points' horizontal
@@ -416,6 +597,19 @@ fn horizontal_axis(points: &[Point3<f64>]) -> (Point3<f64>, f64) {
     (Point3::from(c), angle.rem_euclid(std::f64::consts::PI))
 }
 
+/// The length of the points' projections on the horizontal direction `axis` (radians from
+/// north), metres.
+fn horizontal_span(points: &[Point3<f64>], axis: f64) -> f64 {
+    let (s, c) = axis.sin_cos();
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let t = p.x * c + p.y * s;
+            (lo.min(t), hi.max(t))
+        });
+    (hi - lo).max(0.0)
+}
+
 /// The largest side of the points' axis-aligned box, metres.
 fn largest_extent(points: &[Point3<f64>]) -> f64 {
     let mut lo = Vector3::repeat(f64::INFINITY);
@@ -425,4 +619,40 @@ fn largest_extent(points: &[Point3<f64>]) -> f64 {
         hi = hi.sup(&p.coords);
     }
     (hi - lo).max()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_turn_test_turns_on_accumulated_evidence_only() {
+        // k = 0.005, h = 0.05: advantages 0.04, 0.04 give S = 0.035 then 0.07 > h: the second
+        // sweep turns it, and the new orientation starts with margin 0.07.
+        let mut t = HalfTurnTest::new(0.005, 0.05);
+        assert!(!t.observe(0.04));
+        assert!((t.cusum - 0.035).abs() < 1e-12);
+        assert!(t.observe(0.04));
+        assert!((t.margin() - 0.07).abs() < 1e-12);
+        assert_eq!(t.cusum, 0.0);
+        // One large advantage turns it at once.
+        let mut t = HalfTurnTest::new(0.005, 0.05);
+        assert!(t.observe(0.06));
+        // Noise about zero never turns it; a clear disadvantage confirms the estimate.
+        let mut t = HalfTurnTest::new(0.005, 0.05);
+        for i in 0..1000 {
+            let a = if i % 2 == 0 { 0.02 } else { -0.02 };
+            assert!(!t.observe(a), "turned on noise at sweep {i}");
+        }
+        let mut t = HalfTurnTest::new(0.005, 0.05);
+        assert!(!t.observe(-0.03));
+        assert!(t.margin() < 0.05);
+        assert!(!t.observe(-0.03));
+        assert!((t.margin() - 0.06).abs() < 1e-12);
+        // A NaN is no evidence either way; a restart forgets everything.
+        assert!(!t.observe(f64::NAN));
+        assert!((t.margin() - 0.06).abs() < 1e-12);
+        t.restart();
+        assert_eq!(t.margin(), 0.0);
+    }
 }
