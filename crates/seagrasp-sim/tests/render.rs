@@ -1,9 +1,10 @@
-//! End-to-end tests of the camera renderer against the camera model and the water model.
+//! End-to-end tests of the camera renderer against the camera model and the water model, and of
+//! its visibility query against hand-computed silhouettes.
 #![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use seagrasp_geometry::{frames, Pose};
-use seagrasp_sim::render::{srgb_to_linear, Renderer};
+use seagrasp_geometry::{frames, BrownConrady, Pose};
+use seagrasp_sim::render::{srgb_to_linear, Renderer, Visible};
 use seagrasp_sim::scene::{Material, ObjectClass, SceneObject};
 use seagrasp_sim::{Scene, TriMesh, WaterOptics};
 use std::sync::Arc;
@@ -221,4 +222,157 @@ fn parallel_rendering_is_bit_identical_to_sequential() {
     let mut par = Renderer::new(s.camera).unwrap();
     par.set_parallel(true);
     assert_eq!(seq.render(&s, &pose, 9), par.render(&s, &pose, 9));
+}
+
+// The visibility query against hand-computed silhouettes: a sphere's image is the disc of its
+// tangent cone, cut at the image border, hidden behind a nearer box.
+
+fn object(name: &str, mesh: TriMesh, at: Vector3<f64>) -> SceneObject {
+    SceneObject {
+        name: name.into(),
+        class: ObjectClass::Other,
+        mesh: Arc::new(mesh),
+        material: Material::matte([0.8; 3]),
+        pose: Isometry3::translation(at.x, at.y, at.z),
+        markers: Vec::new(),
+        length_m: None,
+    }
+}
+
+/// An empty pool seen by an undistorted camera.
+fn pinhole_scene() -> Scene {
+    let mut s = Scene::empty("visibility");
+    s.camera.model.distortion = BrownConrady::default();
+    s
+}
+
+/// Inclusive pixel-index range `[ceil(c − r), floor(c + r)]` clipped to `[0, n − 1]`: the
+/// pixel centres (integer coordinates) inside a disc of radius `r` about `c`, along one axis.
+fn covered(c: f64, r: f64, n: u32) -> (u32, u32) {
+    let lo = (c - r).ceil().max(0.0) as u32;
+    let hi = (c + r).floor().min(f64::from(n) - 1.0) as u32;
+    (lo, hi)
+}
+
+/// The sphere's image radius (pixels) at distance `d` on the optical axis: the tangent cone's
+/// half-angle `asin(r / d)`, `f · tan` of it.
+fn disc_radius(f: f64, r: f64, d: f64) -> f64 {
+    f * r / (d * d - r * r).sqrt()
+}
+
+#[test]
+fn a_sphere_on_the_axis_covers_its_tangent_disc() {
+    let (r, d) = (0.05, 0.6);
+    let mut scene = pinhole_scene();
+    let centre = Vector3::new(1.0, 0.2, 0.4);
+    scene
+        .objects
+        .push(object("ball", TriMesh::uv_sphere(r, 128, 64), centre));
+    let k = scene.camera.model.intrinsics;
+    let pose = looking_along_x(centre - Vector3::new(d, 0.0, 0.0));
+    let mut ren = Renderer::new(scene.camera).unwrap();
+    ren.render_linear(&scene, &pose);
+    let map = ren.visibility();
+    let e = map.object_extents()[0].unwrap();
+    let rad = disc_radius(k.fx_px, r, d);
+    let (u0, u1) = covered(k.cx_px, rad, k.width_px);
+    let (v0, v1) = covered(k.cy_px, rad * k.fy_px / k.fx_px, k.height_px);
+    println!("extent {e:?}, expected u {u0}..={u1}, v {v0}..={v1}");
+    for (got, want) in [(e.min_u, u0), (e.max_u, u1), (e.min_v, v0), (e.max_v, v1)] {
+        assert!(got.abs_diff(want) <= 1, "{got} vs {want}");
+    }
+    // Its pixel count is the disc's area (the tessellation's polygon is ≥ 99.9 % of it).
+    let area = std::f64::consts::PI * rad * rad * k.fy_px / k.fx_px;
+    assert!(
+        (e.pixels as f64 / area - 1.0).abs() < 0.02,
+        "{} vs {area}",
+        e.pixels
+    );
+    // The pixel at the image centre is the ball's, a corner the floor or a wall.
+    assert_eq!(map.get(k.cx_px as u32, k.cy_px as u32), Visible::Object(0));
+    assert_ne!(map.get(0, 0), Visible::Object(0));
+    assert_eq!(map.get(k.width_px, 0), Visible::Nothing);
+}
+
+#[test]
+fn a_sphere_past_the_left_border_is_cut_there() {
+    let (r, d) = (0.05, 0.6);
+    let mut scene = pinhole_scene();
+    let k = scene.camera.model.intrinsics;
+    // Centre 10 px right of the left border: world +y is image −u.
+    let du_px = 10.0 - k.cx_px;
+    let eye = Vector3::new(0.4, 0.2, 0.4);
+    // A sphere off the axis: its image is not a disc, so keep the offset along u only and
+    // expect the cut edge exactly and the inner edge from the tangent lines in the u–z plane.
+    let theta = (du_px / k.fx_px).atan();
+    let centre = eye + Vector3::new(d * theta.cos(), -d * theta.sin(), 0.0);
+    scene
+        .objects
+        .push(object("ball", TriMesh::uv_sphere(r, 128, 64), centre));
+    let pose = looking_along_x(eye);
+    let mut ren = Renderer::new(scene.camera).unwrap();
+    ren.render_linear(&scene, &pose);
+    let e = ren.visibility().object_extents()[0].unwrap();
+    let half = (r / d).asin();
+    let right = k.cx_px + k.fx_px * (theta + half).tan();
+    println!("extent {e:?}, right edge {right:.2}");
+    assert_eq!(e.min_u, 0, "cut at the left border");
+    assert!(e.max_u.abs_diff(right.floor() as u32) <= 1);
+    // Vertically the tangent cone (axis (sin θ, 0, cos θ), half-angle α) meets the image
+    // plane in an ellipse centred on row cy: (x sin θ + cos θ)² = cos²α (x² + y² + 1), whose
+    // largest |y| is at x* = sin θ cos θ / (cos²α − sin²θ).
+    let (s, c, ca2) = (theta.sin(), theta.cos(), half.cos().powi(2));
+    let x = s * c / (ca2 - s * s);
+    let y = ((x * s + c).powi(2) / ca2 - x * x - 1.0).sqrt();
+    let (v0, v1) = covered(k.cy_px, k.fy_px * y, k.height_px);
+    println!("expected v {v0}..={v1}");
+    assert!(e.min_v.abs_diff(v0) <= 1, "{} vs {v0}", e.min_v);
+    assert!(e.max_v.abs_diff(v1) <= 1, "{} vs {v1}", e.max_v);
+}
+
+#[test]
+fn a_sphere_behind_a_box_shows_no_pixel_and_the_box_does() {
+    let d = 0.6;
+    let mut scene = pinhole_scene();
+    let centre = Vector3::new(1.0, 0.2, 0.4);
+    scene
+        .objects
+        .push(object("ball", TriMesh::uv_sphere(0.05, 64, 32), centre));
+    scene.objects.push(object(
+        "crate",
+        TriMesh::cuboid(Vector3::new(0.05, 0.3, 0.3)),
+        centre - Vector3::new(0.25, 0.0, 0.0),
+    ));
+    let pose = looking_along_x(centre - Vector3::new(d, 0.0, 0.0));
+    let mut ren = Renderer::new(scene.camera).unwrap();
+    ren.render_linear(&scene, &pose);
+    let ext = ren.visibility().object_extents();
+    assert_eq!(ext[0], None, "hidden ball");
+    assert!(ext[1].is_some_and(|e| e.pixels > 1000));
+}
+
+#[test]
+fn markers_are_not_their_objects_pixels() {
+    let scene = Scene::builtin("pool-fish").unwrap();
+    let o = &scene.objects[0];
+    let m = o.marker_centres()[0];
+    // Straight above the marker, 0.4 m up, looking down.
+    let eye = Vector3::new(m.x, m.y, m.z + 0.4);
+    let down = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        0.0, -1.0, 0.0, //
+        -1.0, 0.0, 0.0, //
+        0.0, 0.0, -1.0,
+    ));
+    let pose = Isometry3::from_parts(
+        Translation3::from(eye),
+        UnitQuaternion::from_rotation_matrix(&down),
+    );
+    let mut ren = Renderer::new(scene.camera).unwrap();
+    ren.render(&scene, &pose, 1);
+    let map = ren.visibility();
+    let k = scene.camera.model.intrinsics;
+    assert_eq!(map.get(k.cx_px as u32, k.cy_px as u32), Visible::Marker);
+    let markers = map.data.iter().filter(|&&s| s == Visible::Marker).count();
+    assert!(markers > 100, "{markers} marker pixels");
+    assert!(map.object_extents()[0].is_some());
 }

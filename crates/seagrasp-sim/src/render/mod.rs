@@ -30,7 +30,8 @@
 //! One file per stage: `rays` (the per-pixel ray tables and their memo), `raster` (clipping,
 //! triangle set-up, the rasteriser and its visibility buffer), `shade` (geometry and colour of
 //! chunks of pixels), `exposure` (metering), `noise` (blur, sensor noise and sRGB encoding) and
-//! `fastmath` (branch-free `exp`, `ln`, `floor`).
+//! `fastmath` (branch-free `exp`, `ln`, `floor`); `visibility` reads the visibility buffer back
+//! per output pixel (which object each pixel shows: ground truth for labelling).
 
 mod exposure;
 mod fastmath;
@@ -38,6 +39,7 @@ mod noise;
 mod raster;
 mod rays;
 mod shade;
+mod visibility;
 
 use crate::camera::CameraConfig;
 use crate::mesh::TriMesh;
@@ -47,6 +49,7 @@ use image::RgbImage;
 use raster::{ScreenTri, MISS};
 use rays::{ray_tables, Rays};
 use seagrasp_geometry::Pose;
+pub use visibility::{PixelExtent, VisibilityMap, Visible};
 
 /// A linear-radiance RGB image (fractions of full scale, before noise and encoding).
 #[derive(Debug, Clone, PartialEq)]
@@ -105,6 +108,8 @@ pub struct Renderer {
     nrm: Vec<[f32; 3]>,
     unit_sphere: TriMesh,
     parallel: bool,
+    /// Number of scene objects in the last rasterised scene (for [`Renderer::visibility`]).
+    last_objects: usize,
 }
 
 impl Renderer {
@@ -152,6 +157,7 @@ impl Renderer {
             nrm: Vec::new(),
             unit_sphere: TriMesh::uv_sphere(1.0, 16, 8),
             parallel: false,
+            last_objects: 0,
         })
     }
 

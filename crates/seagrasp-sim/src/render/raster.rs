@@ -128,6 +128,7 @@ impl Renderer {
     /// them into the visibility buffer (and depth).
     pub(super) fn rasterize(&mut self, scene: &Scene, world_from_optical: &Pose) {
         self.tris.clear();
+        self.last_objects = scene.objects.len();
         let optical_from_world = world_from_optical.inverse();
         let pool = &scene.pool;
         let (hl, hw) = (pool.length_m / 2.0, pool.width_m / 2.0);

@@ -35,6 +35,11 @@ impl Rays {
         self.canvas_uv.push(canvas_uv);
     }
 
+    /// Every pixel's canvas pixel, packed as `u | v << 16` (then the padding).
+    pub(super) fn canvas_uv(&self) -> &[u32] {
+        &self.canvas_uv
+    }
+
     /// The full chunk of rays starting at pixel `start` (`None` past the end).
     pub(super) fn chunk(&self, start: usize) -> Option<RayChunk<'_>> {
         let end = start.checked_add(CHUNK)?;
