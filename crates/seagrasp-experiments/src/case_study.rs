@@ -313,6 +313,62 @@ pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), Experi
     Ok((r.sim_time_s, r.frames, r.success))
 }
 
+/// Where a case-study trial puts its object on the pool floor (world frame: origin under the
+/// arm's base, x forward).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Object length, metres (0.15–0.22, the paper's 3D prints of several sizes).
+    pub length_m: f64,
+    /// Position on the floor, metres.
+    pub x_m: f64,
+    /// Position on the floor, metres.
+    pub y_m: f64,
+    /// Heading, radians in [0, π).
+    pub yaw_rad: f64,
+}
+
+impl Placement {
+    /// Draws a placement as the case studies do: length, then distance from the base (within
+    /// grasping reach, 0.29–0.37 m, for case study 2 (`grasp`); 0.29–0.5 m for case study 1,
+    /// farther out in the pool, where the paper's detector merged the fish's marker into the
+    /// box from afar and not close up), bearing (±0.35 rad) and heading.
+    pub fn draw(rng: &mut impl Rng, grasp: bool) -> Self {
+        let length_m = rng.random_range(0.15..0.22);
+        let radius = if grasp {
+            rng.random_range(0.29..0.37)
+        } else {
+            rng.random_range(0.29..0.5)
+        };
+        let bearing: f64 = rng.random_range(-0.35..0.35);
+        let yaw_rad = rng.random_range(0.0..std::f64::consts::PI);
+        Self {
+            length_m,
+            x_m: radius * bearing.cos(),
+            y_m: radius * bearing.sin(),
+            yaw_rad,
+        }
+    }
+
+    /// Adds a fish (or a skeleton) at this placement to `scene`, optionally with its marker.
+    ///
+    /// # Errors
+    /// [`ExperimentError::Sim`] for a length the mesh generators refuse.
+    pub fn add_to(
+        &self,
+        scene: &mut Scene,
+        skeleton: bool,
+        marker: bool,
+    ) -> Result<(), ExperimentError> {
+        let (l, x, y, yaw) = (self.length_m, self.x_m, self.y_m, self.yaw_rad);
+        if skeleton {
+            scene.add_skeleton("skeleton", l, x, y, yaw, marker)?;
+        } else {
+            scene.add_fish("fish", l, x, y, yaw, marker)?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs trial `k` of a case study: case study 2 (`grasp`: the whole mission) or case study 1
 /// (estimation only, the mission stops after Distance). Trial `k` depends only on the seed and
 /// `k`: object class (fish for even `k`, skeleton for odd), length, position, yaw and turbidity
@@ -324,27 +380,18 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
     let seed = args.seed.wrapping_mul(1000).wrapping_add(k as u64);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let skeleton = k % 2 == 1;
-    let length = rng.random_range(0.15..0.22);
-    // Case study 2 places objects within grasping reach; case study 1 (estimation only) also
-    // farther out in the pool, where the paper's detector merged the fish's marker into the box
-    // from afar and not close up.
-    let radius = if grasp {
-        rng.random_range(0.29..0.37)
-    } else {
-        rng.random_range(0.29..0.5)
-    };
-    let bearing: f64 = rng.random_range(-0.35..0.35);
-    let yaw = rng.random_range(0.0..std::f64::consts::PI);
+    let placement = Placement::draw(&mut rng, grasp);
+    let Placement {
+        length_m: length,
+        x_m: x,
+        y_m: y,
+        yaw_rad: yaw,
+    } = placement;
     let turbidity = rng.random_range(0.0..=args.turbidity_max);
     let mut scene = Scene::empty(&format!("trial {k}"));
     scene.water = WaterOptics::with_turbidity(turbidity);
     // Objects carry a marker, as in the paper (on the fish's tail, behind the skeleton).
-    let (x, y) = (radius * bearing.cos(), radius * bearing.sin());
-    if skeleton {
-        scene.add_skeleton("skeleton", length, x, y, yaw, true)?;
-    } else {
-        scene.add_fish("fish", length, x, y, yaw, true)?;
-    }
+    placement.add_to(&mut scene, skeleton, true)?;
     let model = Arc::new(ArmModel::seaarm2());
     let mut cfg = GraspConfig {
         stop_after_distance: !grasp,
