@@ -7,6 +7,8 @@
 //! benchmarks live here.
 //!
 //! * [`case_study`]: paper 1's case studies 1 (distance) and 2 (grasp) with the referee.
+//! * [`dataset`]: the YOLO data-set exporter (`seagrasp sim dataset`): seeded views the grasp
+//!   mission would see, boxes from each object's visible pixels, Ultralytics' layout.
 //! * [`scan`]: whole simulated laser scans — the simulator renders each mirror step's stripe
 //!   frame, `seagrasp-scanner` measures it (peaks, camera rays, triangulation).
 //! * [`prism`]: paper 2's §5.1 accuracy test (the prism's 200 mm edge and 64° angle from
@@ -35,6 +37,7 @@ pub mod bench;
 pub mod calibration;
 pub mod calibration_data;
 pub mod case_study;
+pub mod dataset;
 pub mod detection;
 pub mod prism;
 pub mod prism_experiment;

@@ -1,7 +1,7 @@
-//! `seagrasp sim …`: the built-in scenes, single rendered camera frames and the vehicle under
-//! a constant wrench.
+//! `seagrasp sim …`: the built-in scenes, single rendered camera frames, the vehicle under
+//! a constant wrench and the YOLO data-set exporter.
 
-use crate::args::sim::{RenderArgs, SimCommand, VehicleArgs};
+use crate::args::sim::{DatasetArgs, DatasetFormat, RenderArgs, SimCommand, VehicleArgs};
 use crate::load_arm;
 use crate::output::{emit, Report};
 use anyhow::{Context, Result};
@@ -18,6 +18,7 @@ pub fn run(cmd: SimCommand) -> Result<()> {
         SimCommand::Render(a) => emit(&render(&a)?, a.json),
         SimCommand::CalibrationData(a) => crate::calib_cmd::run_calibration_data(a),
         SimCommand::Vehicle(a) => emit(&vehicle(&a)?, a.json),
+        SimCommand::Dataset(a) => emit(&dataset(&a)?, a.json),
     }
 }
 
@@ -204,5 +205,86 @@ fn vehicle(a: &VehicleArgs) -> Result<VehicleReport> {
         },
         vehicle: name,
         seconds: a.seconds,
+    })
+}
+
+/// `sim dataset`: what was written, and how fast.
+#[derive(Debug, Serialize)]
+pub struct DatasetReport {
+    #[serde(flatten)]
+    summary: seagrasp_experiments::dataset::DatasetSummary,
+    seconds: f64,
+    images_per_s: f64,
+}
+
+impl Report for DatasetReport {
+    fn write_text(&self, out: &mut String) -> std::fmt::Result {
+        let s = &self.summary;
+        writeln!(
+            out,
+            "wrote {} images ({} train, {} val) to {} in {:.1} s ({:.1} images/s, {:.1} MB)",
+            s.images,
+            s.train,
+            s.val,
+            s.out.display(),
+            self.seconds,
+            self.images_per_s,
+            s.bytes as f64 / 1e6
+        )?;
+        let names = seagrasp_experiments::dataset::CLASSES;
+        let counts: Vec<String> = names
+            .iter()
+            .zip(&s.labels_per_class)
+            .map(|(c, n)| format!("{n} {}", c.name()))
+            .collect();
+        writeln!(
+            out,
+            "labels: {}; {} images without an object",
+            counts.join(", "),
+            s.empty_images
+        )?;
+        writeln!(
+            out,
+            "train with: yolo detect train data={}/data.yaml",
+            s.out.display()
+        )
+    }
+}
+
+fn dataset(a: &DatasetArgs) -> Result<DatasetReport> {
+    use seagrasp_experiments::dataset::{write_dataset, DatasetConfig, ImageFormat};
+    use seagrasp_experiments::ExperimentError;
+    let scenes = a
+        .scenes
+        .iter()
+        .map(|s| Scene::load(s).with_context(|| format!("--scenes {s}")))
+        .collect::<Result<Vec<_>>>()?;
+    let cfg = DatasetConfig {
+        images: a.images,
+        seed: a.seed,
+        scenes,
+        turbidity_max: a.turbidity_max,
+        val_fraction: a.val_fraction,
+        min_pixels: a.min_pixels,
+        format: match a.format {
+            DatasetFormat::Png => ImageFormat::Png,
+            DatasetFormat::Jpeg => ImageFormat::Jpeg,
+        },
+    };
+    let start = std::time::Instant::now();
+    let summary = write_dataset(&cfg, &a.out).map_err(|e| match e {
+        // Name the flag the user typed.
+        ExperimentError::InvalidArgument {
+            field,
+            value,
+            reason,
+        } => anyhow::anyhow!("--{} {value}: {reason}", field.replace('_', "-")),
+        e => anyhow::Error::new(e).context(format!("--out {}", a.out.display())),
+    })?;
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(DatasetReport {
+        images_per_s: summary.images as f64 / seconds.max(1e-9),
+        summary,
+        seconds,
     })
 }

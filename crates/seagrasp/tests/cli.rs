@@ -468,3 +468,40 @@ fn waypoints_runs_with_either_sensor_and_rejects_an_unknown_one() {
         &["sonar"],
     );
 }
+
+#[test]
+fn sim_dataset_writes_a_yolo_set_and_refuses_bad_flags() {
+    let dir = tmp("dataset");
+    let out = dir.join("set");
+    let o = out.display().to_string();
+    let v = json(&[
+        "sim", "dataset", "--out", &o, "--images", "5", "--seed", "2", "--format", "jpeg", "--json",
+    ]);
+    assert_eq!(
+        (v["images"].as_u64(), v["train"].as_u64(), v["val"].as_u64()),
+        (Some(5), Some(4), Some(1))
+    );
+    assert!(out.join("images/val/000004.jpg").is_file());
+    assert!(out.join("labels/train/000000.txt").is_file());
+    assert!(std::fs::read_to_string(out.join("data.yaml"))
+        .unwrap()
+        .contains("  1: fish_skeleton"));
+    let base = ["sim", "dataset", "--out", &o];
+    let with = |extra: &[&'static str]| [&base[..], extra].concat();
+    fails_cleanly(&with(&["--images", "0"]), &["--images 0"]);
+    fails_cleanly(&with(&["--turbidity-max", "-1"]), &["--turbidity-max -1"]);
+    fails_cleanly(&with(&["--turbidity-max", "NaN"]), &["--turbidity-max NaN"]);
+    fails_cleanly(
+        &with(&["--scenes", "atlantis"]),
+        &["--scenes atlantis", "pool-fish"],
+    );
+    // An --out that cannot be created: below a regular file.
+    let file = dir.join("file");
+    std::fs::write(&file, b"x").unwrap();
+    let below = file.join("set").display().to_string();
+    fails_cleanly(
+        &["sim", "dataset", "--out", &below, "--images", "1"],
+        &["--out", "file"],
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

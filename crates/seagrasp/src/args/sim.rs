@@ -1,7 +1,7 @@
 //! `seagrasp sim …`: the command line.
 
 use crate::{parse_list, NumList};
-use clap::{Args, Subcommand};
+use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 #[derive(Debug, Subcommand)]
@@ -20,6 +20,52 @@ pub enum SimCommand {
     /// The vehicle (Girona 500 by default) from rest under a constant body-frame wrench applied
     /// directly (no thrusters, no arm, no current): its velocity and pose after `--seconds`.
     Vehicle(VehicleArgs),
+    /// Write an Ultralytics-ready YOLO data set of what the arm's camera sees over the pool
+    /// (fish and fish skeletons, markers, distractors, turbidity, lighting; randomised by
+    /// seed): images/{train,val}, labels/{train,val} and data.yaml.
+    Dataset(DatasetArgs),
+}
+
+/// Image file format of `sim dataset`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DatasetFormat {
+    /// Lossless PNG.
+    Png,
+    /// JPEG, quality 92.
+    Jpeg,
+}
+
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// The data set's folder (created if missing; existing files of the same names are
+    /// replaced).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of images (at least 1).
+    #[arg(long, default_value_t = 200)]
+    pub images: usize,
+    /// Seed of everything random (same seed, same bytes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Scenes to draw the pool and objects from, comma-separated built-in names (see `seagrasp
+    /// sim scenes`) or TOML files, cycled by image; default: randomised pool scenes.
+    #[arg(long, value_delimiter = ',')]
+    pub scenes: Vec<String>,
+    /// Largest water turbidity drawn per image, 0 to 3.
+    #[arg(long, default_value_t = 0.6, allow_hyphen_values = true)]
+    pub turbidity_max: f64,
+    /// Fraction of images (the last ones by index) in the validation split, 0 to < 1.
+    #[arg(long, default_value_t = 0.2, allow_hyphen_values = true)]
+    pub val_fraction: f64,
+    /// Fewest visible pixels an object needs for a label.
+    #[arg(long, default_value_t = 12)]
+    pub min_pixels: usize,
+    /// Image file format.
+    #[arg(long, value_enum, default_value_t = DatasetFormat::Png)]
+    pub format: DatasetFormat,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
