@@ -490,8 +490,50 @@ pub fn data_yaml(root: &Path) -> String {
     s
 }
 
+/// Removes what an earlier, larger or differently split run into the same folder left in the
+/// split folders: image and label files named like this exporter's (`NNNNNN.png|jpg|txt`) that
+/// this run did not write, and Ultralytics' label caches. Other files are left alone.
+fn remove_stale(cfg: &DatasetConfig, root: &Path) -> Result<(), ExperimentError> {
+    for split in [Split::Train, Split::Val] {
+        for (dir, exts) in [("images", &["png", "jpg"][..]), ("labels", &["txt"][..])] {
+            let d = root.join(dir).join(split.name());
+            let entries = std::fs::read_dir(&d).map_err(io("reading", &d))?;
+            for entry in entries {
+                let path = entry.map_err(io("reading", &d))?.path();
+                let (Some(stem), Some(ext)) = (
+                    path.file_stem().and_then(|s| s.to_str()),
+                    path.extension().and_then(|s| s.to_str()),
+                ) else {
+                    continue;
+                };
+                if stem.len() != 6
+                    || !stem.bytes().all(|b| b.is_ascii_digit())
+                    || !exts.contains(&ext)
+                {
+                    continue;
+                }
+                let ours = stem.parse::<usize>().is_ok_and(|i| {
+                    i < cfg.images
+                        && cfg.split_of(i) == split
+                        && (dir == "labels" || ext == cfg.format.extension())
+                });
+                if !ours {
+                    std::fs::remove_file(&path).map_err(io("removing", &path))?;
+                }
+            }
+        }
+        let cache = root.join("labels").join(format!("{}.cache", split.name()));
+        if cache.exists() {
+            std::fs::remove_file(&cache).map_err(io("removing", &cache))?;
+        }
+    }
+    Ok(())
+}
+
 /// Writes the data set into `out` (created if missing): `images/{train,val}/NNNNNN.png`,
-/// `labels/{train,val}/NNNNNN.txt`, then `data.yaml`. Images are rendered on rayon's threads,
+/// `labels/{train,val}/NNNNNN.txt`, then `data.yaml`. An earlier run's `data.yaml` is removed
+/// first (a folder without one is an unfinished set) and its images and labels that this run
+/// does not rewrite are removed at the end, so the folder holds exactly this data set. Images are rendered on rayon's threads,
 /// in batches, and are the same bytes whatever the thread count.
 ///
 /// # Errors
@@ -506,6 +548,11 @@ pub fn write_dataset(cfg: &DatasetConfig, out: &Path) -> Result<DatasetSummary, 
         }
     }
     let root = std::fs::canonicalize(out).map_err(io("resolving", out))?;
+    // A data set is complete when its data.yaml is there: remove an earlier run's first.
+    let yaml_path = root.join("data.yaml");
+    if yaml_path.exists() {
+        std::fs::remove_file(&yaml_path).map_err(io("removing", &yaml_path))?;
+    }
     let mut summary = DatasetSummary {
         out: root.clone(),
         images: cfg.images,
@@ -549,8 +596,9 @@ pub fn write_dataset(cfg: &DatasetConfig, out: &Path) -> Result<DatasetSummary, 
             }
         }
     }
+    remove_stale(cfg, &root)?;
     let yaml = data_yaml(&root);
-    write_atomic(&root.join("data.yaml"), yaml.as_bytes())?;
+    write_atomic(&yaml_path, yaml.as_bytes())?;
     summary.bytes += yaml.len() as u64;
     Ok(summary)
 }

@@ -287,3 +287,22 @@ fn bad_input_is_an_error_naming_it() {
     }
     std::fs::remove_file(file).unwrap();
 }
+
+#[test]
+fn a_smaller_run_into_the_same_folder_leaves_exactly_its_own_files() {
+    let (a, b) = (tmp("rerun"), tmp("fresh"));
+    write_dataset(&cfg(7, 9), &a).unwrap();
+    let keep = a.join("images/train/notes.md");
+    std::fs::write(&keep, b"mine").unwrap();
+    std::fs::write(a.join("labels/train.cache"), b"stale").unwrap();
+    write_dataset(&cfg(4, 9), &a).unwrap();
+    std::fs::remove_file(&keep).unwrap();
+    write_dataset(&cfg(4, 9), &b).unwrap();
+    assert!(
+        files(&a) == files(&b),
+        "the rerun's folder holds exactly a fresh set"
+    );
+    for d in [a, b] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
