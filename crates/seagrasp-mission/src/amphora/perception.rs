@@ -392,13 +392,15 @@ impl ScanPerception {
         // the tracker on the turned fit when it passes the threshold; the estimate's own
         // advantage adds up to its orientation margin, which the mission waits on.
         let mut turned_wins = false;
+        // The fit from the estimate, when the test computed it and kept the estimate.
+        let mut from_estimate = None;
         if let Some((pose, _)) = self.tracker.estimate() {
             let flipped = self.half_turn(&pose, up);
             let ours =
                 seagrasp_cloud::register(&self.model, &cluster, Some(pose), &tracker_config.icp);
             let theirs =
                 seagrasp_cloud::register(&self.model, &cluster, Some(flipped), &tracker_config.icp);
-            if let (Ok(a), Ok(b)) = (ours, theirs) {
+            if let (Ok(a), Ok(b)) = (&ours, theirs) {
                 report.half_turn = Some(HalfTurnCheck {
                     ours_inliers: a.inlier_fraction,
                     ours_rmse_m: a.rmse_m,
@@ -419,6 +421,9 @@ impl ScanPerception {
                     self.half_turn_test.restart();
                 }
             }
+            if !turned_wins {
+                from_estimate = Some(ours);
+            }
         }
         // The fit from the estimate (the global start without one); a poor fit (a large
         // residual, or floating above or sunk into the floor, as a partial view can leave it)
@@ -432,8 +437,10 @@ impl ScanPerception {
                     .and_then(|f| floor_gap(model, &r.pose, f))
                     .is_some_and(|g| g.abs() > c.floor_contact_m)
         };
-        let mut registration =
-            seagrasp_cloud::register(&self.model, &cluster, initial, &tracker_config.icp);
+        let mut registration = match from_estimate {
+            Some(r) => r,
+            None => seagrasp_cloud::register(&self.model, &cluster, initial, &tracker_config.icp),
+        };
         let mut restarted = false;
         if let (Ok(r), Some(_)) = (&registration, initial) {
             if poor(r) {
