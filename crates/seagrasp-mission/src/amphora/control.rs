@@ -154,6 +154,8 @@ pub struct UvmsController {
     velocity: BodyVelocityController,
     allocator: Allocator,
     solver: TaskPriorityController,
+    /// The yaw held through the descent (set at its first tick).
+    held_yaw: Option<f64>,
 }
 
 fn wrap(a: f64) -> f64 {
@@ -210,6 +212,7 @@ impl UvmsController {
             velocity,
             allocator,
             solver,
+            held_yaw: None,
         })
     }
 
@@ -407,7 +410,17 @@ impl UvmsController {
                 r[i] *= s;
             }
         }
-        let yaw_des = target_yaw_for(&claw, &w_b, nav.yaw());
+        // Through the descent the yaw is held where it began: the vehicle's yaw and the wrist's
+        // roll both turn the claw about the vertical, and a yaw goal that follows the claw's
+        // bearing trades one for the other in a slow swing the claw trails by centimetres.
+        let yaw_des = if phase == Phase::Grasp {
+            *self
+                .held_yaw
+                .get_or_insert_with(|| target_yaw_for(&claw, &w_b, nav.yaw()))
+        } else {
+            self.held_yaw = None;
+            target_yaw_for(&claw, &w_b, nav.yaw())
+        };
         let yaw_err = wrap(yaw_des - nav.yaw());
         let yaw_task = Task::vehicle_attitude(
             &self.uvms,
