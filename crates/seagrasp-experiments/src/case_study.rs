@@ -14,9 +14,7 @@ use seagrasp_ranging::{
     SeagraspEstimator,
 };
 use seagrasp_sim::{Scene, SimConfig, SimWorld, WaterOptics};
-use seagrasp_vision::{
-    ClassicalConfig, ClassicalDetector, FaultConfig, FaultInjector, TrackerConfig,
-};
+use seagrasp_vision::{DetectorSpec, FaultConfig, FaultInjector, TrackerConfig};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -31,6 +29,8 @@ pub struct CaseConfig {
     pub turbidity_max: f64,
     /// Fault injection in the detector (dropouts, false positives, inflated boxes).
     pub faults: bool,
+    /// The detector the mission runs.
+    pub detector: DetectorSpec,
 }
 
 impl CaseConfig {
@@ -209,6 +209,8 @@ pub struct CaseReport {
     pub seed: u64,
     /// Whether the detector's faults were injected.
     pub faults: bool,
+    /// The detector (`classical` or `onnx:PATH`).
+    pub detector: String,
     /// Case study 2: trials grasped and retrieved.
     pub successes: Option<usize>,
     /// Trials whose mission ran to its end.
@@ -264,6 +266,7 @@ pub fn run_case(
         trials: records.len(),
         seed: cfg.seed,
         faults: cfg.faults,
+        detector: cfg.detector.to_string(),
         successes: grasp.then(|| records.iter().filter(|r| r.success).count()),
         completed: records.iter().filter(|r| r.ok).count(),
         rmse_m: RmseByEstimator {
@@ -308,6 +311,7 @@ pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), Experi
         seed,
         turbidity_max: 0.2,
         faults: false,
+        detector: DetectorSpec::Classical,
     };
     let r = run_trial(&cfg, true, k)?;
     Ok((r.sim_time_s, r.frames, r.success))
@@ -419,7 +423,7 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         ..SeagraspConfig::default()
     };
     let mut est = SeagraspEstimator::new(&camera, est_cfg)?;
-    let detector = ClassicalDetector::new(ClassicalConfig::default())?;
+    let detector = args.detector.build(None)?;
     let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
         let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)?;
         let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)?;

@@ -30,6 +30,18 @@ impl VisionPerception<ClassicalDetector> {
     }
 }
 
+impl VisionPerception<seagrasp_vision::AnyDetector> {
+    /// The pipeline with the detector `spec` names (`classical` or `onnx:PATH`) and the
+    /// default tracker; grasp headings from the detector's foreground mask.
+    ///
+    /// # Errors
+    /// [`MissionError::Vision`] for a detector that cannot be built (a model file that cannot
+    /// be read, say).
+    pub fn from_spec(spec: &seagrasp_vision::DetectorSpec) -> Result<Self, MissionError> {
+        Self::new(spec.build(None)?, TrackerConfig::default(), true)
+    }
+}
+
 impl<D: Detector> VisionPerception<D> {
     /// Wraps any detector.
     ///
@@ -98,6 +110,12 @@ pub trait HasMask {
 }
 
 impl HasMask for ClassicalDetector {
+    fn mask(&self) -> Option<&image::GrayImage> {
+        Some(self.foreground_mask())
+    }
+}
+
+impl HasMask for seagrasp_vision::AnyDetector {
     fn mask(&self) -> Option<&image::GrayImage> {
         Some(self.foreground_mask())
     }

@@ -81,18 +81,26 @@
 #![warn(missing_docs)]
 
 pub(crate) mod background;
+pub mod box_pixels;
+pub mod choice;
 pub mod detector;
 pub mod fault;
 pub mod hungarian;
 pub mod kalman;
 pub mod mot;
 pub mod motion;
+#[cfg(feature = "onnx")]
+pub mod onnx;
 pub mod tracker;
 pub mod types;
+pub mod yolo;
 
+pub use choice::{AnyDetector, DetectorSpec};
 pub use detector::{ClassicalConfig, ClassicalDetector, Detector};
 pub use fault::{FaultConfig, FaultInjector, FaultStats};
 pub use motion::DepthPrior;
+#[cfg(feature = "onnx")]
+pub use onnx::{OnnxConfig, OnnxDetector};
 pub use tracker::{Track, TrackOutput, TrackState, Tracker, TrackerConfig};
 pub use types::{cosine_distance, BoxPx, Class, Detection, APPEARANCE_LEN, OUTLINE_MAX};
 
@@ -142,6 +150,10 @@ pub enum VisionError {
         #[source]
         source: seagrasp_geometry::Cause,
     },
+    /// A detector model (an ONNX file) cannot be used: unreadable, not ONNX, or inputs and
+    /// outputs this crate cannot read.
+    #[error(transparent)]
+    Model(Box<ModelError>),
     /// A MOT file line is malformed.
     #[error("MOT line {line}: {message}")]
     MotParse {
@@ -150,4 +162,38 @@ pub enum VisionError {
         /// What is wrong.
         message: String,
     },
+}
+
+/// What is wrong with a detector model file ([`VisionError::Model`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("model {path}: {reason}")]
+#[non_exhaustive]
+pub struct ModelError {
+    /// The file (or what stands for it).
+    pub path: String,
+    /// What is wrong, with the values found.
+    pub reason: String,
+    /// The underlying error, when there is one.
+    #[source]
+    pub source: Option<seagrasp_geometry::Cause>,
+}
+
+impl VisionError {
+    /// A [`VisionError::Model`] error about `path`.
+    pub fn model_at(
+        path: impl Into<String>,
+        reason: impl Into<String>,
+        source: Option<seagrasp_geometry::Cause>,
+    ) -> Self {
+        Self::Model(Box::new(ModelError {
+            path: path.into(),
+            reason: reason.into(),
+            source,
+        }))
+    }
+
+    /// A [`VisionError::Model`] error without a file name yet (filled in by the loader).
+    pub(crate) fn model(reason: String) -> Self {
+        Self::model_at("<model>", reason, None)
+    }
 }

@@ -58,6 +58,28 @@ pub struct Detection {
     pub outline: Vec<[f32; 2]>,
 }
 
+/// The bin of [`Detection::appearance`] a pixel falls in, and its weight: its chroma excess
+/// over the background (`e_b` blue–warm, `e_g` green–magenta, as in the crate docs) picks one
+/// of four directions (blue, green, warm, magenta), `brighter` (than the background) one of two
+/// halves; the weight is the chroma magnitude plus 0.01, so grey pixels count a little.
+pub fn appearance_bin(e_b: f32, e_g: f32, brighter: bool) -> (usize, f32) {
+    let sector = if e_b.abs() >= e_g.abs() {
+        if e_b >= 0.0 {
+            0
+        } else {
+            2
+        }
+    } else if e_g >= 0.0 {
+        1
+    } else {
+        3
+    };
+    (
+        sector * 2 + usize::from(brighter),
+        (e_b * e_b + e_g * e_g).sqrt() + 0.01,
+    )
+}
+
 /// Cosine distance `1 − a·b / (|a| |b|)` in `[0, 2]`; 1 when either vector is zero.
 pub fn cosine_distance(a: &[f32; APPEARANCE_LEN], b: &[f32; APPEARANCE_LEN]) -> f64 {
     let (mut ab, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);

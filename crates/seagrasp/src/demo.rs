@@ -173,7 +173,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         ..SeagraspConfig::default()
     };
     let mut estimator = SeagraspEstimator::new(&camera, est_cfg)?;
-    let mut perception = VisionPerception::classical()?;
+    let mut perception = VisionPerception::from_spec(&a.detector)?;
     let bar = if a.json {
         ProgressBar::hidden()
     } else {

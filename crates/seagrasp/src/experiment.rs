@@ -119,6 +119,7 @@ impl CaseArgs {
             seed: self.seed,
             turbidity_max: self.turbidity_max,
             faults: self.faults,
+            detector: self.detector.clone(),
         }
     }
 }

@@ -14,6 +14,7 @@ mod bench_plan_cmd;
 mod calib_cmd;
 mod calib_plot;
 mod demo;
+mod detect_cmd;
 mod estimate;
 mod experiment;
 mod map_cmd;
@@ -49,6 +50,9 @@ enum Command {
     /// Grasp → Retrieve) on the simulated SeaArm-2, writing an MCAP log, labelled frames,
     /// telemetry, plots and a JSON report to an output folder.
     Demo(args::demo::DemoArgs),
+    /// A detector (`classical` or an ONNX YOLO model) over image files: per-frame cost and
+    /// COCO-style results for an independent mAP evaluation.
+    Detect(args::detect::DetectArgs),
     /// Object size, distance and position from logged samples (camera poses + boxes), with the
     /// paper's estimator (Eqs. 1–13) and seagrasp's robust one side by side.
     Estimate(args::estimate::EstimateArgs),
@@ -77,6 +81,7 @@ fn main() {
         Command::Arm(c) => arm_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
         Command::Demo(a) => demo::run(a),
+        Command::Detect(a) => detect_cmd::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Experiment(c) => experiment::run(c),
         Command::Calibrate(c) => calib_cmd::run(c),

@@ -340,20 +340,8 @@ pub(super) fn component_stats(
             // Appearance: chroma direction relative to the background (4 sectors) ×
             // darker / brighter than the background median, weighted by chroma magnitude.
             let e_g = planes.gm[i] - bg_gm;
-            let mag = (e_b * e_b + e_g * e_g).sqrt();
-            let sector = if e_b.abs() >= e_g.abs() {
-                if e_b >= 0.0 {
-                    0
-                } else {
-                    2
-                }
-            } else if e_g >= 0.0 {
-                1
-            } else {
-                3
-            };
-            let brighter = usize::from(planes.ln_l[i] > bg_ln_l);
-            s.hist[sector * 2 + brighter] += mag + 0.01;
+            let (bin, weight) = crate::types::appearance_bin(e_b, e_g, planes.ln_l[i] > bg_ln_l);
+            s.hist[bin] += weight;
             match s.rows.last_mut() {
                 Some((rv, _, b)) if *rv == v as u32 => *b = u as u32,
                 _ => s.rows.push((v as u32, u as u32, u as u32)),

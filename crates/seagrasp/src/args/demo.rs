@@ -23,6 +23,11 @@ pub struct DemoArgs {
     /// `--frame-interval-s` do not apply).
     #[arg(long, default_value = "grasp", value_parser = ["grasp", "amphora"])]
     pub mission: String,
+    /// The detector of the grasp mission: `classical`, or `onnx:PATH` for a YOLO model
+    /// exported to ONNX (such as the shipped `models/seagrasp-det.onnx`; needs a build with
+    /// `--features onnx`).
+    #[arg(long, default_value = "classical")]
+    pub detector: seagrasp_vision::DetectorSpec,
     /// Machine-readable report on stdout.
     #[arg(long)]
     pub json: bool,

@@ -56,6 +56,10 @@ pub struct CaseArgs {
     /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
     #[arg(long)]
     pub faults: bool,
+    /// The detector: `classical`, or `onnx:PATH` for a YOLO model exported to ONNX (such as
+    /// the shipped `models/seagrasp-det.onnx`; needs a build with `--features onnx`).
+    #[arg(long, default_value = "classical")]
+    pub detector: seagrasp_vision::DetectorSpec,
     /// Run only these trial indices (comma-separated, each below --trials): reproduces chosen
     /// trials of a larger run exactly, since trial k depends only on the seed and k.
     #[arg(long, value_delimiter = ',')]

@@ -5,6 +5,7 @@ pub mod arm;
 pub mod bench;
 pub mod calib;
 pub mod demo;
+pub mod detect;
 pub mod estimate;
 pub mod experiment;
 pub mod map;
