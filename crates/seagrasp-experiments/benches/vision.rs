@@ -1,6 +1,7 @@
 //! Benchmarks: the classical detector on one 640 × 480 rendered frame of `pool-fish` seen by
-//! the arm's camera (at a joint configuration that has the fish in view), and one tracker
-//! update with five tracks.
+//! the arm's camera (at a joint configuration that has the fish in view), the shipped ONNX
+//! model (`models/seagrasp-det.onnx`, with `--features onnx`) on the same frame, and one
+//! tracker update with five tracks.
 #![allow(clippy::unwrap_used, clippy::print_stdout)] // tests, benches and examples may
 
 use seagrasp_experiments::detection as common;
@@ -31,6 +32,19 @@ fn frame() -> image::RgbImage {
 fn detector_640x480_pool_fish(bencher: divan::Bencher) {
     let img = frame();
     let mut det = ClassicalDetector::default();
+    bencher.bench_local(|| divan::black_box(det.detect(divan::black_box(&img))));
+}
+
+/// The shipped YOLO model through tract on the same frame: letterbox, inference, NMS and the
+/// object pixels in each box.
+#[cfg(feature = "onnx")]
+#[divan::bench]
+fn onnx_detector_640x480_pool_fish(bencher: divan::Bencher) {
+    let img = frame();
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/seagrasp-det.onnx");
+    let mut det =
+        seagrasp_vision::OnnxDetector::load(&path, seagrasp_vision::OnnxConfig::default()).unwrap();
     bencher.bench_local(|| divan::black_box(det.detect(divan::black_box(&img))));
 }
 

@@ -209,6 +209,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         last_mode: None,
         font: label_font()?,
         samples: 0,
+        last_flush: Instant::now(),
     };
     let wall = Instant::now();
     let result = run_grasp_mission(
@@ -365,6 +366,9 @@ struct DemoObserver<'a> {
     last_mode: Option<Mode>,
     font: ab_glyph::FontRef<'static>,
     samples: usize,
+    /// When the MCAP log's buffered chunk was last pushed to disk: at least once a second of
+    /// wall time, so a killed run loses at most the last second of its log.
+    last_flush: Instant,
 }
 
 impl DemoObserver<'_> {
@@ -409,6 +413,14 @@ impl GraspObserver for DemoObserver<'_> {
             }
             self.written += 1;
             self.next_write_s = frame.t_s + self.frame_interval_s;
+        }
+        if self.last_flush.elapsed().as_secs_f64() >= 1.0 {
+            let r = self.recorder.flush();
+            self.keep(r);
+            self.last_flush = Instant::now();
+        }
+        if crate::interrupt::requested() {
+            return FrameAction::Stop(crate::interrupt::REASON.into());
         }
         match &self.record_error {
             Some(e) => FrameAction::Stop(format!("recording the MCAP log: {e}")),

@@ -17,6 +17,7 @@ mod demo;
 mod detect_cmd;
 mod estimate;
 mod experiment;
+mod interrupt;
 mod map_cmd;
 mod output;
 mod plot;
@@ -77,6 +78,9 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
+    if let Err(e) = interrupt::install() {
+        eprintln!("warning: no SIGINT / SIGTERM handler ({e}): an interrupted run will not finish its files");
+    }
     let result: Result<()> = match cli.command {
         Command::Arm(c) => arm_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
@@ -91,7 +95,11 @@ fn main() {
     };
     if let Err(e) = result {
         eprintln!("error: {}", error_chain(&e));
-        std::process::exit(1);
+        std::process::exit(if interrupt::requested() {
+            interrupt::EXIT_STATUS
+        } else {
+            1
+        });
     }
 }
 
