@@ -160,6 +160,7 @@ impl PointCloud {
     /// [`ScannerError::Io`] naming the problem.
     pub fn load_ply(path: &Path) -> Result<Self, ScannerError> {
         let file = std::fs::File::open(path).map_err(io_err(path))?;
+        let file_len = file.metadata().map_err(io_err(path))?.len();
         let mut r = BufReader::new(file);
         let mut header = String::new();
         let mut line = String::new();
@@ -191,6 +192,18 @@ impl PointCloud {
             .find_map(|l| l.strip_prefix("element vertex "))
             .and_then(|v| v.trim().parse().ok())
             .ok_or_else(|| fmt_err(path, "missing or bad 'element vertex' count".into()))?;
+        // The count is the file's claim: check it against what the file can hold before
+        // allocating (a binary vertex is 28 bytes, an ASCII one at least 14: "0 0 0 0 0 0 0\n").
+        let body = file_len.saturating_sub(header.len() as u64);
+        let per_vertex = if binary { 28 } else { 14 };
+        if (n as u64).saturating_mul(per_vertex) > body {
+            return Err(fmt_err(
+                path,
+                format!(
+                    "'element vertex {n}' claims more vertices than the file's {body} bytes of data can hold"
+                ),
+            ));
+        }
         let mut points = Vec::with_capacity(n);
         if binary {
             let mut buf = vec![0u8; 28];
