@@ -27,8 +27,7 @@ use seagrasp_arm::ArmModel;
 use seagrasp_cloud::ModelCloud;
 use seagrasp_geometry::{CameraModel, PinholeIntrinsics, Pose};
 use seagrasp_hal::{
-    ArmDriver, Clock, GripperDriver, GripperState, HalError, JointState, LaserScannerSource,
-    NavigationReadings, StripeFrame, VehicleDriver,
+    Clock, HalError, LaserScannerSource, NavigationReadings, StripeFrame, VehicleDriver,
 };
 use seagrasp_mission::amphora::{
     run_amphora_mission, AmphoraMissionConfig, AmphoraObserver, AmphoraOutcome, ObjectSpec,
@@ -520,26 +519,7 @@ impl Clock for Refereed<'_> {
     }
 }
 
-impl ArmDriver for Refereed<'_> {
-    fn dof(&self) -> usize {
-        self.world.dof()
-    }
-    fn read_joints(&mut self) -> Result<JointState, HalError> {
-        self.world.read_joints()
-    }
-    fn command_velocities(&mut self, qdot_rad_s: &[f64]) -> Result<(), HalError> {
-        self.world.command_velocities(qdot_rad_s)
-    }
-}
-
-impl GripperDriver for Refereed<'_> {
-    fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
-        self.world.set_pwm(duty)
-    }
-    fn read_gripper(&mut self) -> Result<GripperState, HalError> {
-        self.world.read_gripper()
-    }
-}
+delegate_arm_and_gripper!(Refereed);
 
 impl VehicleDriver for Refereed<'_> {
     fn thruster_count(&self) -> usize {

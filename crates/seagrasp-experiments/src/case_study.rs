@@ -46,15 +46,23 @@ impl CaseConfig {
                 reason: "must be at least 1".into(),
             });
         }
-        if !(self.turbidity_max.is_finite() && (0.0..=3.0).contains(&self.turbidity_max)) {
-            return Err(ExperimentError::InvalidArgument {
-                field: "turbidity_max",
-                value: self.turbidity_max.to_string(),
-                reason: "must be in [0, 3]".into(),
-            });
-        }
-        Ok(())
+        check_turbidity_max(self.turbidity_max)
     }
+}
+
+/// Checks a largest turbidity: in [0, 3].
+///
+/// # Errors
+/// [`ExperimentError::InvalidArgument`] naming `turbidity_max` otherwise.
+pub(crate) fn check_turbidity_max(value: f64) -> Result<(), ExperimentError> {
+    if !(value.is_finite() && (0.0..=3.0).contains(&value)) {
+        return Err(ExperimentError::InvalidArgument {
+            field: "turbidity_max",
+            value: value.to_string(),
+            reason: "must be in [0, 3]".into(),
+        });
+    }
+    Ok(())
 }
 
 /// After one sample: (true distance, paper estimate, seagrasp estimate), metres.

@@ -297,7 +297,7 @@ pub fn draw_view(cfg: &DatasetConfig, index: usize) -> Result<DatasetView, Exper
 
 /// 0–3 boxes and balls lying on the floor among the objects: some fish-blue or bone-white (the
 /// classes' colours on the wrong shapes), some silver like a loose marker, the rest any colour.
-fn add_distractors(rng: &mut ChaCha8Rng, scene: &mut Scene) {
+pub(crate) fn add_distractors(rng: &mut ChaCha8Rng, scene: &mut Scene) {
     let count = rng.random_range(0..=3);
     for k in 0..count {
         let material = match rng.random_range(0..4) {
@@ -461,13 +461,16 @@ pub fn stem(index: usize) -> String {
 }
 
 /// An [`ExperimentError::Io`] maker for `what` on `path`.
-fn io(what: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> ExperimentError {
+pub(crate) fn io(
+    what: &'static str,
+    path: &Path,
+) -> impl FnOnce(std::io::Error) -> ExperimentError {
     let path = path.to_path_buf();
     move |source| ExperimentError::Io { what, path, source }
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
     let name = path
         .file_name()
         .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());

@@ -32,6 +32,38 @@
 
 #![warn(missing_docs)]
 
+/// `ArmDriver` and `GripperDriver` for a wrapper `$t<'_>` of a simulated world (its field
+/// `world`) that passes both straight through: the refereeing and recording platforms.
+macro_rules! delegate_arm_and_gripper {
+    ($t:ident) => {
+        impl seagrasp_hal::ArmDriver for $t<'_> {
+            fn dof(&self) -> usize {
+                self.world.dof()
+            }
+            fn read_joints(&mut self) -> Result<seagrasp_hal::JointState, seagrasp_hal::HalError> {
+                self.world.read_joints()
+            }
+            fn command_velocities(
+                &mut self,
+                qdot_rad_s: &[f64],
+            ) -> Result<(), seagrasp_hal::HalError> {
+                self.world.command_velocities(qdot_rad_s)
+            }
+        }
+
+        impl seagrasp_hal::GripperDriver for $t<'_> {
+            fn set_pwm(&mut self, duty: f64) -> Result<(), seagrasp_hal::HalError> {
+                self.world.set_pwm(duty)
+            }
+            fn read_gripper(
+                &mut self,
+            ) -> Result<seagrasp_hal::GripperState, seagrasp_hal::HalError> {
+                self.world.read_gripper()
+            }
+        }
+    };
+}
+
 pub mod amphora;
 pub mod bench;
 pub mod calibration;
@@ -46,6 +78,7 @@ pub mod scan;
 pub mod scan_pipeline;
 pub mod scanner_calibration;
 pub mod scanner_studies;
+pub mod tracking;
 pub mod waypoints;
 pub mod waypoints_summary;
 

@@ -4,11 +4,13 @@
 
 use crate::grasp::{Perception, PerceptionError, Sighting};
 use crate::MissionError;
-use seagrasp_geometry::CameraModel;
+use nalgebra::Vector3;
+use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::Frame;
 use seagrasp_ranging::{undistort_box, BoxPx as RangeBox};
 use seagrasp_vision::{
-    Class, ClassicalConfig, ClassicalDetector, Detection, Detector, Tracker, TrackerConfig,
+    Class, ClassicalConfig, ClassicalDetector, DepthPrior, Detection, Detector, TrackOutput,
+    Tracker, TrackerConfig,
 };
 
 /// Detector + tracker, optionally wrapped (fault injection) through `D`.
@@ -17,6 +19,40 @@ pub struct VisionPerception<D: Detector> {
     tracker: Tracker,
     /// Foreground mask source for orientations (the classical detector's, when `D` exposes it).
     orientation_from_mask: bool,
+    /// Camera-motion compensation of the tracks from the arm's kinematics, when set.
+    camera_motion: Option<CameraMotion>,
+    /// The camera pose of the frame being perceived, and of the one before.
+    pose: Option<Pose>,
+    last_pose: Option<Pose>,
+    /// The last frame's detections and confirmed tracks, in the image's pixels.
+    last_detections: Vec<Detection>,
+    last_tracks: Vec<TrackOutput>,
+}
+
+/// Camera-motion compensation for [`VisionPerception`]: between frames every track is moved to
+/// where a static object on the plane `normal · X = offset_m` of the arm's base frame (the pool
+/// floor, raised to the objects' mid-height) would appear after the camera's motion
+/// ([`Tracker::apply_camera_motion_with`]), the motion from the encoders' kinematics
+/// ([`Perception::camera_pose`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraMotion {
+    /// The plane's normal in the base frame (any length is normalised).
+    pub normal_base: Vector3<f64>,
+    /// The plane's signed distance from the base origin along `normal_base`, metres.
+    pub offset_m: f64,
+}
+
+impl CameraMotion {
+    /// The plane in the optical frame whose base-frame pose is `base_from_optical`.
+    fn prior(&self, base_from_optical: &Pose) -> DepthPrior {
+        let n = self.normal_base.normalize();
+        let normal = base_from_optical.rotation.inverse() * n;
+        DepthPrior::Plane {
+            normal,
+            offset_m: self.offset_m / self.normal_base.norm().max(1e-12)
+                - n.dot(&base_from_optical.translation.vector),
+        }
+    }
 }
 
 impl VisionPerception<ClassicalDetector> {
@@ -56,12 +92,35 @@ impl<D: Detector> VisionPerception<D> {
             detector,
             tracker: Tracker::new(tracker)?,
             orientation_from_mask,
+            camera_motion: None,
+            pose: None,
+            last_pose: None,
+            last_detections: Vec::new(),
+            last_tracks: Vec::new(),
         })
+    }
+
+    /// With (or without, `None`) camera-motion compensation of the tracks (off by default).
+    #[must_use]
+    pub fn with_camera_motion(mut self, motion: Option<CameraMotion>) -> Self {
+        self.camera_motion = motion;
+        self
     }
 
     /// The detector.
     pub fn detector(&self) -> &D {
         &self.detector
+    }
+
+    /// The detections of the last perceived frame, in the frame's pixels.
+    pub fn last_detections(&self) -> &[Detection] {
+        &self.last_detections
+    }
+
+    /// The confirmed tracks matched in the last perceived frame, boxes in the frame's pixels
+    /// (the sightings carry them undistorted).
+    pub fn last_tracks(&self) -> &[TrackOutput] {
+        &self.last_tracks
     }
 }
 
@@ -133,8 +192,16 @@ impl<D: Detector + HasMask> Perception for VisionPerception<D> {
         frame: &Frame,
         camera: &CameraModel,
     ) -> Result<Vec<Sighting>, PerceptionError> {
+        if let (Some(m), Some(prev), Some(curr)) = (self.camera_motion, self.last_pose, self.pose) {
+            let prev_from_curr = prev.inverse() * curr;
+            self.tracker
+                .apply_camera_motion_with(&prev_from_curr, camera, m.prior(&prev));
+        }
+        self.last_pose = self.pose.take();
         let detections: Vec<Detection> = self.detector.detect(&frame.image)?;
         let tracks = self.tracker.update(&detections);
+        self.last_detections = detections;
+        self.last_tracks.clone_from(&tracks);
         let mut out = Vec::with_capacity(tracks.len());
         for t in tracks {
             let [l, tp, r, b] = t.bbox.corners();
@@ -161,5 +228,9 @@ impl<D: Detector + HasMask> Perception for VisionPerception<D> {
             });
         }
         Ok(out)
+    }
+
+    fn camera_pose(&mut self, base_from_optical: &Pose) {
+        self.pose = Some(*base_from_optical);
     }
 }

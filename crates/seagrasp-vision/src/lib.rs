@@ -12,7 +12,8 @@
 //! * [`Tracker`]: SORT-family tracking (Kalman filter, Hungarian assignment on IoU plus a gated
 //!   appearance cue, ByteTrack's two-stage association) with camera-motion compensation from
 //!   the arm's kinematics ([`motion`]);
-//! * [`mot`]: tracks in the MOT Challenge text format.
+//! * [`mot`]: tracks in the MOT Challenge text format; [`mot_metrics`]: HOTA, CLEAR MOT (MOTA,
+//!   ID switches) and IDF1 as TrackEval computes them.
 //!
 //! ## The detector's pipeline
 //!
@@ -88,6 +89,7 @@ pub mod fault;
 pub mod hungarian;
 pub mod kalman;
 pub mod mot;
+pub mod mot_metrics;
 pub mod motion;
 #[cfg(feature = "onnx")]
 pub mod onnx;

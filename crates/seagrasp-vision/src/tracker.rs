@@ -42,12 +42,24 @@ pub struct TrackerConfig {
     pub min_iou: f64,
     /// Stage-2 gate on IoU.
     pub min_iou_low: f64,
+    /// Whether stage 1 uses the appearance cue (DeepSORT's re-identification): its cost term
+    /// and its gate. `false`: IoU alone, as SORT and ByteTrack associate.
+    pub appearance: bool,
     /// Weight `w` of the appearance distance in the stage-1 cost.
     pub appearance_weight: f64,
     /// Stage-1 gate on the appearance cosine distance.
     pub max_appearance_distance: f64,
     /// Running-mean factor of a track's appearance: `a ← α a + (1 − α) d`.
     pub appearance_momentum: f64,
+    /// Cost added to a detection whose class differs from the track's (`None`: such pairs are
+    /// never matched). A classifier may call a partly hidden fish a skeleton for a frame or
+    /// two; a finite penalty keeps its track, which then takes the class most of its
+    /// detections had.
+    pub class_mismatch_cost: Option<f64>,
+    /// Report a matched track's box as its detection measured it (`true`) rather than the
+    /// filter's estimate: the filter smooths the box's size, and lags when an object comes
+    /// into view or out from behind another.
+    pub report_measured_box: bool,
     /// Consecutive hits before a track is confirmed (and reported).
     pub n_init: u32,
     /// A confirmed track missed more than this many consecutive frames is deleted.
@@ -66,9 +78,12 @@ impl Default for TrackerConfig {
             two_stage: true,
             min_iou: 0.2,
             min_iou_low: 0.5,
+            appearance: true,
             appearance_weight: 0.3,
             max_appearance_distance: 0.5,
             appearance_momentum: 0.9,
+            class_mismatch_cost: None,
+            report_measured_box: false,
             n_init: 3,
             max_age: 30,
             noise: KalmanNoise::default(),
@@ -78,6 +93,27 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// For several objects that overlap and hide each other in view (`seagrasp experiment
+    /// tracking`): a class mismatch costs 0.2 instead of forbidding the match (a partly hidden
+    /// object's class flickers), the appearance distance weighs in the cost without a gate
+    /// (merged and split boxes change the colour mix), stage 1 takes detections from 0.6, the
+    /// filter trusts the boxes less (measurement noise 1/10 of the box scale) and a matched
+    /// track reports its detection's box. Chosen on the experiment's development seeds 100–103,
+    /// never on the seeds it is reported on.
+    pub fn multi_object() -> Self {
+        Self {
+            high_confidence: 0.6,
+            max_appearance_distance: 2.0,
+            class_mismatch_cost: Some(0.2),
+            report_measured_box: true,
+            noise: KalmanNoise {
+                measurement: 1.0 / 10.0,
+                ..KalmanNoise::default()
+            },
+            ..Self::default()
+        }
+    }
+
     fn validate(&self) -> Result<(), VisionError> {
         let bad = |name: &'static str, value: f64, reason: &'static str| {
             Err(VisionError::InvalidParameter {
@@ -112,6 +148,11 @@ impl TrackerConfig {
                 self.max_appearance_distance,
                 "must be finite and ≥ 0",
             );
+        }
+        if let Some(p) = self.class_mismatch_cost {
+            if !(p.is_finite() && p >= 0.0) {
+                return bad("class_mismatch_cost", p, "must be finite and ≥ 0");
+            }
         }
         if self.n_init == 0 {
             return bad("n_init", 0.0, "must be at least 1");
@@ -177,6 +218,11 @@ pub struct Track {
     pub appearance: [f32; APPEARANCE_LEN],
     /// Confidence of the last matched detection.
     pub confidence: f64,
+    /// The box of the detection matched in the last update (`None` after a miss).
+    pub measured: Option<BoxPx>,
+    /// Matched detections of each class ([`Class::index`]); the track's class is the one
+    /// with more.
+    pub class_votes: [u32; 2],
     /// The object's outline from its latest detection that had one (box-normalised, see
     /// [`Detection::outline`]), moved with the camera motion.
     pub outline: Vec<[f32; 2]>,
@@ -386,9 +432,15 @@ impl Tracker {
                 Some(di) => {
                     let d = &detections[*di];
                     t.filter.update(&d.bbox);
+                    t.measured = Some(d.bbox);
                     t.hits += 1;
                     t.misses = 0;
                     t.confidence = d.confidence;
+                    t.class_votes[d.class.index()] += 1;
+                    let other = Class::from_index(1 - d.class.index());
+                    if t.class_votes[other.index()] > t.class_votes[t.class.index()] {
+                        t.class = other;
+                    }
                     let a = c.appearance_momentum as f32;
                     let mut mix = [0.0f32; APPEARANCE_LEN];
                     for (k, m) in mix.iter_mut().enumerate() {
@@ -403,6 +455,7 @@ impl Tracker {
                     }
                 }
                 None => {
+                    t.measured = None;
                     t.hits = 0;
                     t.misses += 1;
                 }
@@ -433,6 +486,12 @@ impl Tracker {
                 age: 0,
                 appearance: normalised(&d.appearance),
                 confidence: d.confidence,
+                measured: Some(d.bbox),
+                class_votes: {
+                    let mut v = [0; 2];
+                    v[d.class.index()] = 1;
+                    v
+                },
                 outline: d.outline.clone(),
                 depth_m: None,
             });
@@ -443,7 +502,10 @@ impl Tracker {
             .filter(|t| t.state == TrackState::Confirmed && t.misses == 0)
             .map(|t| TrackOutput {
                 id: t.id,
-                bbox: t.filter.bbox(),
+                bbox: match (c.report_measured_box, t.measured) {
+                    (true, Some(b)) => b,
+                    _ => t.filter.bbox(),
+                },
                 class: t.class,
                 confidence: t.confidence,
             })
@@ -463,6 +525,7 @@ impl Tracker {
             return Vec::new();
         }
         let c = &self.config;
+        let use_appearance = use_appearance && c.appearance;
         let (w_app, min_iou) = if use_appearance {
             (c.appearance_weight, c.min_iou)
         } else {
@@ -473,9 +536,11 @@ impl Tracker {
             let t = &self.tracks[ti];
             for (k, &di) in dets.iter().enumerate() {
                 let d = &detections[di];
-                if d.class != t.class {
-                    continue;
-                }
+                let class_cost = match (d.class == t.class, c.class_mismatch_cost) {
+                    (true, _) => 0.0,
+                    (false, Some(p)) => p,
+                    (false, None) => continue,
+                };
                 let iou = predicted[ti].iou(&d.bbox);
                 if iou < min_iou || iou <= 0.0 {
                     continue;
@@ -491,7 +556,7 @@ impl Tracker {
                     }
                     cost = (1.0 - w_app) * cost + w_app * app;
                 }
-                costs[r * dets.len() + k] = cost;
+                costs[r * dets.len() + k] = cost + class_cost;
             }
         }
         assign(&costs, tracks.len(), dets.len(), f64::MAX)

@@ -20,6 +20,23 @@ pub enum Class {
 }
 
 impl Class {
+    /// 0 for [`Class::Fish`], 1 for [`Class::FishSkeleton`].
+    pub fn index(self) -> usize {
+        match self {
+            Class::Fish => 0,
+            Class::FishSkeleton => 1,
+        }
+    }
+
+    /// The class of [`Class::index`] `i` (1 or more: [`Class::FishSkeleton`]).
+    pub fn from_index(i: usize) -> Self {
+        if i == 0 {
+            Class::Fish
+        } else {
+            Class::FishSkeleton
+        }
+    }
+
     /// Lower-case name used in files and logs (the same as `seagrasp_sim::ObjectClass::name`).
     pub fn name(self) -> &'static str {
         match self {

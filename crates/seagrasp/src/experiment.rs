@@ -19,6 +19,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
         ExperimentCommand::Framerate(a) => return crate::prism_cmd::run_framerate(a),
         ExperimentCommand::Waypoints(a) => return crate::waypoints_cmd::run(a),
         ExperimentCommand::Amphora(a) => return crate::amphora_cmd::run_experiment(a),
+        ExperimentCommand::Tracking(a) => return crate::tracking_cmd::run(a),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");

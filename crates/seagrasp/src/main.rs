@@ -24,6 +24,7 @@ mod prism_cmd;
 mod scan_cmd;
 mod scanner_calib_cmd;
 mod sim_cmd;
+mod tracking_cmd;
 mod uvms_plot;
 mod waypoints_cmd;
 

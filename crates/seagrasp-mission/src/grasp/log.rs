@@ -3,7 +3,7 @@
 
 use crate::{FrameAction, MissionError, Mode, ModeSpan, Telemetry};
 use seagrasp_arm::ArmData;
-use seagrasp_geometry::CameraModel;
+use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::Frame;
 use seagrasp_ranging::{BoxPx, ObjectEstimate, RangingError, Sample};
 use seagrasp_vision::VisionError;
@@ -35,6 +35,14 @@ pub trait Perception {
         frame: &Frame,
         camera: &CameraModel,
     ) -> Result<Vec<Sighting>, PerceptionError>;
+
+    /// Before each [`Perception::perceive`]: the camera's optical frame (z forward) in the arm's
+    /// base frame, from the forward kinematics of the encoder readings of the tick that
+    /// captured the frame and the camera mount — what a perception needs to tell the arm's own
+    /// motion from the objects'. The default ignores it.
+    fn camera_pose(&mut self, base_from_optical: &Pose) {
+        let _ = base_from_optical;
+    }
 }
 
 /// Why a [`Perception`] failed on a frame.

@@ -6,6 +6,7 @@ use super::{GraspConfig, GraspLog, GraspObserver, Perception, Sighting};
 use crate::control::{ControlLoop, TickHooks};
 use crate::{FrameAction, MissionError, Mode, ModeSpan, Telemetry};
 use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
+use seagrasp_geometry::frames::xforward_from_optical_pose;
 use seagrasp_hal::{ArmDriver, CameraSource, Clock, Frame, GripperDriver};
 
 /// A control law: joints, FK at them, the latest sightings → joint velocity command.
@@ -28,6 +29,8 @@ pub(super) struct GraspIo<'a, V, F> {
     pub settling: bool,
     /// [`GraspConfig::capture_when_blind`].
     capture_when_blind: bool,
+    /// Index of the camera frame (frame 8) in the model.
+    camera_frame: usize,
 }
 
 impl<P, V, F> TickHooks<P> for GraspIo<'_, V, F>
@@ -61,6 +64,10 @@ where
     fn frame(&mut self, platform: &mut P, frame: &Frame, mode: Mode) -> Result<(), MissionError> {
         self.log.frames_captured += 1;
         let camera = *platform.camera_model();
+        if let Some(f8) = self.data.frames().get(self.camera_frame) {
+            let base_from_optical = f8 * platform.mount() * xforward_from_optical_pose();
+            self.perception.camera_pose(&base_from_optical);
+        }
         self.last_sightings = self
             .perception
             .perceive(frame, &camera)
@@ -113,6 +120,7 @@ where
                 last_sightings: Vec::new(),
                 settling: false,
                 capture_when_blind: config.capture_when_blind,
+                camera_frame,
             },
             config,
             camera_frame,

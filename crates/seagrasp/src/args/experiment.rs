@@ -19,6 +19,35 @@ pub enum ExperimentCommand {
     Waypoints(super::waypoints::WaypointsArgs),
     /// Paper 2, §5.3: Girona 500 + ECA ARM 5E find, grasp and surface with an amphora.
     Amphora(AmphoraArgs),
+    /// Paper 1's tracking, measured: Search and Distance over scenes of several objects, MOT
+    /// files (gt, det, tracks) and HOTA, IDF1, MOTA, ID switches.
+    Tracking(TrackingArgs),
+}
+
+/// `seagrasp experiment tracking`'s options.
+#[derive(Debug, Args)]
+pub struct TrackingArgs {
+    /// Seed of the experiment (scene k draws from stream k of it).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Number of scenes, one MOT sequence each.
+    #[arg(long, default_value_t = 3)]
+    pub scenes: usize,
+    /// Write the MOT files here (TrackEval's layout: DIR/<seq>/gt/gt.txt, det/det.txt,
+    /// seqinfo.ini; DIR/trackers/<tracker>/<seq>.txt; DIR/seqmaps/seagrasp.txt;
+    /// DIR/report.json).
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+    /// The detector: `classical`, or `onnx:PATH` for a YOLO model exported to ONNX (needs a
+    /// build with `--features onnx`).
+    #[arg(long, default_value = "classical")]
+    pub detector: seagrasp_vision::DetectorSpec,
+    /// Largest water turbidity drawn per scene.
+    #[arg(long, default_value_t = 0.3)]
+    pub turbidity_max: f64,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `seagrasp experiment amphora`'s options.
