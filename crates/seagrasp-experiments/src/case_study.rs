@@ -84,6 +84,12 @@ pub struct TrialRecord {
     pub sample_rows: Vec<[f64; 12]>,
     /// (true distance, paper estimate, seagrasp estimate) after each sample from the second on.
     pub distances_m: Vec<DistanceRow>,
+    /// Per sample (ground truth, for scoring only): the sampled box contains the image of the
+    /// object's marker centre — the box took the marker in, paper 1 §VI-A's failure (Fig. 7).
+    pub marker_in_box: Vec<bool>,
+    /// Where the object lay: `[x, y, heading]` on the pool floor (world frame), metres and
+    /// radians.
+    pub placement: [f64; 3],
     /// Simulated time of the trial, seconds.
     pub sim_time_s: f64,
     /// Camera frames rendered and perceived.
@@ -317,6 +323,36 @@ pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), Experi
     Ok((r.sim_time_s, r.frames, r.success))
 }
 
+/// Case study 1's distances from the arm's base to the object, metres (drawn uniformly). Paper
+/// 1 §VI-B sets case study 2 apart as the one whose objects "were placed at a closer relative
+/// distance within grasping reach", which "ensured clearer imagery and better detection, thus
+/// avoiding the inaccuracies of the size and distance estimation in case study 1": case study
+/// 1's objects lay farther out ("at different positions in the laboratory pool", §VI-A), where
+/// the detector "occasionally included the marker in the bounding box" and, "when the
+/// manipulator closed in on the object and the image was clearer", did not. From 0.45–0.75 m
+/// the camera starts 0.4–0.65 m from the object (the marker merges) and ends 0.25–0.45 m from
+/// it (it separates on the nearer ones).
+pub const CASE1_RADIUS_M: (f64, f64) = (0.45, 0.75);
+
+/// Case study 1's base position q1..q4, radians: folded back (q2 near its 1.9 rad limit), the
+/// camera 0.36 m above the plate looking 54° down, its view reaching 0.3–0.9 m out — the
+/// position "folded backwards to maximize both the camera viewing angle and the potential reach
+/// outwards" (paper 1 §VI-A), raised so that Search sees objects out in the pool (case study
+/// 2's base position, [`seagrasp_mission::SearchConfig`]'s default, sees 0.2–0.5 m).
+pub const CASE1_BASE_Q_RAD: [f64; 4] = [0.0, 1.8, -1.8, 0.0];
+
+/// Case study 1's step along the optical axis between samples, metres: three steps of 4 cm take
+/// the camera over the ~12 cm the arm can travel along its axis from [`CASE1_BASE_Q_RAD`] (the
+/// camera stops advancing 0.33 m from the shoulder, at x ≈ 0.39 m; a third step of 5 cm ran
+/// into that and slid the camera sideways and down, changing the view) — "the distance
+/// estimator utilizes the full reach of the manipulator to ensure the highest possible
+/// variation in measurements", paper 1 §IV-D.
+pub const CASE1_STEP_M: f64 = 0.04;
+
+/// Case study 1's number of samples: four, three approaches between them, as in paper 1 Fig. 6b
+/// (the joints move over t = 69–76 s, 86–92 s and 99–101 s and stand still to sample between).
+pub const CASE1_MAX_SAMPLES: usize = 4;
+
 /// Where a case-study trial puts its object on the pool floor (world frame: origin under the
 /// arm's base, x forward).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -333,15 +369,15 @@ pub struct Placement {
 
 impl Placement {
     /// Draws a placement as the case studies do: length, then distance from the base (within
-    /// grasping reach, 0.29–0.37 m, for case study 2 (`grasp`); 0.29–0.5 m for case study 1,
-    /// farther out in the pool, where the paper's detector merged the fish's marker into the
-    /// box from afar and not close up), bearing (±0.35 rad) and heading.
+    /// grasping reach, 0.29–0.37 m, for case study 2 (`grasp`); [`CASE1_RADIUS_M`],
+    /// 0.45–0.75 m, for case study 1, out in the pool, where the detector merges the fish's
+    /// marker into the box from afar and not close up), bearing (±0.35 rad) and heading.
     pub fn draw(rng: &mut impl Rng, grasp: bool) -> Self {
         let length_m = rng.random_range(0.15..0.22);
         let radius = if grasp {
             rng.random_range(0.29..0.37)
         } else {
-            rng.random_range(0.29..0.5)
+            rng.random_range(CASE1_RADIUS_M.0..CASE1_RADIUS_M.1)
         };
         let bearing: f64 = rng.random_range(-0.35..0.35);
         let yaw_rad = rng.random_range(0.0..std::f64::consts::PI);
@@ -401,6 +437,13 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         stop_after_distance: !grasp,
         ..GraspConfig::default()
     };
+    if !grasp {
+        // Case study 1: the object out in the pool, beyond grasping reach; the base position
+        // that looks out there, and long steps over the arm's reach (see the constants).
+        cfg.search.base_q_rad = CASE1_BASE_Q_RAD.to_vec();
+        cfg.step_m = CASE1_STEP_M;
+        cfg.max_steps = CASE1_MAX_SAMPLES;
+    }
     // Each trial starts from its own configuration near the base position.
     let start: Vec<f64> = cfg
         .search
@@ -483,6 +526,13 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
             heading_error_rad: axial_error_rad(axis.y.atan2(axis.x), yaw),
         }
     });
+    let marker_in_box = marker_in_boxes(
+        &camera,
+        &log.samples,
+        &gt.world_from_base,
+        &obj.markers,
+        &start_pose,
+    );
     let moved = {
         let p = obj.pose.translation.vector;
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
@@ -510,11 +560,39 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
             })
             .collect(),
         distances_m: distances,
+        marker_in_box,
+        placement: [x, y, yaw],
         sim_time_s: log.telemetry.last().map_or(0.0, |t| t.t_s),
         frames: log.frames_captured,
         referee,
         footprint,
     })
+}
+
+/// Per sample: whether its box contains the image (undistorted pinhole) of the first marker's
+/// centre, the marker attached at `world_from_object` (false without a marker or behind the
+/// camera).
+fn marker_in_boxes(
+    camera: &seagrasp_geometry::CameraModel,
+    samples: &[seagrasp_ranging::Sample],
+    world_from_base: &seagrasp_geometry::Pose,
+    markers: &[seagrasp_sim::scene::Marker],
+    world_from_object: &seagrasp_geometry::Pose,
+) -> Vec<bool> {
+    let k = &camera.intrinsics;
+    samples
+        .iter()
+        .map(|s| {
+            markers.first().is_some_and(|m| {
+                let world = world_from_object * nalgebra::Point3::from(m.offset_m);
+                let c = (world_from_base * s.base_from_camera).inverse() * world;
+                let b = &s.box_px;
+                c.x > 0.0
+                    && ((k.cx_px + k.fx_px * c.y / c.x) - b.u_px).abs() <= b.w_px / 2.0
+                    && ((k.cy_px + k.fy_px * c.z / c.x) - b.v_px).abs() <= b.h_px / 2.0
+            })
+        })
+        .collect()
 }
 
 /// After each sample from the second on: (time, true distance along the latest sample's

@@ -207,3 +207,48 @@ fn builtin_scenes_seen_by_the_arms_camera() {
     }
     assert_eq!(checked, 5);
 }
+
+/// Paper 1 §VI-A's failure from the pixels: the fish's marker, in the fork of its tail, joins
+/// the fish's box from afar and stays out of it close up (the distances of case study 1's first
+/// and last samples). Views of a 0.18 m fish from 50° above the floor, all around it.
+#[test]
+fn fish_marker_joins_the_box_from_afar_not_close_up() {
+    let mut det = ClassicalDetector::default();
+    let elevation = 50f64.to_radians();
+    let mut included = |distance_m: f64| -> usize {
+        (0..8)
+            .filter(|&i| {
+                let yaw = f64::from(i) * std::f64::consts::PI / 8.0;
+                let mut scene = seagrasp_sim::Scene::empty("marker");
+                scene
+                    .add_fish("fish", 0.18, 0.6, 0.0, yaw, true)
+                    .expect("fish");
+                let target = nalgebra::Vector3::new(0.6, 0.0, 0.01);
+                let eye = target
+                    + nalgebra::Vector3::new(-elevation.cos(), 0.0, elevation.sin()) * distance_m;
+                let pose = common::look_at(eye, target);
+                let gt = common::ground_truth(&scene, &pose, 0).expect("in view");
+                let marker = gt.marker.expect("marker in view");
+                let mut r = seagrasp_sim::Renderer::new(scene.camera).expect("camera");
+                let dets = det.detect(&r.render(&scene, &pose, 3)).expect("detect");
+                let best = dets
+                    .iter()
+                    .filter(|d| d.class == Class::Fish)
+                    .max_by(|a, b| a.bbox.iou(&gt.object).total_cmp(&b.bbox.iou(&gt.object)))
+                    .expect("fish found");
+                // The marker is outside the fish's own box, and the detection took it in.
+                gt.object.coverage_of(&marker) < 0.5 && best.bbox.coverage_of(&marker) >= 0.5
+            })
+            .count()
+    };
+    let (far, near) = (included(0.6), included(0.28));
+    eprintln!("marker in the fish's box: {far}/8 views at 0.6 m, {near}/8 at 0.28 m");
+    assert!(
+        far >= 2,
+        "the marker joins the box from afar in only {far}/8 views"
+    );
+    assert_eq!(
+        near, 0,
+        "the marker joins the box close up in {near}/8 views"
+    );
+}

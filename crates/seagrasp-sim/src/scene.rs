@@ -311,10 +311,18 @@ impl Scene {
         yaw_rad: f64,
         marker: bool,
     ) -> Result<(), SimError> {
-        // At the tail, on a short stem sticking out just past the fin's fork (paper 1, Fig. 7):
-        // close enough that a detector's morphology may join it to the fish in some views and
-        // not in others — the failure of case study 1.
-        let marker_at = Vector3::new(-0.5 * length_m - 0.014, 0.0, 0.0095 + 0.01 * length_m);
+        // In the tail (paper 1, Fig. 7 and §VI-A: "a Qualisys marker attached to the tail"):
+        // in the fork of the tail fin, its centre 16 mm behind the fork's notch (at 0.07 L
+        // ahead of the fin's tips, `TriMesh::fish`), so about 5 mm clear of the fin's edges
+        // whatever the length. From afar (≳ 0.45 m) the classical detector's closing joins it
+        // to the fish and the box takes it in; close up (≲ 0.35 m) the gap shows and the box
+        // is the fish's alone — the failure of case study 1, from the pixels. (It used to sit
+        // 14 mm beyond the tips, over 2 cm clear of the fin, and joined only beyond ~0.8 m.)
+        let marker_at = Vector3::new(
+            -0.5 * length_m + 0.07 * length_m - 0.016,
+            0.0,
+            0.0095 + 0.01 * length_m,
+        );
         let mesh = TriMesh::fish(length_m)?;
         self.add_procedural(
             name,
@@ -328,7 +336,7 @@ impl Scene {
         Ok(())
     }
 
-    /// Adds the procedural fish skeleton, optionally with a marker just behind its tail.
+    /// Adds the procedural fish skeleton, optionally with a marker behind its tail.
     ///
     /// # Errors
     /// [`SimError::InvalidParameter`] for a bad length.
@@ -341,7 +349,12 @@ impl Scene {
         yaw_rad: f64,
         marker: bool,
     ) -> Result<(), SimError> {
-        let marker_at = Vector3::new(-0.62 * length_m, 0.0, 0.0095);
+        // Behind the skeleton (paper 1, Fig. 7: "the silver spheres attached behind the fish
+        // skeleton"), 45 mm beyond its tail, 35 mm clear of the tail-fin rays: §VI-A puts the
+        // failure on the fish's marker alone (the skeleton's RMSE, 27 mm, was the good one), so
+        // this one stays out of the box at case study 1's distances (at 0.62 L, 1 cm clear of
+        // the rays, it used to join the box from 0.5 m out).
+        let marker_at = Vector3::new(-0.5 * length_m - 0.045, 0.0, 0.0095);
         let mesh = TriMesh::fish_skeleton(length_m)?;
         self.add_procedural(
             name,
