@@ -26,6 +26,8 @@
 //! * [`bench`]: the bench harnesses (grasp trials in CPU time, map insertion vs OctoMap,
 //!   RRT-Connect vs OMPL + FCL).
 //! * [`waypoints_summary`]: the summary of a way-point run.
+//! * [`trial_log`]: one JSON line per finished trial, `--resume`, `--shard K/N` and the merge
+//!   of shards, for the experiments with independent trials (case studies, amphora).
 //! * [`waypoints`]: paper 2's §5.2 way-point experiment (8-DoF gantry + arm among unknown
 //!   obstacles, the laser scanner on a pan-tilt head or a ray-casting depth sensor as scan
 //!   sources); [`problems`]: the planning problems shared with the OMPL + FCL peer.
@@ -80,6 +82,7 @@ pub mod scan_pipeline;
 pub mod scanner_calibration;
 pub mod scanner_studies;
 pub mod tracking;
+pub mod trial_log;
 pub mod waypoints;
 pub mod waypoints_summary;
 
@@ -137,6 +140,9 @@ pub enum ExperimentError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A trial log could not be read, written, merged or resumed, or a shard is invalid.
+    #[error(transparent)]
+    TrialLog(#[from] trial_log::TrialLogError),
     /// A peer program (OctoMap, OMPL) failed or printed something unexpected.
     #[error("the peer {}: {message}", program.display())]
     Peer {
