@@ -18,6 +18,7 @@
 //! navigation's error); the claw error is the true claw point at the closing against the
 //! planned grasp point carried onto the true amphora.
 
+use crate::trial_log::{run_trials, LogHeader, LogLine, Shard};
 use crate::ExperimentError;
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -41,7 +42,8 @@ use seagrasp_sim::nav_sensors::NavSensorConfig;
 use seagrasp_sim::scene::Scene;
 use seagrasp_sim::uvms::{ContactShape, HullBox, ScannerRig, UvmsConfig, UvmsWorld};
 use seagrasp_vehicle::{VehicleModel, VehicleState};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::sync::Arc;
 
 /// The experiment's settings.
@@ -69,7 +71,7 @@ impl Default for AmphoraExperiment {
 }
 
 /// One trial's random draw.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialSetup {
     /// Seed.
     pub seed: u64,
@@ -81,8 +83,8 @@ pub struct TrialSetup {
     pub current_m_s: [f64; 2],
 }
 
-/// One trial as the referee saw it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One trial as the referee saw it (a trial log's `record`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialResult {
     /// The draw.
     pub setup: TrialSetup,
@@ -697,6 +699,85 @@ pub fn run_experiment(exp: &AmphoraExperiment) -> Result<AmphoraReport, Experime
     run_experiment_with(exp, &|_| {})
 }
 
+/// What an amphora trial log records of its [`AmphoraExperiment`] besides the number of
+/// trials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct AmphoraLogConfig {
+    seed: u64,
+    current_max_m_s: f64,
+}
+
+impl AmphoraExperiment {
+    /// The header of this experiment's trial log (shard `shard`, or all trials).
+    pub fn log_header(&self, shard: Option<Shard>) -> LogHeader {
+        let config = AmphoraLogConfig {
+            seed: self.seed,
+            current_max_m_s: self.current_max_m_s,
+        };
+        LogHeader::new("amphora", self.trials, &config, shard)
+    }
+
+    /// The experiment a trial log's header (of `path`) records (run in parallel).
+    ///
+    /// # Errors
+    /// [`ExperimentError::InvalidArgument`] for another experiment's log; the header's when its
+    /// configuration does not read.
+    pub fn from_log_header(header: &LogHeader, path: &Path) -> Result<Self, ExperimentError> {
+        if header.experiment != "amphora" {
+            return Err(ExperimentError::InvalidArgument {
+                field: "experiment",
+                value: header.experiment.clone(),
+                reason: format!("{} is not an amphora log", path.display()),
+            });
+        }
+        let c: AmphoraLogConfig = header.config_as(path)?;
+        Ok(Self {
+            trials: header.trials,
+            seed: c.seed,
+            current_max_m_s: c.current_max_m_s,
+            parallel: true,
+        })
+    }
+
+    fn check(&self) -> Result<(), ExperimentError> {
+        if !(self.current_max_m_s.is_finite() && self.current_max_m_s >= 0.0) {
+            return Err(ExperimentError::InvalidArgument {
+                field: "current_max_m_s",
+                value: self.current_max_m_s.to_string(),
+                reason: "must be finite and ≥ 0".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Runs the trials `indices` of the experiment on rayon's threads (trial `k` draws from seed
+/// `seed + k` only), handing each finished one to `done` (trial, wall-clock seconds, result:
+/// to log it); no trial starts once `stop` is true. Returns the finished trials in the order
+/// of `indices`.
+///
+/// # Errors
+/// [`ExperimentError::InvalidArgument`] for a bad current or an index not below `trials`; a
+/// trial's failure to build or run; the first error of `done`.
+pub fn run_amphora_trials(
+    exp: &AmphoraExperiment,
+    indices: &[usize],
+    stop: &(dyn Fn() -> bool + Sync),
+    done: &(dyn Fn(usize, f64, &TrialResult) -> Result<(), ExperimentError> + Sync),
+) -> Result<Vec<LogLine<TrialResult>>, ExperimentError> {
+    exp.check()?;
+    run_trials(
+        exp.trials,
+        indices,
+        stop,
+        &|k| {
+            let setup = draw(exp.seed + k as u64, exp.current_max_m_s);
+            run_trial(&setup, &mut seagrasp_mission::amphora::NoObserver).map(|r| r.0)
+        },
+        done,
+    )
+}
+
 /// Runs the experiment, handing every finished trial to `on_trial` (from the worker threads,
 /// in the order they finish).
 ///
@@ -706,13 +787,7 @@ pub fn run_experiment_with(
     exp: &AmphoraExperiment,
     on_trial: &(dyn Fn(&TrialResult) + Sync),
 ) -> Result<AmphoraReport, ExperimentError> {
-    if !(exp.current_max_m_s.is_finite() && exp.current_max_m_s >= 0.0) {
-        return Err(ExperimentError::InvalidArgument {
-            field: "current_max_m_s",
-            value: exp.current_max_m_s.to_string(),
-            reason: "must be finite and ≥ 0".into(),
-        });
-    }
+    exp.check()?;
     let draws = setups(exp);
     let one = |s: &TrialSetup| {
         let r = run_trial(s, &mut seagrasp_mission::amphora::NoObserver).map(|r| r.0)?;
@@ -727,7 +802,8 @@ pub fn run_experiment_with(
     Ok(summarise(results?))
 }
 
-/// The totals of a list of trials.
+/// The totals of a list of trials, in the order given (an experiment's in trial order: the
+/// merge of its shards and a resumed run give the same report).
 pub fn summarise(per_trial: Vec<TrialResult>) -> AmphoraReport {
     let pick = |f: &dyn Fn(&TrialResult) -> Option<f64>| -> Vec<f64> {
         per_trial.iter().filter_map(f).collect()

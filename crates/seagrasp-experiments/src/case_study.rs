@@ -4,6 +4,7 @@
 //! referee ([`Referee`]) and the scores read the simulator's ground truth, which the mission
 //! never sees.
 
+use crate::trial_log::{run_trials, LogHeader, LogLine, Shard};
 use crate::ExperimentError;
 use rand::{Rng, SeedableRng};
 use seagrasp_arm::ArmModel;
@@ -15,7 +16,8 @@ use seagrasp_ranging::{
 };
 use seagrasp_sim::{Scene, SimConfig, SimWorld, WaterOptics};
 use seagrasp_vision::{DetectorSpec, FaultConfig, FaultInjector, TrackerConfig};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::sync::Arc;
 
 /// What a case-study run draws its trials from.
@@ -50,6 +52,72 @@ impl CaseConfig {
     }
 }
 
+/// What a case study's trial log records of its [`CaseConfig`] besides the number of trials:
+/// everything a trial depends on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct CaseLogConfig {
+    seed: u64,
+    turbidity_max: f64,
+    faults: bool,
+    detector: String,
+}
+
+/// The experiment's name: `grasp` (case study 2) or `distance` (case study 1).
+pub fn experiment_name(grasp: bool) -> &'static str {
+    if grasp {
+        "grasp"
+    } else {
+        "distance"
+    }
+}
+
+impl CaseConfig {
+    /// The header of this configuration's trial log (shard `shard`, or all trials).
+    pub fn log_header(&self, grasp: bool, shard: Option<Shard>) -> LogHeader {
+        let config = CaseLogConfig {
+            seed: self.seed,
+            turbidity_max: self.turbidity_max,
+            faults: self.faults,
+            detector: self.detector.to_string(),
+        };
+        LogHeader::new(experiment_name(grasp), self.trials, &config, shard)
+    }
+
+    /// The configuration (and whether it is case study 2) a trial log's header (of `path`)
+    /// records.
+    ///
+    /// # Errors
+    /// [`ExperimentError::InvalidArgument`] for another experiment; the header's when its
+    /// configuration does not read.
+    pub fn from_log_header(
+        header: &LogHeader,
+        path: &Path,
+    ) -> Result<(Self, bool), ExperimentError> {
+        let grasp = match header.experiment.as_str() {
+            "grasp" => true,
+            "distance" => false,
+            other => {
+                return Err(ExperimentError::InvalidArgument {
+                    field: "experiment",
+                    value: other.to_string(),
+                    reason: format!("{} is not a case-study log", path.display()),
+                })
+            }
+        };
+        let c: CaseLogConfig = header.config_as(path)?;
+        Ok((
+            Self {
+                trials: header.trials,
+                seed: c.seed,
+                turbidity_max: c.turbidity_max,
+                faults: c.faults,
+                detector: c.detector.parse()?,
+            },
+            grasp,
+        ))
+    }
+}
+
 /// Checks a largest turbidity: in [0, 3].
 ///
 /// # Errors
@@ -68,13 +136,13 @@ pub(crate) fn check_turbidity_max(value: f64) -> Result<(), ExperimentError> {
 /// After one sample: (true distance, paper estimate, seagrasp estimate), metres.
 pub type DistanceRow = (f64, Option<f64>, Option<f64>);
 
-/// One trial's record.
-#[derive(Debug, Clone, Serialize)]
+/// One trial's record: everything the report aggregates (a trial log's `record`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialRecord {
     /// Trial index `k`.
     pub trial: usize,
     /// The object's class name (`fish`, `fish_skeleton`).
-    pub class: &'static str,
+    pub class: String,
     /// The object's true length, metres.
     pub length_m: f64,
     /// The trial's water turbidity.
@@ -113,7 +181,7 @@ pub struct TrialRecord {
 }
 
 /// The fitted footprint against the object's true length and heading.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FootprintRecord {
     /// Fitted length, metres.
     pub length_m: f64,
@@ -126,7 +194,7 @@ pub struct FootprintRecord {
 }
 
 /// The referee's view of one grasp (ground truth; the mission never sees it).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Referee {
     /// The target the mission aimed at minus the object's true centre (base frame), metres.
     pub target_error_m: Option<[f64; 3]>,
@@ -247,36 +315,66 @@ pub struct CaseReport {
 /// is called after each trial (for progress).
 ///
 /// # Errors
-/// The configuration's ([`CaseConfig::validate`]), an index not below `trials`, or the first
-/// trial that could not be set up.
+/// As [`run_case_trials`].
 pub fn run_case(
     cfg: &CaseConfig,
     grasp: bool,
     indices: &[usize],
     on_trial: &(dyn Fn() + Sync),
 ) -> Result<CaseReport, ExperimentError> {
-    use rayon::prelude::*;
-    cfg.validate()?;
-    if let Some(&k) = indices.iter().find(|&&k| k >= cfg.trials) {
-        return Err(ExperimentError::InvalidArgument {
-            field: "only",
-            value: k.to_string(),
-            reason: format!("trial {k} is not below trials = {}", cfg.trials),
-        });
-    }
     let wall = std::time::Instant::now();
-    let records: Vec<TrialRecord> = indices
-        .par_iter()
-        .map(|&k| {
-            let r = run_trial(cfg, grasp, k);
-            on_trial();
-            r
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let wall_s = wall.elapsed().as_secs_f64();
+    let lines = run_case_trials(cfg, grasp, indices, &|| false, &|_, _, _| {
+        on_trial();
+        Ok(())
+    })?;
+    let records = lines.into_iter().map(|l| l.record).collect();
+    Ok(case_report(
+        cfg,
+        grasp,
+        records,
+        wall.elapsed().as_secs_f64(),
+    ))
+}
+
+/// Runs the trials `indices` of a case study in parallel (rayon), handing each finished one to
+/// `done` (trial, its wall-clock seconds, record: to log it); no trial starts once `stop` is
+/// true. Returns the finished trials in the order of `indices`. Trial `k` is a function of
+/// `cfg` and `k` only, so any subset, in any process, gives the same records.
+///
+/// # Errors
+/// The configuration's ([`CaseConfig::validate`]), an index not below `trials`, the first
+/// trial that could not be set up, or the first error of `done`.
+pub fn run_case_trials(
+    cfg: &CaseConfig,
+    grasp: bool,
+    indices: &[usize],
+    stop: &(dyn Fn() -> bool + Sync),
+    done: &(dyn Fn(usize, f64, &TrialRecord) -> Result<(), ExperimentError> + Sync),
+) -> Result<Vec<LogLine<TrialRecord>>, ExperimentError> {
+    cfg.validate()?;
+    run_trials(
+        cfg.trials,
+        indices,
+        stop,
+        &|k| run_trial(cfg, grasp, k),
+        done,
+    )
+}
+
+/// The report of a case study from its trials' records (in any order: they are sorted by
+/// trial), whichever run, shard or resumed run produced them; `wall_s` is the wall-clock time
+/// to report. An unsharded run, the merge of its shards and a resumed run all come through
+/// here, so their reports agree field for field but for the timings.
+pub fn case_report(
+    cfg: &CaseConfig,
+    grasp: bool,
+    mut records: Vec<TrialRecord>,
+    wall_s: f64,
+) -> CaseReport {
+    records.sort_by_key(|r| r.trial);
     let sim_s: f64 = records.iter().map(|r| r.sim_time_s).sum();
-    Ok(CaseReport {
-        experiment: if grasp { "grasp" } else { "distance" },
+    CaseReport {
+        experiment: experiment_name(grasp),
         trials: records.len(),
         seed: cfg.seed,
         faults: cfg.faults,
@@ -292,7 +390,7 @@ pub fn run_case(
         sim_time_s: sim_s,
         realtime_factor: sim_s / wall_s.max(1e-9),
         per_trial: records,
-    })
+    }
 }
 
 /// Distance RMSE over the trials of `class` (all when `None`) for one estimator, picked from
@@ -545,7 +643,7 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         let p = obj.pose.translation.vector;
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
     };
-    let class = obj.class.name();
+    let class = obj.class.name().to_string();
     Ok(TrialRecord {
         trial: k,
         class,
