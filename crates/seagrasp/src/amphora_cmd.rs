@@ -4,16 +4,18 @@
 
 use crate::args::bench::AmphoraBenchArgs;
 use crate::args::experiment::AmphoraArgs;
+use crate::experiment::{run_logged, write_report};
 use crate::output::{emit, Report};
-use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use anyhow::{bail, Result};
+use indicatif::ProgressBar;
 use seagrasp_experiments::amphora::{
-    amphora_bench, run_experiment_with, AmphoraBench, AmphoraExperiment, AmphoraReport, TrialResult,
+    amphora_bench, run_amphora_trials, summarise, AmphoraBench, AmphoraExperiment, AmphoraReport,
+    TrialResult,
 };
+use seagrasp_experiments::trial_log::merge_logs;
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::sync::Mutex;
+use std::path::{Path, PathBuf};
 
 /// The experiment's report with its text form.
 #[derive(Debug, Serialize)]
@@ -72,7 +74,8 @@ impl Report for AmphoraText {
     }
 }
 
-/// Runs `seagrasp experiment amphora`.
+/// Runs `seagrasp experiment amphora`: the trials (of `--shard`, continuing the log with
+/// `--resume`), one line per finished trial in `--out`.
 pub fn run_experiment(a: AmphoraArgs) -> Result<()> {
     if a.trials == 0 {
         bail!("--trials must be at least 1");
@@ -80,49 +83,36 @@ pub fn run_experiment(a: AmphoraArgs) -> Result<()> {
     if !(a.current_max.is_finite() && (0.0..=1.0).contains(&a.current_max)) {
         bail!("--current-max must be in [0, 1] m/s, got {}", a.current_max);
     }
-    let lines = match &a.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            let path = dir.join("trials.jsonl");
-            let f = std::fs::File::create(&path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            Some(Mutex::new((f, path)))
-        }
-        None => None,
-    };
-    let bar = if a.json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(a.trials as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} trials [{bar:40}] {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
     let exp = AmphoraExperiment {
         trials: a.trials,
         seed: a.seed,
         current_max_m_s: a.current_max,
         parallel: true,
     };
-    let on_trial = |t: &TrialResult| {
-        bar.inc(1);
-        if let Some(m) = &lines {
-            if let (Ok(mut g), Ok(line)) = (m.lock(), serde_json::to_string(t)) {
-                let _ = writeln!(g.0, "{line}");
-                let _ = g.0.flush();
-            }
-        }
-    };
-    let report = run_experiment_with(&exp, &on_trial)?;
-    bar.finish_and_clear();
-    let report = AmphoraText(report);
-    if let Some(dir) = &a.out {
-        let path = dir.join("report.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
+    let header = exp.log_header(a.log.shard);
+    let run = run_logged(
+        &a.log,
+        &header,
+        &header.indices(),
+        a.json,
+        &|todo, stop, done| run_amphora_trials(&exp, todo, stop, done),
+    )?;
+    let mut lines = run.lines;
+    lines.sort_by_key(|l| l.trial);
+    let report = AmphoraText(summarise(lines.into_iter().map(|l| l.record).collect()));
+    write_report(run.report_path.as_deref(), &report)?;
     emit(&report, a.json)
+}
+
+/// `seagrasp experiment merge` of amphora logs: the report of every trial, as the unsharded
+/// run prints it (written to `report_path` too, when given).
+pub fn merge(files: &[PathBuf], report_path: Option<&Path>, json: bool) -> Result<()> {
+    let merged = merge_logs::<TrialResult>(files)?;
+    let report = AmphoraText(summarise(
+        merged.lines.into_iter().map(|l| l.record).collect(),
+    ));
+    write_report(report_path, &report)?;
+    emit(&report, json)
 }
 
 /// `bench amphora`: simulated time over CPU time.

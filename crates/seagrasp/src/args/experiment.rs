@@ -1,6 +1,8 @@
 //! `seagrasp experiment …`: the command line.
 
 use clap::{Args, Subcommand};
+use seagrasp_experiments::trial_log::Shard;
+use std::path::PathBuf;
 
 /// `seagrasp experiment …`.
 #[derive(Debug, Subcommand)]
@@ -22,6 +24,44 @@ pub enum ExperimentCommand {
     /// Paper 1's tracking, measured: Search and Distance over scenes of several objects, MOT
     /// files (gt, det, tracks) and HOTA, IDF1, MOTA, ID switches.
     Tracking(TrackingArgs),
+    /// Merges the trial logs of a sharded (or resumed) `distance`, `grasp` or `amphora` run
+    /// into the report the unsharded run prints: the files must share the experiment and its
+    /// configuration and hold every trial exactly once.
+    Merge(MergeArgs),
+}
+
+/// `seagrasp experiment merge`'s options.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The trial logs (`trials-K-of-N.jsonl` of every shard), in any order.
+    #[arg(required = true, value_name = "FILES")]
+    pub files: Vec<PathBuf>,
+    /// Also write the report as DIR/report.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Trial logs, resuming and sharding: the options of every experiment made of independent
+/// trials.
+#[derive(Debug, Args)]
+pub struct TrialLogArgs {
+    /// Write one JSON line per finished trial into DIR/trials.jsonl (its first line the
+    /// configuration) and the report into DIR/report.json; with --shard K/N,
+    /// DIR/trials-K-of-N.jsonl and DIR/report-K-of-N.json, so all shards can share DIR.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue the log in --out of an interrupted or killed run of the same configuration
+    /// (and shard): its finished trials are kept, the rest run; a torn last line is dropped.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
+    /// Run only shard K of N (K = 0 … N−1): the trials k with k mod N = K; `slurm` takes K and
+    /// N from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) and SLURM_ARRAY_TASK_COUNT.
+    /// `seagrasp experiment merge` joins the shards' logs.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
 }
 
 /// `seagrasp experiment tracking`'s options.
@@ -48,6 +88,10 @@ pub struct TrackingArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Not taken by this experiment: `--shard` is refused with the reason (hidden from
+    /// --help; distance, grasp and amphora take it).
+    #[arg(long, hide = true, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 /// `seagrasp experiment amphora`'s options.
@@ -62,9 +106,9 @@ pub struct AmphoraArgs {
     /// Largest water current, m/s, in any horizontal direction.
     #[arg(long, default_value_t = 0.1)]
     pub current_max: f64,
-    /// Write `report.json` and one line per trial (`trials.jsonl`) into this folder.
-    #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
+    /// The trial log, --resume and --shard.
+    #[command(flatten)]
+    pub log: TrialLogArgs,
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
@@ -91,8 +135,11 @@ pub struct CaseArgs {
     pub detector: seagrasp_vision::DetectorSpec,
     /// Run only these trial indices (comma-separated, each below --trials): reproduces chosen
     /// trials of a larger run exactly, since trial k depends only on the seed and k.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["shard", "resume"])]
     pub only: Vec<usize>,
+    /// The trial log, --resume and --shard.
+    #[command(flatten)]
+    pub log: TrialLogArgs,
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,

@@ -43,6 +43,10 @@ pub struct PrismArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Not taken by this experiment: `--shard` is refused with the reason (hidden from
+    /// --help; distance, grasp and amphora take it).
+    #[arg(long, hide = true, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -56,6 +60,10 @@ pub struct PeaksArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Not taken by this experiment: `--shard` is refused with the reason (hidden from
+    /// --help; distance, grasp and amphora take it).
+    #[arg(long, hide = true, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -63,4 +71,8 @@ pub struct FramerateArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Not taken by this experiment: `--shard` is refused with the reason (hidden from
+    /// --help; distance, grasp and amphora take it).
+    #[arg(long, hide = true, value_name = "K/N")]
+    pub shard: Option<String>,
 }

@@ -21,6 +21,10 @@ pub struct WaypointsArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Not taken by this experiment: `--shard` is refused with the reason (hidden from
+    /// --help; distance, grasp and amphora take it).
+    #[arg(long, hide = true, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
