@@ -85,6 +85,16 @@ def run_peer(name: str, root: Path, seq: str, params: dict) -> None:
 
 
 def evaluate(root: Path, tracker: str):
+    # The evaluator refuses an empty MOT file (a sequence where a tracker reported nothing, e.g.
+    # seagrasp's when Search found no object); a row with id -1 is ignored by it.
+    for f in (root / "trackers" / tracker).glob("*.txt"):
+        if f.stat().st_size == 0:
+            f.write_text("1,-1,0,0,1,1,0,-1,-1,-1\n")
+    # Likewise an empty ground truth (a scene whose objects never came into view): a row with
+    # the consider flag 0 is dropped by it.
+    for f in root.glob("*/gt/gt.txt"):
+        if f.stat().st_size == 0:
+            f.write_text("1,-1,0,0,1,1,0,1,-1\n")
     return evaluate_mot_sequences(
         gt_dir=root,
         tracker_dir=root / "trackers" / tracker,

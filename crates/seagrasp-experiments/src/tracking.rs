@@ -503,6 +503,17 @@ pub fn gt_rows(run: &SequenceRun) -> Vec<MotRow> {
         .collect()
 }
 
+/// The scores of per-frame `tracks` (one entry per frame of `run`) against `run`'s ground
+/// truth.
+pub fn score_tracks(run: &SequenceRun, tracks: &[Vec<TrackOutput>]) -> MotMetrics {
+    let seq = Sequence::from_rows(
+        &gt_rows(run),
+        &track_rows(tracks),
+        Some(run.frames.len() as u32),
+    );
+    MotMetrics::of(&seq)
+}
+
 /// Per tracker of [`TRACKERS`], its tracks in each frame of `run`.
 ///
 /// # Errors

@@ -566,3 +566,77 @@ fn size_latency_when_an_object_is_revealed() {
     eprintln!("width within 10 % of a doubled box after {frames} frame(s)");
     assert!(frames <= 3, "latency {frames} frames");
 }
+
+/// Stage 3 (OC-SORT's observation-centric recovery): an object that moved 10 px a frame stops
+/// behind an occluder and comes back where it was last seen. Its coasting prediction has
+/// run on by 10 px a frame: after 5 hidden frames the prediction is 60 px ahead of the 60 px
+/// wide box, IoU 0 with the detection, so the plain tracker starts track 2; matched by its
+/// last observed box (IoU 1), the track keeps its id.
+#[test]
+fn recovery_refinds_a_track_by_its_last_observed_box() {
+    let run = |recovery: Option<f64>| -> Vec<Vec<u64>> {
+        let mut t = Tracker::new(TrackerConfig {
+            recovery_min_iou: recovery,
+            appearance: false,
+            ..TrackerConfig::default()
+        })
+        .unwrap();
+        (1..=20)
+            .map(|k| {
+                let u = 100.0 + 10.0 * f64::from(k.min(10));
+                let dets = if (11..=15).contains(&k) {
+                    vec![]
+                } else {
+                    vec![det(u, 200.0, 60.0, 30.0, 0.9, None)]
+                };
+                t.update(&dets).iter().map(|o| o.id).collect()
+            })
+            .collect()
+    };
+    let plain = run(None);
+    assert_eq!(plain[9], vec![1]);
+    // Frame 16: the detection is back; the plain tracker's new track is tentative for
+    // n_init = 3 frames, then reported as 2.
+    assert_eq!(plain[18], vec![2], "{plain:?}");
+    let recovered = run(Some(0.3));
+    for (k, ids) in recovered.iter().enumerate().skip(15) {
+        assert_eq!(ids, &vec![1], "frame {}: {recovered:?}", k + 1);
+    }
+}
+
+/// Damping the coasting rates to zero keeps a hidden track where it was last seen.
+#[test]
+fn coast_velocity_decay_zero_stops_a_hidden_track() {
+    let mut t = Tracker::new(TrackerConfig {
+        coast_velocity_decay: 0.0,
+        appearance: false,
+        ..TrackerConfig::default()
+    })
+    .unwrap();
+    for k in 1..=10 {
+        t.update(&[det(
+            100.0 + 10.0 * f64::from(k),
+            200.0,
+            60.0,
+            30.0,
+            0.9,
+            None,
+        )]);
+    }
+    let after_hit = t.tracks()[0].filter.bbox().u_px;
+    t.update(&[]);
+    // The miss predicted one frame on (with the learnt rate), then zeroed the rate: the next
+    // misses stay put.
+    let after_miss = t.tracks()[0].filter.bbox().u_px;
+    assert!(after_miss > after_hit + 5.0, "{after_hit} -> {after_miss}");
+    for _ in 0..4 {
+        t.update(&[]);
+    }
+    let later = t.tracks()[0].filter.bbox().u_px;
+    assert!((later - after_miss).abs() < 1e-9, "{after_miss} -> {later}");
+    assert!(Tracker::new(TrackerConfig {
+        coast_velocity_decay: 1.5,
+        ..TrackerConfig::default()
+    })
+    .is_err());
+}

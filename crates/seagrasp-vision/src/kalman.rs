@@ -131,6 +131,18 @@ impl BoxKalman {
         true
     }
 
+    /// Multiplies the rates (the velocity half of the state) by `factor`, and their variance
+    /// by its square.
+    pub fn scale_rates(&mut self, factor: f64) {
+        for i in 4..8 {
+            self.x[i] *= factor;
+            for j in 0..8 {
+                self.p[(i, j)] *= factor;
+                self.p[(j, i)] *= factor;
+            }
+        }
+    }
+
     /// Applies a linear change of image coordinates to the state: `centre ↦ new_centre`,
     /// sizes multiplied by `(sw, sh)`, velocities of the centre through the 2 × 2 Jacobian `a`
     /// and of the sizes by `(sw, sh)`; the covariance follows.
@@ -176,6 +188,25 @@ mod tests {
         assert!((p.v_px - (50.0 - 40.0)).abs() < 0.5);
         // Covariance stays symmetric.
         assert!((kf.p - kf.p.transpose()).norm() < 1e-9);
+    }
+
+    /// Scaling the rates by f is the linear map diag(1, f) of the state: the mean's rates
+    /// times f, their variances times f², their covariance with the positions times f.
+    #[test]
+    fn scale_rates_is_the_linear_map_of_the_state() {
+        let mut kf = BoxKalman::new(&BoxPx::new(100.0, 50.0, 40.0, 20.0), KalmanNoise::default());
+        for k in 1..10 {
+            kf.predict();
+            kf.update(&BoxPx::new(100.0 + 3.0 * f64::from(k), 50.0, 40.0, 20.0));
+        }
+        let before = kf.clone();
+        kf.scale_rates(0.5);
+        let mut a = Cov::identity();
+        for i in 4..8 {
+            a[(i, i)] = 0.5;
+        }
+        assert!((kf.x - a * before.x).norm() < 1e-12);
+        assert!((kf.p - a * before.p * a.transpose()).norm() < 1e-9);
     }
 
     #[test]

@@ -13,7 +13,12 @@
 //!    high_confidence` are matched on IoU alone (`IoU ≥ min_iou_low`) to the tracks left over
 //!    that were matched in the previous frame — a detector whose confidence drops while the
 //!    object is partly hidden keeps its track alive without spawning false tracks;
-//! 4. matched tracks are updated; unmatched tentative tracks are deleted, unmatched confirmed
+//! 4. **stage 3** (OC-SORT's observation-centric recovery, when `recovery_min_iou` is set):
+//!    tracks still unmatched are matched to the high-confidence detections left over by the
+//!    IoU with their *last observed* box (moved with the camera) instead of their prediction,
+//!    which drifts while an object is hidden;
+//! 5. matched tracks are updated (a track re-found after a gap restarts its filter at the
+//!    detection when `restart_after_gap`: the velocity it coasted on is stale); unmatched tentative tracks are deleted, unmatched confirmed
 //!    ones coast on their prediction and are deleted after more than `max_age` consecutive
 //!    misses; unmatched high-confidence detections start tentative tracks, confirmed after
 //!    `n_init` consecutive hits.
@@ -66,6 +71,17 @@ pub struct TrackerConfig {
     pub max_age: u32,
     /// The Kalman filter's noise.
     pub noise: KalmanNoise,
+    /// Stage 3's IoU gate between a track's last observed box and a detection (`None`: no
+    /// stage 3). OC-SORT's observation-centric recovery (Cao et al., CVPR 2023, §3.3).
+    pub recovery_min_iou: Option<f64>,
+    /// A track matched after one or more missed frames restarts its filter at the detection
+    /// (zero velocity) instead of updating the one it coasted on: a simple form of OC-SORT's
+    /// observation-centric re-update (§3.2), right for objects that are still in the world
+    /// once the camera's motion is compensated.
+    pub restart_after_gap: bool,
+    /// Each missed frame multiplies a track's rates by this (1: constant velocity while
+    /// coasting; 0: the track stands still where it was last seen).
+    pub coast_velocity_decay: f64,
     /// Depth used for camera-motion compensation of tracks without their own depth.
     pub depth_prior: DepthPrior,
 }
@@ -88,6 +104,9 @@ impl Default for TrackerConfig {
             max_age: 30,
             noise: KalmanNoise::default(),
             depth_prior: DepthPrior::Infinite,
+            recovery_min_iou: None,
+            restart_after_gap: false,
+            coast_velocity_decay: 1.0,
         }
     }
 }
@@ -97,15 +116,20 @@ impl TrackerConfig {
     /// tracking`): a class mismatch costs 0.2 instead of forbidding the match (a partly hidden
     /// object's class flickers), the appearance distance weighs in the cost without a gate
     /// (merged and split boxes change the colour mix), stage 1 takes detections from 0.6, the
-    /// filter trusts the boxes less (measurement noise 1/10 of the box scale) and a matched
-    /// track reports its detection's box. Chosen on the experiment's development seeds 100–103,
-    /// never on the seeds it is reported on.
+    /// filter trusts the boxes less (measurement noise 1/10 of the box scale), a matched
+    /// track reports its detection's box, and stage 3 (OC-SORT's recovery) re-finds tracks by
+    /// their last observed box from an IoU of 0.1. Chosen on the experiment's development seeds
+    /// 100–103 (`examples/tracking_dev.rs`), never on the seeds it is reported on: stage 3 at
+    /// IoU 0.1 / 0.2 / 0.3 / 0.5 took their HOTA from 46.7 to 53.8 / 50.1 / 49.8 / 49.3 and IDF1
+    /// from 44.8 to 52.4 / 48.0 / 48.1 / 47.2; restarting the filter after a gap (47.6) or
+    /// damping the coasting rates (48.5 at 0) added nothing on top of it.
     pub fn multi_object() -> Self {
         Self {
             high_confidence: 0.6,
             max_appearance_distance: 2.0,
             class_mismatch_cost: Some(0.2),
             report_measured_box: true,
+            recovery_min_iou: Some(0.1),
             noise: KalmanNoise {
                 measurement: 1.0 / 10.0,
                 ..KalmanNoise::default()
@@ -129,6 +153,8 @@ impl TrackerConfig {
             ("min_iou_low", self.min_iou_low),
             ("appearance_weight", self.appearance_weight),
             ("appearance_momentum", self.appearance_momentum),
+            ("coast_velocity_decay", self.coast_velocity_decay),
+            ("recovery_min_iou", self.recovery_min_iou.unwrap_or(0.5)),
         ];
         for (name, v) in unit {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
@@ -229,6 +255,9 @@ pub struct Track {
     /// z-depth of the object in the camera frame, metres, if known (for camera-motion
     /// compensation).
     pub depth_m: Option<f64>,
+    /// The box of the last matched detection, moved with the camera motion since (stage 3's
+    /// box).
+    pub last_observed: BoxPx,
 }
 
 /// A confirmed track's output for one frame.
@@ -352,6 +381,9 @@ impl Tracker {
         let mut failed = 0;
         for t in &mut self.tracks {
             let depth = t.depth_m.map_or(prior, DepthPrior::Depth);
+            if let Ok(w) = warp_box(&t.last_observed, &[], prev_camera_from_curr, camera, depth) {
+                t.last_observed = w.bbox;
+            }
             let bbox = t.filter.bbox();
             match warp_box(&bbox, &t.outline, prev_camera_from_curr, camera, depth) {
                 Ok(w) => {
@@ -409,7 +441,12 @@ impl Tracker {
 
         // Stage 1: high-confidence detections, IoU + appearance.
         let all_tracks: Vec<usize> = (0..self.tracks.len()).collect();
-        let matches = self.associate(&all_tracks, &high, detections, &predicted, true);
+        let gate = if c.appearance {
+            (c.appearance_weight, c.min_iou)
+        } else {
+            (0.0, c.min_iou_low)
+        };
+        let matches = self.associate(&all_tracks, &high, detections, &predicted, gate);
         let mut det_used = vec![false; detections.len()];
         for &(ti, di) in &matches {
             track_det[ti] = Some(di);
@@ -420,7 +457,26 @@ impl Tracker {
             let remaining: Vec<usize> = (0..self.tracks.len())
                 .filter(|&t| track_det[t].is_none() && was_tracked[t])
                 .collect();
-            for (ti, di) in self.associate(&remaining, &low, detections, &predicted, false) {
+            let gate = (0.0, c.min_iou_low);
+            for (ti, di) in self.associate(&remaining, &low, detections, &predicted, gate) {
+                track_det[ti] = Some(di);
+                det_used[di] = true;
+            }
+        }
+        // Stage 3: the tracks left over against the high-confidence detections left over, by
+        // the tracks' last observed boxes.
+        if let Some(min_iou) = c.recovery_min_iou {
+            let tracks: Vec<usize> = (0..self.tracks.len())
+                .filter(|&t| track_det[t].is_none())
+                .collect();
+            let dets: Vec<usize> = high.iter().copied().filter(|&d| !det_used[d]).collect();
+            let observed: Vec<BoxPx> = self.tracks.iter().map(|t| t.last_observed).collect();
+            let w = if c.appearance {
+                c.appearance_weight
+            } else {
+                0.0
+            };
+            for (ti, di) in self.associate(&tracks, &dets, detections, &observed, (w, min_iou)) {
                 track_det[ti] = Some(di);
                 det_used[di] = true;
             }
@@ -431,8 +487,13 @@ impl Tracker {
             match m {
                 Some(di) => {
                     let d = &detections[*di];
-                    t.filter.update(&d.bbox);
+                    if c.restart_after_gap && t.misses > 0 {
+                        t.filter = BoxKalman::new(&d.bbox, c.noise);
+                    } else {
+                        t.filter.update(&d.bbox);
+                    }
                     t.measured = Some(d.bbox);
+                    t.last_observed = d.bbox;
                     t.hits += 1;
                     t.misses = 0;
                     t.confidence = d.confidence;
@@ -458,6 +519,9 @@ impl Tracker {
                     t.measured = None;
                     t.hits = 0;
                     t.misses += 1;
+                    if c.coast_velocity_decay < 1.0 {
+                        t.filter.scale_rates(c.coast_velocity_decay);
+                    }
                 }
             }
         }
@@ -494,6 +558,7 @@ impl Tracker {
                 },
                 outline: d.outline.clone(),
                 depth_m: None,
+                last_observed: d.bbox,
             });
             self.next_id += 1;
         }
@@ -512,25 +577,22 @@ impl Tracker {
             .collect()
     }
 
-    /// Hungarian assignment of `dets` to `tracks` (indices) under the stage's cost and gates.
+    /// Hungarian assignment of `dets` to `tracks` (indices) under the stage's cost and gates:
+    /// IoU between `boxes[track]` and the detection, `(w_app, min_iou)` the appearance weight
+    /// (0: IoU alone, no appearance gate) and the IoU gate.
     fn associate(
         &self,
         tracks: &[usize],
         dets: &[usize],
         detections: &[Detection],
-        predicted: &[BoxPx],
-        use_appearance: bool,
+        boxes: &[BoxPx],
+        (w_app, min_iou): (f64, f64),
     ) -> Vec<(usize, usize)> {
         if tracks.is_empty() || dets.is_empty() {
             return Vec::new();
         }
         let c = &self.config;
-        let use_appearance = use_appearance && c.appearance;
-        let (w_app, min_iou) = if use_appearance {
-            (c.appearance_weight, c.min_iou)
-        } else {
-            (0.0, c.min_iou_low)
-        };
+        let use_appearance = w_app > 0.0;
         let mut costs = vec![f64::INFINITY; tracks.len() * dets.len()];
         for (r, &ti) in tracks.iter().enumerate() {
             let t = &self.tracks[ti];
@@ -541,7 +603,7 @@ impl Tracker {
                     (false, Some(p)) => p,
                     (false, None) => continue,
                 };
-                let iou = predicted[ti].iou(&d.bbox);
+                let iou = boxes[ti].iou(&d.bbox);
                 if iou < min_iou || iou <= 0.0 {
                     continue;
                 }
