@@ -48,6 +48,17 @@ pub struct GraspConfig {
     /// (on the seven hardest of 200 randomised trials it rescued two grasps but lost one of
     /// the mission tests' five poses).
     pub rise_to_back_away: bool,
+    /// With both ways along the optical axis blocked (the object fills the view when the arm
+    /// approaches, and the folded arm cannot back away), the camera steps sideways (along the
+    /// image's u axis, centring the object) by this much, metres, for a baseline across the
+    /// line of sight. The sample after it counts only if the camera moved at least 2.5 cm: a
+    /// shorter slide gives too little parallax for a near object (case study 2, seed 8, trial
+    /// 8: a 2.4 cm slide at 0.26 m put seagrasp's estimate at 0.45 m, 19 cm out; with this
+    /// step at 5 cm the camera moves 6.5 cm and the estimate is 7 cm out). 5 cm from case study
+    /// 2's seeds 1–10: at 6.5 cm and more seed 3's trial 6 loses its object from view, at 3 cm
+    /// seed 8's trial 8 is 10 cm out, and stopping the step where the box nears the border did
+    /// worse than both.
+    pub sideways_step_m: f64,
     /// Weight of the centring (pan/tilt) rows while stepping along the axis (1 while centring
     /// at a stop); see [`TwistWeights::turn`](crate::servo::TwistWeights::turn).
     pub step_turn_weight: f64,
@@ -97,6 +108,7 @@ impl Default for GraspConfig {
             rise_to_back_away: false,
             step_border_margin_px: 12.0,
             step_turn_weight: 0.3,
+            sideways_step_m: 0.05,
             grip_point_m: [0.04, 0.0, 0.0],
             pregrasp_height_m: 0.07,
             grip_duty: 0.4,

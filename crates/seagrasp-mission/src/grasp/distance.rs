@@ -47,6 +47,9 @@ where
     let mut last_pose: Option<Pose> = None;
     // Length of the next step along the axis (shorter after a step that cut the object).
     let mut step_len = cfg.step_m;
+    // Sign of the sideways step (along the image's u axis) once both ways along the axis are
+    // blocked.
+    let mut sideways = 1.0;
     for step in 0..cfg.max_steps {
         // Centre (pan/tilt only), then stand still and sample.
         let t0 = r.ctl.platform.now_s();
@@ -62,7 +65,15 @@ where
             let (model, id) = (r.ctl.model, s.as_ref().map(|s| s.track_id));
             r.tick(Mode::Distance, &mut |_, data, sightings| {
                 centred_twist(
-                    model, data, cam_frame, &mount, k, cfg, sightings, id, 0.0, 0.0,
+                    model,
+                    data,
+                    cam_frame,
+                    &mount,
+                    k,
+                    cfg,
+                    sightings,
+                    id,
+                    Motion::Forward(0.0),
                 )
             })?;
         }
@@ -173,12 +184,17 @@ where
                 let d =
                     base_from_camera.translation.vector - prev.base_from_camera.translation.vector;
                 d.dot(&axis).abs() >= 0.3 * cfg.step_m
-                    || (blocked_back && blocked_fwd && d.norm() >= 0.3 * cfg.step_m)
+                    || (blocked_back && blocked_fwd && d.norm() >= MIN_SIDEWAYS_BASELINE_M)
             });
             if !moved {
                 stuck += 1;
                 if stuck >= 2 && r.io.log.samples.len() >= 2 {
                     break;
+                }
+                // A sideways step that did not get far: the arm is blocked that way, try
+                // the other.
+                if blocked_back && blocked_fwd {
+                    sideways = -sideways;
                 }
                 // Backing away is blocked (the arm is folded against its limits): approach
                 // instead, as long as the whole object stays in view.
@@ -217,18 +233,27 @@ where
         // (which it would turn into a slide sideways, changing the view instead of the depth).
         let start_pos = base_from_camera.translation.vector;
         let axis = base_from_camera.rotation * Vector3::x();
-        let rising = direction < 0.0 && cfg.rise_to_back_away;
+        // Both ways along the axis blocked: step sideways instead, across the line of sight.
+        let across = blocked_back && blocked_fwd;
+        let rising = !across && direction < 0.0 && cfg.rise_to_back_away;
+        let step_len = if across {
+            cfg.sideways_step_m
+        } else {
+            step_len
+        };
         let t2 = r.ctl.platform.now_s();
         loop {
             let (model, id) = (r.ctl.model, r.io.log.target.as_ref().map(|s| s.track_id));
-            let (forward, rise) = if rising {
-                (0.0, cfg.approach_speed_m_s)
+            let motion = if across {
+                Motion::Sideways(sideways * cfg.approach_speed_m_s)
+            } else if rising {
+                Motion::Rise(cfg.approach_speed_m_s)
             } else {
-                (direction * cfg.approach_speed_m_s, 0.0)
+                Motion::Forward(direction * cfg.approach_speed_m_s)
             };
             let (q, _) = r.tick(Mode::Distance, &mut |_, data, sightings| {
                 centred_twist(
-                    model, data, cam_frame, &mount, k, cfg, sightings, id, forward, rise,
+                    model, data, cam_frame, &mount, k, cfg, sightings, id, motion,
                 )
             })?;
             let p = r
@@ -244,14 +269,15 @@ where
             let filling = r
                 .target_sighting()
                 .is_some_and(|s| touches_border(&s.box_px, k, cfg.step_border_margin_px));
-            let travelled = if rising {
+            let travelled = if rising || across {
                 (p.translation.vector - start_pos).norm()
             } else {
                 direction * (p.translation.vector - start_pos).dot(&axis)
             };
-            if (filling && direction > 0.0)
+            if (filling && direction > 0.0 && !across)
                 || travelled >= step_len
-                || r.ctl.platform.now_s() - t2 > 3.0 * cfg.step_m / cfg.approach_speed_m_s
+                || r.ctl.platform.now_s() - t2
+                    > 3.0 * step_len.max(cfg.step_m) / cfg.approach_speed_m_s
             {
                 break;
             }
@@ -261,8 +287,23 @@ where
     Ok(())
 }
 
-/// Joint velocities for moving the camera `forward_m_s` along its optical axis while panning and
-/// tilting to centre the sighting of track `id` (no turn when it is not in view).
+/// The shortest sideways step whose sample counts (see [`GraspConfig::sideways_step_m`]),
+/// metres.
+const MIN_SIDEWAYS_BASELINE_M: f64 = 0.025;
+
+/// How the camera travels between two Distance stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    /// Along the optical axis at this speed, m/s (negative: backwards); 0 to stand and centre.
+    Forward(f64),
+    /// Straight up in the base frame at this speed, m/s.
+    Rise(f64),
+    /// Along the camera frame's y axis (the image's u axis) at this speed, m/s.
+    Sideways(f64),
+}
+
+/// Joint velocities for moving the camera as `motion` asks while panning and tilting to centre
+/// the sighting of track `id` (no turn when it is not in view).
 #[allow(clippy::too_many_arguments)]
 fn centred_twist(
     model: &ArmModel,
@@ -273,10 +314,9 @@ fn centred_twist(
     cfg: &GraspConfig,
     sightings: &[Sighting],
     id: Option<u64>,
-    forward_m_s: f64,
-    rise_m_s: f64,
+    motion: Motion,
 ) -> Result<Vec<f64>, MissionError> {
-    let turn = if forward_m_s == 0.0 && rise_m_s == 0.0 {
+    let turn = if motion == Motion::Forward(0.0) {
         1.0
     } else {
         cfg.step_turn_weight
@@ -296,19 +336,30 @@ fn centred_twist(
     // Rising: straight up in the base frame (the camera frame's velocity from frame 8's
     // pose, the task frame's rotation being frame 8's composed with the mount), with the
     // lateral rows at full weight so the arm carries it out rather than sliding sideways.
-    let (twist, lateral) = if rise_m_s != 0.0 {
-        let cam = data
-            .frame(camera_frame)
-            .map_err(|e| MissionError::Control {
-                source: Box::new(e),
-            })?
-            * mount;
-        (
-            CameraTwist::moving(&cam, Vector3::z() * rise_m_s, tilt, pan),
+    // Sideways: along the camera's own y axis, lateral rows at full weight likewise.
+    let (twist, lateral) = match motion {
+        Motion::Rise(rise_m_s) => {
+            let cam = data
+                .frame(camera_frame)
+                .map_err(|e| MissionError::Control {
+                    source: Box::new(e),
+                })?
+                * mount;
+            (
+                CameraTwist::moving(&cam, Vector3::z() * rise_m_s, tilt, pan),
+                1.0,
+            )
+        }
+        Motion::Sideways(v_m_s) => (
+            CameraTwist {
+                forward_m_s: 0.0,
+                tilt_rad_s: tilt,
+                pan_rad_s: pan,
+                lateral_m_s: [v_m_s, 0.0],
+            },
             1.0,
-        )
-    } else {
-        (
+        ),
+        Motion::Forward(forward_m_s) => (
             CameraTwist {
                 forward_m_s,
                 tilt_rad_s: tilt,
@@ -316,7 +367,7 @@ fn centred_twist(
                 lateral_m_s: [0.0, 0.0],
             },
             cfg.lateral_weight,
-        )
+        ),
     };
     camera_twist_to_joint_velocities(
         model,
