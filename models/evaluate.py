@@ -130,8 +130,9 @@ def main() -> int:
         yaml = work / "holdout-all.yaml"
         yaml.write_text(f"path: {data}\ntrain: images/train\nval: [images/train, images/val]\n"
                         f"names:\n  0: fish\n  1: fish_skeleton\n")
-        imgsz = json.loads(Path(a.model).with_suffix(".json").read_text())["train"]["imgsz"] \
-            if Path(a.model).with_suffix(".json").exists() else 640
+        recipe = json.loads(Path(a.model).with_suffix(".json").read_text()) \
+            if Path(a.model).with_suffix(".json").exists() else {}
+        imgsz = recipe.get("imgsz", recipe.get("train", {}).get("imgsz", 640))
         v = YOLO(a.model, task="detect").val(data=str(yaml), imgsz=imgsz, batch=1, device="cpu", plots=False,
                                              project=str(work), name="ultralytics-val", exist_ok=True, verbose=False)
         report["detectors"]["onnx"]["ultralytics_val"] = {"map50": float(v.box.map50), "map50_95": float(v.box.map)}

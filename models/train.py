@@ -9,7 +9,12 @@ the recipe, the versions and the time it took.
 
     python3 -m venv /tmp/ulvenv && /tmp/ulvenv/bin/pip install ultralytics onnx
     cargo build --release
-    /tmp/ulvenv/bin/python models/train.py --seagrasp target/release/seagrasp --work /tmp/seagrasp-train
+    # stage 1: from scratch
+    /tmp/ulvenv/bin/python models/train.py --seagrasp target/release/seagrasp --work /tmp/st1 \
+        --images 2000 --seed 1 --epochs 30
+    # stage 2: stage 1's best checkpoint on a fresh set, for a fixed wall time
+    /tmp/ulvenv/bin/python models/train.py --seagrasp target/release/seagrasp --work /tmp/st2 \
+        --images 4000 --seed 2 --init /tmp/st1/run/weights/best.pt --hours 1.85 --close-mosaic 5
 
 Evaluation on a held-out set is `models/evaluate.py`.
 """
@@ -39,6 +44,10 @@ def main() -> int:
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--imgsz", type=int, default=320, help="network input side, pixels")
     ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--init", help="start from this checkpoint (a previous stage's best.pt) instead of from scratch")
+    ap.add_argument("--hours", type=float,
+                    help="train for this wall time instead of --epochs (Ultralytics fits the schedule to it)")
+    ap.add_argument("--close-mosaic", type=int, default=10, help="last epochs trained without mosaic")
     ap.add_argument("--out", default=str(HERE / "seagrasp-det.onnx"))
     a = ap.parse_args()
 
@@ -58,11 +67,14 @@ def main() -> int:
     from ultralytics import YOLO
 
     torch.manual_seed(0)
-    model = YOLO(str(HERE / "seagrasp-det.yaml"), task="detect")
+    # Stage 1 builds the layout from scratch; a later stage (--init) continues from a checkpoint of
+    # an earlier one, with a fresh learning-rate schedule, on a freshly rendered set.
+    model = YOLO(a.init if a.init else str(HERE / "seagrasp-det.yaml"), task="detect")
     t1 = time.time()
     model.train(
         data=str(data / "data.yaml"), epochs=a.epochs, imgsz=a.imgsz, batch=a.batch, device="cpu",
-        workers=2, cache="ram", pretrained=False, seed=0, deterministic=True, plots=False,
+        workers=2, cache="ram", pretrained=bool(a.init), seed=0, deterministic=True, plots=False,
+        close_mosaic=a.close_mosaic, **({"time": a.hours} if a.hours else {}),
         project=str(work), name="run", exist_ok=True, amp=False, verbose=False,
         # The camera never sees the pool upside down; colour is the fish/skeleton cue, so the hue
         # jitter stays small.
@@ -80,7 +92,7 @@ def main() -> int:
         "data": {"command": f"seagrasp sim dataset --images {a.images} --seed {a.seed} "
                             f"--turbidity-max {a.turbidity_max} --val-fraction 0.1",
                  "seconds": round(t_data, 1)},
-        "train": {"epochs": a.epochs, "imgsz": a.imgsz, "batch": a.batch, "seconds": round(t_train, 1),
+        "train": {"init": a.init, "hours": a.hours, "epochs": a.epochs, "imgsz": a.imgsz, "batch": a.batch, "seconds": round(t_train, 1),
                   "device": "cpu", "threads": torch.get_num_threads(), "machine": platform.machine()},
         "val_of_training_set": {"map50": float(metrics.box.map50), "map50_95": float(metrics.box.map)},
         "versions": {"ultralytics": ultralytics.__version__, "torch": torch.__version__,
