@@ -575,7 +575,7 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
     let detector = args.detector.build(None)?;
     let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
         let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)?;
-        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), false)?;
+        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), true)?;
         run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
     } else {
         let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)?;
