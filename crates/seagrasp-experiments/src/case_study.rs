@@ -4,18 +4,20 @@
 //! referee ([`Referee`]) and the scores read the simulator's ground truth, which the mission
 //! never sees.
 
+use crate::faults::FaultProfile;
 use crate::trial_log::{run_trials, LogHeader, LogLine, Shard};
 use crate::ExperimentError;
 use rand::{Rng, SeedableRng};
 use seagrasp_arm::ArmModel;
-use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, GraspLog, NoObserver};
+use seagrasp_mission::grasp::{run_grasp_mission, GraspConfig, NoObserver};
 use seagrasp_mission::perception::VisionPerception;
 use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, NoiseModel, ObjectModel, PaperConfig, SeagraspConfig,
     SeagraspEstimator,
 };
+use seagrasp_sim::{FaultRecord, FaultySim};
 use seagrasp_sim::{Scene, SimConfig, SimWorld, WaterOptics};
-use seagrasp_vision::{DetectorSpec, FaultConfig, FaultInjector, TrackerConfig};
+use seagrasp_vision::{DetectorSpec, FaultInjector, FaultStats, TrackerConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
@@ -29,8 +31,8 @@ pub struct CaseConfig {
     pub seed: u64,
     /// Largest water turbidity drawn per trial (0 = the clean lab pool).
     pub turbidity_max: f64,
-    /// Fault injection in the detector (dropouts, false positives, inflated boxes).
-    pub faults: bool,
+    /// The faults injected ([`crate::faults`]: the detector's, the hardware's, the world's).
+    pub faults: FaultProfile,
     /// The detector the mission runs.
     pub detector: DetectorSpec,
 }
@@ -58,7 +60,7 @@ impl CaseConfig {
 struct CaseLogConfig {
     seed: u64,
     turbidity_max: f64,
-    faults: bool,
+    faults: FaultProfile,
     detector: String,
 }
 
@@ -178,6 +180,64 @@ pub struct TrialRecord {
     /// seagrasp's final footprint of the object (the on-the-floor model) against the truth.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub footprint: Option<FootprintRecord>,
+    /// What the mission's guards and checks did: dropped and frozen frames and rejected encoder
+    /// readings caught, why earlier looks were not trusted, the gripper's measured strength and
+    /// the duty it closed with, and the heading's agreement.
+    #[serde(default)]
+    pub mission: MissionDiagnostics,
+    /// What the injected faults did in this trial (none without faults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<RealisedFaults>,
+}
+
+/// What the mission's guards and checks did in one trial ([`TrialRecord::mission`]).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MissionDiagnostics {
+    /// Captures that returned no frame.
+    pub dropped_frames: u64,
+    /// Frozen frames not perceived.
+    pub frozen_frames: u64,
+    /// Encoder readings replaced by their prediction.
+    pub rejected_readings: u64,
+    /// Why each earlier look at the object was not trusted.
+    pub reobservations: Vec<String>,
+    /// The gripper's measured strength (1: healthy).
+    pub gripper_strength: Option<f64>,
+    /// The duty the gripper closed with.
+    pub grip_duty: Option<f64>,
+    /// The heading's agreement, views kept, views.
+    pub heading_agreement: Option<(f64, usize, usize)>,
+}
+
+/// What the injected faults did: the detector's counts and the hardware's and world's record.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RealisedFaults {
+    /// The detector's faults (frames, detections, dropped, inflated, false positives).
+    pub detector: Option<FaultStats>,
+    /// The hardware's and world's faults.
+    pub hardware: Option<FaultRecord>,
+    /// Trials summed (1 for one trial).
+    pub trials: usize,
+}
+
+impl RealisedFaults {
+    /// Adds another trial's (or total's) counts.
+    pub fn add(&mut self, o: &RealisedFaults) {
+        self.trials += o.trials;
+        if let Some(d) = &o.detector {
+            let t = self.detector.get_or_insert_with(FaultStats::default);
+            t.frames += d.frames;
+            t.real_detections += d.real_detections;
+            t.dropped += d.dropped;
+            t.inflated += d.inflated;
+            t.false_positives += d.false_positives;
+        }
+        if let Some(h) = &o.hardware {
+            self.hardware
+                .get_or_insert_with(FaultRecord::default)
+                .add(h);
+        }
+    }
 }
 
 /// The fitted footprint against the object's true length and heading.
@@ -289,8 +349,11 @@ pub struct CaseReport {
     pub trials: usize,
     /// The experiment's seed.
     pub seed: u64,
-    /// Whether the detector's faults were injected.
-    pub faults: bool,
+    /// The fault categories injected (empty: none).
+    pub faults: Vec<String>,
+    /// What the faults did, summed over the trials (the realised rates).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub faults_realised: Option<RealisedFaults>,
     /// The detector (`classical` or `onnx:PATH`).
     pub detector: String,
     /// Case study 2: trials grasped and retrieved.
@@ -377,7 +440,21 @@ pub fn case_report(
         experiment: experiment_name(grasp),
         trials: records.len(),
         seed: cfg.seed,
-        faults: cfg.faults,
+        faults: cfg
+            .faults
+            .categories()
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
+        faults_realised: (!cfg.faults.is_none()).then(|| {
+            let mut total = RealisedFaults::default();
+            for r in &records {
+                if let Some(f) = &r.faults {
+                    total.add(f);
+                }
+            }
+            total
+        }),
         detector: cfg.detector.to_string(),
         successes: grasp.then(|| records.iter().filter(|r| r.success).count()),
         completed: records.iter().filter(|r| r.ok).count(),
@@ -422,7 +499,7 @@ pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), Experi
         trials: k + 1,
         seed,
         turbidity_max: 0.2,
-        faults: false,
+        faults: FaultProfile::none(),
         detector: DetectorSpec::Classical,
     };
     let r = run_trial(&cfg, true, k)?;
@@ -573,14 +650,29 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
     };
     let mut est = SeagraspEstimator::new(&camera, est_cfg)?;
     let detector = args.detector.build(None)?;
-    let result: Result<GraspLog, Box<seagrasp_mission::grasp::GraspFailure>> = if args.faults {
-        let faulty = FaultInjector::new(detector, FaultConfig::default(), seed)?;
-        let mut p = VisionPerception::new(faulty, TrackerConfig::default(), true)?;
-        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
-    } else {
-        let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)?;
-        run_grasp_mission(&mut world, &model, &cfg, &mut p, &mut est, NoObserver)
+    let mut hw = FaultySim::new(&mut world, args.faults.hardware, seed ^ 0x5EED_FA17)?;
+    let (result, detector_stats) = match &args.faults.detector {
+        Some(d) => {
+            let faulty = FaultInjector::new(detector, *d, seed)?;
+            let mut p = VisionPerception::new(faulty, TrackerConfig::default(), true)?;
+            let r = run_grasp_mission(&mut hw, &model, &cfg, &mut p, &mut est, NoObserver);
+            (r, Some(*p.detector().stats()))
+        }
+        None => {
+            let mut p = VisionPerception::new(detector, TrackerConfig::default(), true)?;
+            (
+                run_grasp_mission(&mut hw, &model, &cfg, &mut p, &mut est, NoObserver),
+                None,
+            )
+        }
     };
+    let hw_record = hw.finish();
+    drop(hw);
+    let faults = (!args.faults.is_none()).then(|| RealisedFaults {
+        detector: detector_stats,
+        hardware: (!args.faults.hardware.is_none()).then_some(hw_record),
+        trials: 1,
+    });
     let (ok, error, log) = match result {
         Ok(log) => (true, None, log),
         Err(f) => (false, Some(f.error.to_string()), f.log),
@@ -672,6 +764,16 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         frames: log.frames_captured,
         referee,
         footprint,
+        mission: MissionDiagnostics {
+            dropped_frames: log.health.dropped_frames,
+            frozen_frames: log.health.frozen_frames,
+            rejected_readings: log.health.rejected_readings,
+            reobservations: log.reobservations.clone(),
+            gripper_strength: log.gripper_strength,
+            grip_duty: log.grip_duty,
+            heading_agreement: log.heading_agreement,
+        },
+        faults,
     })
 }
 

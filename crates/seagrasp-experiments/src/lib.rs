@@ -73,6 +73,7 @@ pub mod calibration_data;
 pub mod case_study;
 pub mod dataset;
 pub mod detection;
+pub mod faults;
 pub mod fuzz;
 pub mod prism;
 pub mod prism_experiment;

@@ -105,7 +105,7 @@ fn case_study_two_grasps_with_the_shipped_model() {
         trials: 12,
         seed: 1,
         turbidity_max: 0.2,
-        faults: false,
+        faults: seagrasp_experiments::faults::FaultProfile::none(),
         detector: DetectorSpec::Onnx(model_path()),
     };
     for k in 0..2 {

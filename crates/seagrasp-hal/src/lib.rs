@@ -51,6 +51,13 @@ pub enum HalError {
         /// Human-readable description.
         message: String,
     },
+    /// The camera delivered no frame this time (a dropped or late frame); the next capture may
+    /// succeed. A mission treats it as a frame not seen, not as a failure.
+    #[error("no frame: {reason}")]
+    NoFrame {
+        /// What happened.
+        reason: String,
+    },
 }
 
 /// Joint positions and velocities at one instant, as the encoders report them.

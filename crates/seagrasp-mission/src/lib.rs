@@ -12,6 +12,7 @@
 
 pub mod amphora;
 mod control;
+pub use control::{LoopHealth, ENCODER_COAST_S, ENCODER_GATE_RAD};
 pub mod grasp;
 pub mod perception;
 pub mod servo;
@@ -134,6 +135,13 @@ pub enum MissionError {
         /// The navigation crate's error.
         #[source]
         source: seagrasp_geometry::Cause,
+    },
+    /// The mission did not trust its evidence (after its re-observations) and gave up rather
+    /// than grasp; the arm went back to its base configuration.
+    #[error("aborted before grasping: {reason}; the arm is back at base")]
+    Untrusted {
+        /// Why the evidence was not trusted (the last re-observation's verdict).
+        reason: String,
     },
     /// No joint configuration puts the jaws on the object.
     #[error("the grasp is out of reach (best IK position error {position_error_m:.3} m)")]

@@ -194,6 +194,9 @@ pub struct ObjectEstimate {
     pub distance_m: f64,
     /// Object centre in the arm's base frame, metres.
     pub position_base_m: Point3,
+    /// Standard deviations of `position_base_m` per base axis, metres, where the estimator
+    /// propagates its covariance (seagrasp's does; the paper's Eqs. (1)–(9) give none).
+    pub position_std_m: Option<[f64; 3]>,
 }
 
 /// An incremental size and distance estimator, as the mission uses it: push a sample at every
@@ -213,4 +216,7 @@ pub trait RangeEstimator {
     /// # Errors
     /// The estimator's errors for degenerate input.
     fn object_estimate(&self) -> Result<ObjectEstimate, RangingError>;
+
+    /// Forgets every sample (for a fresh look at an object that may have moved).
+    fn clear(&mut self);
 }

@@ -314,7 +314,13 @@ impl RangeEstimator for PaperEstimator {
             height_m: e.height_m,
             distance_m: e.distance_m,
             position_base_m: e.position_base_m,
+            position_std_m: None,
         })
+    }
+
+    fn clear(&mut self) {
+        self.samples.clear();
+        self.sums = PairSums::default();
     }
 }
 

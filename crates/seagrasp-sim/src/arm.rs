@@ -94,6 +94,19 @@ impl SimArm {
         }
     }
 
+    /// Puts joint `joint` at `q_rad` (clamped into its limits) at rest; out-of-range joints
+    /// are ignored.
+    pub fn hold_joint(&mut self, joint: usize, q_rad: f64) {
+        if let (Some(q), Some(v), Some(j)) = (
+            self.q.get_mut(joint),
+            self.qdot.get_mut(joint),
+            self.model.joints.get(joint),
+        ) {
+            *q = q_rad.clamp(j.lower_rad, j.upper_rad);
+            *v = 0.0;
+        }
+    }
+
     /// Advances the servos by `dt_s` (exact discretisation of the first-order lag).
     pub fn step(&mut self, dt_s: f64) {
         let alpha = 1.0 - (-dt_s / self.servo.time_constant_s.max(1e-6)).exp();

@@ -32,6 +32,7 @@ pub mod arm;
 pub mod board;
 pub mod camera;
 pub mod config;
+pub mod faults;
 pub mod grasp;
 pub mod gripper;
 pub mod laser_scan;
@@ -46,6 +47,7 @@ pub mod water;
 pub mod world;
 
 pub use camera::{AutoExposure, CameraConfig};
+pub use faults::{FaultRecord, FaultySim, HardwareFaults};
 pub use mesh::TriMesh;
 pub use render::Renderer;
 pub use scene::{ObjectClass, Scene, SceneObject};

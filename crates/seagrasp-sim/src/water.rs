@@ -60,6 +60,27 @@ impl WaterOptics {
         }
     }
 
+    /// This water with `added` more turbidity: every coefficient of
+    /// [`Self::with_turbidity`] is affine in the turbidity, so adding its slope times `added`
+    /// is exact (`with_turbidity(a).with_added_turbidity(b) == with_turbidity(a + b)` up to
+    /// rounding). Negative or non-finite `added` adds nothing.
+    pub fn with_added_turbidity(&self, added: f64) -> Self {
+        let t = if added.is_finite() {
+            added.max(0.0)
+        } else {
+            0.0
+        };
+        let mut w = *self;
+        for (c, k) in PARTICLE_SCATTER.iter().enumerate() {
+            w.beta_d_per_m[c] += t * k;
+            w.beta_b_per_m[c] += t * k;
+        }
+        w.veiling_light[0] += 0.02 * t;
+        w.veiling_light[1] += 0.05 * t;
+        w.veiling_light[2] += 0.05 * t;
+        w
+    }
+
     /// A clean laboratory pool like NTNU's MC-lab (turbidity 0.05).
     pub fn pool() -> Self {
         Self::with_turbidity(0.05)
@@ -104,6 +125,21 @@ impl WaterOptics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn added_turbidity_is_the_same_as_more_turbidity() {
+        let a = WaterOptics::with_turbidity(0.3).with_added_turbidity(0.5);
+        let b = WaterOptics::with_turbidity(0.8);
+        for c in 0..3 {
+            assert!((a.beta_d_per_m[c] - b.beta_d_per_m[c]).abs() < 1e-12);
+            assert!((a.beta_b_per_m[c] - b.beta_b_per_m[c]).abs() < 1e-12);
+            assert!((a.veiling_light[c] - b.veiling_light[c]).abs() < 1e-12);
+        }
+        assert_eq!(
+            WaterOptics::pool().with_added_turbidity(f64::NAN),
+            WaterOptics::pool()
+        );
+    }
 
     #[test]
     fn observe_matches_hand_computation() {

@@ -200,6 +200,12 @@ impl SimWorld {
     pub fn arm(&self) -> &SimArm {
         &self.arm
     }
+
+    /// Holds joint `joint` at `q_rad` with zero velocity (a stalled servo's brake, for
+    /// [`crate::faults`]); the forward kinematics follow at the next step.
+    pub fn hold_joint(&mut self, joint: usize, q_rad: f64) {
+        self.arm.hold_joint(joint, q_rad);
+    }
     /// The simulated gripper.
     pub fn gripper(&self) -> Option<&SimGripper> {
         self.gripper.as_ref()

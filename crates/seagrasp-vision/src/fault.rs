@@ -10,7 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Poisson};
 
 /// What faults to inject, and how often.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct FaultConfig {
     /// Probability that each real detection is dropped.
     pub dropout_probability: f64,
@@ -54,7 +55,11 @@ impl FaultConfig {
         }
     }
 
-    fn validate(&self) -> Result<(), VisionError> {
+    /// Checks every probability, rate and range.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), VisionError> {
         let bad = |name: &'static str, value: f64, reason: &'static str| {
             Err(VisionError::InvalidParameter {
                 name,
@@ -99,7 +104,7 @@ impl FaultConfig {
 }
 
 /// Counts of what the injector did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct FaultStats {
     /// Frames processed.
     pub frames: u64,

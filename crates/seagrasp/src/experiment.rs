@@ -75,7 +75,7 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
             args.turbidity_max
         );
     }
-    let cfg = args.config();
+    let cfg = args.config()?;
     cfg.validate()?;
     if let Some(k) = args.only.iter().find(|&&k| k >= args.trials) {
         bail!("--only: trial {k} is not below --trials {}", args.trials);
@@ -271,7 +271,11 @@ impl Report for CaseText {
             "{} trials (seed {}){}",
             r.trials,
             r.seed,
-            if r.faults { ", faults on" } else { "" }
+            if r.faults.is_empty() {
+                String::new()
+            } else {
+                format!(", faults: {}", r.faults.join(", "))
+            }
         )?;
         if let Some(s) = r.successes {
             writeln!(out, "  grasped and retrieved: {s}/{}", r.trials)?;
@@ -317,13 +321,20 @@ impl Report for CaseText {
 
 impl CaseArgs {
     /// The experiment's configuration.
-    fn config(&self) -> CaseConfig {
-        CaseConfig {
+    fn config(&self) -> anyhow::Result<CaseConfig> {
+        let faults = match &self.faults {
+            Some(list) => seagrasp_experiments::faults::FaultProfile::select(
+                list,
+                self.fault_profile.as_deref(),
+            )?,
+            None => seagrasp_experiments::faults::FaultProfile::none(),
+        };
+        Ok(CaseConfig {
             trials: self.trials,
             seed: self.seed,
             turbidity_max: self.turbidity_max,
-            faults: self.faults,
+            faults,
             detector: self.detector.clone(),
-        }
+        })
     }
 }

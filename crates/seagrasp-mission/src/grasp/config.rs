@@ -81,6 +81,27 @@ pub struct GraspConfig {
     pub stop_after_distance: bool,
     /// Tolerance of joint-space moves, radians.
     pub move_tolerance_rad: f64,
+    /// Largest standard deviation of the estimated position along any base axis that the
+    /// mission grasps on, metres (from the estimator's covariance, where it has one); more
+    /// sends it back for a fresh look, or aborts. 5 cm: at 2 cm, 7 of `experiment grasp --seed
+    /// 5151`'s first 200 fault-free trials aborted (their standard deviations 25–47 mm, the
+    /// covariance scaled by the residuals is pessimistic along the line of sight), and those
+    /// trials grasp without the gate.
+    pub max_position_std_m: f64,
+    /// A view's heading more than this from the views' axial mean is an outlier (a false
+    /// positive or a box that took in something else), radians.
+    pub heading_outlier_rad: f64,
+    /// Least agreement of the kept headings (mean resultant length of their doubled angles,
+    /// 1 when all agree) and least fraction of the views kept, to grasp on the heading.
+    pub min_heading_agreement: f64,
+    /// Largest shift of the object's box centre, relative to the estimate's projection, between
+    /// the last sample and a fresh look after Distance, pixels: more means the object moved
+    /// (see `trust` in the mission's Grasp docs).
+    pub max_reprojection_px: f64,
+    /// Fresh looks (back to Base, Search and Distance) before giving up.
+    pub max_reobservations: usize,
+    /// Longest wait for the gripper to open before the descent, seconds.
+    pub gripper_open_timeout_s: f64,
     /// Capture and perceive frames in the modes and phases that do not use the camera (Base,
     /// Grasp, Retrieve, and the settling before each Distance sample), for a log or a live
     /// view; `false` saves the rendering and detection time.
@@ -117,6 +138,12 @@ impl Default for GraspConfig {
             stop_after_distance: false,
             move_tolerance_rad: 0.01,
             capture_when_blind: false,
+            max_position_std_m: 0.05,
+            heading_outlier_rad: 0.5,
+            min_heading_agreement: 0.6,
+            max_reprojection_px: 30.0,
+            max_reobservations: 2,
+            gripper_open_timeout_s: 30.0,
         }
     }
 }

@@ -23,6 +23,7 @@ pub(super) fn grasp<P, V, F>(
     r: &mut Runner<'_, P, V, F>,
     st: &MissionState,
     estimate: &ObjectEstimate,
+    yaw: f64,
 ) -> Result<Vec<f64>, MissionError>
 where
     P: ArmDriver + GripperDriver + CameraSource + Clock,
@@ -30,32 +31,9 @@ where
     F: GraspObserver,
 {
     let cfg = &st.cfg;
-    let cam = st.cam;
-    // 4) Grasp: heading from the image, back-projected onto the horizontal plane through the
-    // object.
+    // 4) Grasp: the heading checked by `trust::check` (the views' outlier-free axial mean).
     let start = r.ctl.platform.now_s();
     let p_obj = estimate.position_base_m;
-    let last = r.io.log.samples.last().copied();
-    // Every whole view votes: its image orientation, back-projected through its own camera pose
-    // onto the plane through the estimated object, gives a heading; the axial mean of those
-    // headings is robust to one close-up view that sees only part of the object (a skeleton's
-    // tail fan, say). With no sample orientation, fall back to the latest sighting.
-    let headings: Vec<f64> =
-        r.io.log
-            .samples
-            .iter()
-            .zip(&r.io.log.sample_orientations_rad)
-            .filter_map(|(s, theta)| {
-                image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, (*theta)?, p_obj.z)
-            })
-            .collect();
-    let yaw = axial_mean(&headings)
-        .or_else(|| {
-            let theta = r.target_sighting().and_then(|s| s.orientation_rad)?;
-            let s = last?;
-            image_direction_to_yaw(&cam, &s.base_from_camera, &s.box_px, theta, p_obj.z)
-        })
-        .unwrap_or(0.0);
     r.io.log.grasp_target_base_m = Some([p_obj.x, p_obj.y, p_obj.z]);
     r.io.log.grasp_yaw_rad = Some(yaw);
     let grip = Point3::from(cfg.grip_point_m);
@@ -104,11 +82,14 @@ where
     };
     let q_grasp = solve(p_obj)?;
     let q_pre = solve(p_obj + Vector3::new(0.0, 0.0, cfg.pregrasp_height_m))?;
-    // Open, approach, descend, close.
+    // Open, approach, wait until open (measuring the motor's strength), descend, close.
+    let g0 = r.ctl.platform.read_gripper()?;
+    let tick0 = r.io.log.gripper_rad.len();
     r.ctl.platform.set_pwm(-1.0)?;
     r.move_to(Mode::Grasp, &q_pre)?;
+    let duty = open_fully(r, cfg, g0.angle_rad, g0.t_s, tick0)?;
     r.move_to(Mode::Grasp, &q_grasp)?;
-    r.ctl.platform.set_pwm(cfg.grip_duty)?;
+    r.ctl.platform.set_pwm(duty)?;
     let t3 = r.ctl.platform.now_s();
     let mut still = 0.0;
     loop {
@@ -119,13 +100,77 @@ where
         } else {
             0.0
         };
-        if still > 0.3 || r.ctl.platform.now_s() - t3 > 5.0 {
+        // A weak motor closes slower: give it the time a healthy one would need, over its
+        // measured strength.
+        let budget = 5.0 / r.io.log.gripper_strength.unwrap_or(1.0).max(0.05);
+        if still > 0.3 || r.ctl.platform.now_s() - t3 > budget {
             r.io.log.closed_at_rad = Some(g.angle_rad);
             break;
         }
     }
     r.span(Mode::Grasp, start);
     Ok(q_pre)
+}
+
+/// Waits (holding still) until the gripper is open, at most `gripper_open_timeout_s`, and
+/// returns the duty to close with: a motor that opened at a fraction `k` of the speed full
+/// duty should give ([`seagrasp_arm::GripperSpec::max_velocity_rad_s`]) is weak, and its
+/// squeeze at stall (duty × stall force) falls by the same `k`, so it closes with
+/// `grip_duty / k` (at most 1) to squeeze as hard as a healthy one would.
+///
+/// # Errors
+/// [`MissionError::Timeout`] if the gripper does not open in time, and the tick's errors.
+fn open_fully<P, V, F>(
+    r: &mut Runner<'_, P, V, F>,
+    cfg: &super::GraspConfig,
+    from_rad: f64,
+    since_s: f64,
+    tick0: usize,
+) -> Result<f64, MissionError>
+where
+    P: ArmDriver + GripperDriver + CameraSource + Clock,
+    V: Perception,
+    F: GraspObserver,
+{
+    let Some(spec) = r.ctl.model.gripper.clone() else {
+        return Ok(cfg.grip_duty);
+    };
+    let open = spec.open_rad.max(spec.closed_rad);
+    let start = r.ctl.platform.now_s();
+    let mut g = r.ctl.platform.read_gripper()?;
+    while g.angle_rad < open - 1e-3 {
+        if r.ctl.platform.now_s() - start > cfg.gripper_open_timeout_s {
+            return Err(MissionError::Timeout {
+                mode: Mode::Grasp,
+                elapsed_s: r.ctl.platform.now_s() - since_s,
+            });
+        }
+        r.tick(Mode::Grasp, &mut |q, _, _| Ok(vec![0.0; q.len()]))?;
+        g = r.ctl.platform.read_gripper()?;
+    }
+    // The opening's mean speed against full duty's, from when it was told to open to the
+    // first tick it was seen open (a healthy gripper that was already open measures nothing).
+    let log = &r.io.log;
+    let open_at = (tick0..log.gripper_rad.len())
+        .find(|&i| log.gripper_rad[i] >= open - 1e-3)
+        .and_then(|i| log.telemetry.get(i))
+        .map_or(r.ctl.platform.now_s(), |t| t.t_s);
+    let opened = g.angle_rad - from_rad;
+    let took = open_at - since_s;
+    let strength = if opened > 0.2 && took > 0.0 && spec.max_velocity_rad_s > 0.0 {
+        // Seen open one tick late at most: a healthy motor measures just under 1.
+        (opened / took / spec.max_velocity_rad_s).min(1.0)
+    } else {
+        1.0
+    };
+    r.io.log.gripper_strength = Some(strength);
+    let duty = if strength < 0.9 {
+        (cfg.grip_duty / strength.max(1e-3)).min(1.0)
+    } else {
+        cfg.grip_duty
+    };
+    r.io.log.grip_duty = Some(duty);
+    Ok(duty)
 }
 
 /// The mean of axial angles (directions modulo π, radians): half the angle of the mean of

@@ -87,6 +87,20 @@ pub struct GraspLog {
     pub grasp_yaw_rad: Option<f64>,
     /// Gripper angle when it stopped closing, radians.
     pub closed_at_rad: Option<f64>,
+    /// What the control loop's guards caught (dropped and frozen frames, rejected encoder
+    /// readings).
+    pub health: crate::control::LoopHealth,
+    /// Why each earlier look at the object was not trusted (each one sent the mission back to
+    /// Base and Search for a fresh look).
+    pub reobservations: Vec<String>,
+    /// The gripper's strength measured while it opened: its opening speed over the speed the
+    /// duty should give (1 for a healthy motor).
+    pub gripper_strength: Option<f64>,
+    /// The PWM duty the gripper closed with (raised above `grip_duty` for a weak motor).
+    pub grip_duty: Option<f64>,
+    /// The agreement of the views' headings the grasp used: the mean resultant length of the
+    /// kept views' doubled angles (1: all agree), and how many of the views were kept.
+    pub heading_agreement: Option<(f64, usize, usize)>,
 }
 
 /// What a grasp mission reports while it runs — to a recorder (an MCAP log), a live view or a

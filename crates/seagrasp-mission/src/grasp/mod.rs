@@ -27,6 +27,7 @@ mod log;
 mod retrieve;
 mod runner;
 mod search;
+mod trust;
 
 pub use config::GraspConfig;
 pub use distance::touches_border;
@@ -35,6 +36,7 @@ pub use log::{
     on_frame, GraspFailure, GraspLog, GraspObserver, NoObserver, OnFrame, Perception,
     PerceptionError, Sighting,
 };
+pub use trust::{robust_axial_mean, RobustHeading};
 
 use crate::{MissionError, Mode};
 use runner::Runner;
@@ -84,7 +86,23 @@ where
         on_frame,
         (camera_frame, gripper_frame),
     );
-    let result = mission(&mut r, estimator);
+    let mut result = mission(&mut r, estimator);
+    // Whatever went wrong short of the platform itself or a stop from outside, the arm goes
+    // back to its base configuration, open-handed, before the mission reports it.
+    if let Err(e) = &result {
+        if !matches!(e, MissionError::Hal(_) | MissionError::Stopped { .. }) {
+            if let Err(back) = r
+                .ctl
+                .platform
+                .set_pwm(-1.0)
+                .map_err(MissionError::from)
+                .and_then(|()| r.move_to(Mode::Base, &config.search.base_q_rad))
+            {
+                result = Err(back);
+            }
+        }
+    }
+    r.io.log.health = r.ctl.health;
     let stopped = r.ctl.stop();
     let log = std::mem::take(&mut r.io.log);
     match (result, stopped) {
@@ -118,18 +136,37 @@ where
         mount: r.ctl.platform.mount(),
     };
     base(r, &st)?;
-    search::search(r, &st)?;
-    distance::distance(r, &st, estimator)?;
-    if st.cfg.stop_after_distance {
-        return Ok(());
+    let mut looks = 0;
+    loop {
+        search::search(r, &st)?;
+        let verdict = match distance::distance(r, &st, estimator) {
+            Ok(()) if st.cfg.stop_after_distance => return Ok(()),
+            Ok(()) => match estimator.object_estimate() {
+                Ok(estimate) => trust::check(r, &st, &estimate).map(|h| (estimate, h)),
+                Err(e) => Err(format!("no estimate ({e})")),
+            },
+            Err(MissionError::LostTarget { .. }) => Err("lost the object in Distance".into()),
+            Err(e) => return Err(e),
+        };
+        match verdict {
+            Ok((estimate, heading)) => {
+                let q_pre = grasp_mode::grasp(r, &st, &estimate, heading)?;
+                return retrieve::retrieve(r, &st, &q_pre);
+            }
+            Err(reason) if looks < st.cfg.max_reobservations => {
+                // A fresh look: forget this one's samples and start again from Base.
+                looks += 1;
+                r.io.log.reobservations.push(reason);
+                estimator.clear();
+                r.io.log.samples.clear();
+                r.io.log.sample_orientations_rad.clear();
+                r.io.log.estimated_distance_m.clear();
+                r.io.log.target = None;
+                base(r, &st)?;
+            }
+            Err(reason) => return Err(MissionError::Untrusted { reason }),
+        }
     }
-    let estimate = estimator
-        .object_estimate()
-        .map_err(|e| MissionError::Estimate {
-            source: Box::new(e),
-        })?;
-    let q_pre = grasp_mode::grasp(r, &st, &estimate)?;
-    retrieve::retrieve(r, &st, &q_pre)
 }
 
 /// Base: gripper idle, joint-space move to the base configuration.

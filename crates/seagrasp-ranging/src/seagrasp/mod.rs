@@ -128,7 +128,12 @@ impl RangeEstimator for SeagraspEstimator {
             height_m: e.height_m.value,
             distance_m: e.distance_m.value,
             position_base_m: e.position_base_m,
+            position_std_m: Some(e.position_base_std_m.into()),
         })
+    }
+
+    fn clear(&mut self) {
+        self.samples.clear();
     }
 }
 

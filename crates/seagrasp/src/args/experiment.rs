@@ -126,9 +126,17 @@ pub struct CaseArgs {
     /// Largest water turbidity drawn per trial (0 = the clean lab pool).
     #[arg(long, default_value_t = 0.2)]
     pub turbidity_max: f64,
-    /// Turn on fault injection in the detector (dropouts, false positives, inflated boxes).
-    #[arg(long)]
-    pub faults: bool,
+    /// Inject faults of these categories (comma-separated): `detector` (dropouts, false
+    /// positives, inflated boxes), `camera` (dropped, over-exposed and frozen frames),
+    /// `encoders` (noise bursts, bias, frozen readings), `servos` (lag, stall), `gripper` (a weak
+    /// motor), `world` (the object drifting or nudged, turbidity spikes), or `all`; `--faults`
+    /// alone is `detector`. Rates: the defaults, or `--fault-profile`.
+    #[arg(long, num_args = 0..=1, default_missing_value = "detector", value_name = "LIST")]
+    pub faults: Option<String>,
+    /// A TOML fault profile: one table per category with its rates (`[camera]
+    /// drop_probability = 0.1`, …); categories not in it keep their default rates.
+    #[arg(long, value_name = "FILE", requires = "faults")]
+    pub fault_profile: Option<std::path::PathBuf>,
     /// The detector: `classical`, or `onnx:PATH` for a YOLO model exported to ONNX (such as
     /// the shipped `models/seagrasp-det.onnx`; needs a build with `--features onnx`).
     #[arg(long, default_value = "classical")]
