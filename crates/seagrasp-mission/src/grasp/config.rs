@@ -81,12 +81,28 @@ pub struct GraspConfig {
     pub stop_after_distance: bool,
     /// Tolerance of joint-space moves, radians.
     pub move_tolerance_rad: f64,
+    /// Where the floor the objects lie on is, as the base frame's z, metres, if the mission
+    /// knows it (`None`: no height check). SeaArm-2 stands on a 1 cm steel plate on the pool
+    /// floor (`seagrasp-sim`'s `Scene::empty`), so −0.01 m.
+    pub floor_z_m: Option<f64>,
+    /// Height of an object's centre above the floor, metres, and the largest distance of the
+    /// estimate's height from it that the mission grasps on. Paper 1's objects are a few
+    /// centimetres tall (the simulator's fish 3–4 cm, skeletons about 2 cm): centre 1.5 cm up.
+    /// 3 cm: on `experiment grasp --seed 5151`'s first 50 fault-free trials the estimate's
+    /// height error was within −34…+27 mm, mostly ±11 mm (all grasped; at 3 cm one of them looks
+    /// again and grasps); under `--faults all` the misses were 32–112 mm off. With the check at
+    /// 4 cm, `--faults all` grasped 42 of those 50 trials; at 3 cm, 46.
+    pub object_centre_height_m: f64,
+    /// See [`Self::object_centre_height_m`], metres.
+    pub max_height_error_m: f64,
     /// Largest standard deviation of the estimated position along any base axis that the
     /// mission grasps on, metres (from the estimator's covariance, where it has one); more
-    /// sends it back for a fresh look, or aborts. 5 cm: at 2 cm, 7 of `experiment grasp --seed
-    /// 5151`'s first 200 fault-free trials aborted (their standard deviations 25–47 mm, the
+    /// sends it back for a fresh look, or aborts. 8 cm: at 2 cm, 7 of `experiment grasp --seed
+    /// 5151`'s first 200 fault-free trials aborted (their standard deviations 25–47 mm: the
     /// covariance scaled by the residuals is pessimistic along the line of sight), and those
-    /// trials grasp without the gate.
+    /// trials grasp without the gate; at 5 cm the mission tests' fish at (0.28, −0.08) m, seen
+    /// from two stops only, aborted at 57 mm and grasps without it. Depth errors show in the
+    /// height check (`max_height_error_m`) first; this catches fits with no depth at all.
     pub max_position_std_m: f64,
     /// A view's heading more than this from the views' axial mean is an outlier (a false
     /// positive or a box that took in something else), radians.
@@ -138,7 +154,10 @@ impl Default for GraspConfig {
             stop_after_distance: false,
             move_tolerance_rad: 0.01,
             capture_when_blind: false,
-            max_position_std_m: 0.05,
+            max_position_std_m: 0.08,
+            floor_z_m: Some(-0.01),
+            object_centre_height_m: 0.015,
+            max_height_error_m: 0.03,
             heading_outlier_rad: 0.5,
             min_heading_agreement: 0.6,
             max_reprojection_px: 30.0,

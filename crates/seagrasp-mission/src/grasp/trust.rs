@@ -4,6 +4,10 @@
 //! Three checks, in order; the first that fails gives the reason, and the mission goes back to
 //! Base for a fresh look ([`GraspConfig::max_reobservations`](super::GraspConfig)) or aborts:
 //!
+//! 0. **Height**: where the floor is known (`floor_z_m`), the estimate's centre lies within
+//!    `max_height_error_m` of `object_centre_height_m` above it. The camera looks down at the
+//!    floor, so an error in depth shows in the height: this catches most estimates that
+//!    corrupted samples pulled along the line of sight.
 //! 1. **Position**: every base-axis standard deviation of the estimate (the estimator's
 //!    covariance, scaled by its residuals) is at most `max_position_std_m`.
 //! 2. **Heading**: each sample's image orientation, back-projected onto the horizontal plane
@@ -109,6 +113,19 @@ where
     F: GraspObserver,
 {
     let cfg = &st.cfg;
+    if let Some(floor) = cfg.floor_z_m {
+        let expected = floor + cfg.object_centre_height_m;
+        let dz = estimate.position_base_m.z - expected;
+        if dz.is_nan() || dz.abs() > cfg.max_height_error_m {
+            return Err(format!(
+                "implausible height: the estimate is {:.0} mm {} where an object on the floor \
+                 would be (> {:.0} mm)",
+                1e3 * dz.abs(),
+                if dz > 0.0 { "above" } else { "below" },
+                1e3 * cfg.max_height_error_m
+            ));
+        }
+    }
     if let Some(sd) = estimate.position_std_m {
         let worst = sd.iter().copied().fold(0.0, f64::max);
         if worst.is_nan() || worst > cfg.max_position_std_m {
