@@ -155,6 +155,10 @@ pub struct TrialRecord {
     pub success: bool,
     /// The mission's error, when it failed.
     pub error: Option<String>,
+    /// Case study 2: why the trial did not grasp and retrieve its object (the mission's error,
+    /// or what the grasp left), `None` for a success.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
     /// Stationary samples taken.
     pub samples: usize,
     /// The samples, as `seagrasp estimate` reads them: `t_s, x, y, z, qw, qx, qy, qz, u, v, w, h`
@@ -736,14 +740,22 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
     };
     let class = obj.class.name().to_string();
+    let closed = log.closed_at_rad;
+    let success = grasp && ok && closed.is_some_and(|g| g > 0.05) && moved > 0.15;
+    let failure = (grasp && !success).then(|| match (&error, closed) {
+        (Some(e), _) => e.clone(),
+        (None, Some(g)) if g <= 0.05 => format!("the jaws closed on nothing (at {g:.3} rad)"),
+        (None, _) => format!("the object was not carried off (it moved {moved:.3} m)"),
+    });
     Ok(TrialRecord {
         trial: k,
         class,
         length_m: length,
         turbidity,
         ok,
-        success: grasp && ok && log.closed_at_rad.is_some_and(|g| g > 0.05) && moved > 0.15,
+        success,
         error,
+        failure,
         samples: log.samples.len(),
         sample_rows: log
             .samples

@@ -306,13 +306,43 @@ impl Report for CaseText {
             "  simulated {:.0} s in {:.1} s wall ({:.1}× real time over all cores)",
             r.sim_time_s, r.wall_time_s, r.realtime_factor
         )?;
-        for t in r.per_trial.iter().filter(|t| !t.ok) {
+        if let Some(f) = &r.faults_realised {
+            if let Some(h) = &f.hardware {
+                writeln!(
+                    out,
+                    "  faults realised: {} of {} frames dropped, {} frozen, {} over-exposed; {} \
+                     encoder bursts, {} freezes; {} servo lags, {} stalls; weak gripper in {}, \
+                     drift in {}, nudge in {} trials; {} turbidity spikes",
+                    h.dropped_frames,
+                    h.captures,
+                    h.frozen_frames,
+                    h.overexposed_frames,
+                    h.encoder_bursts.count,
+                    h.encoder_freezes.count,
+                    h.servo_lags.count,
+                    h.servo_stalls.count,
+                    h.runs_with.weak_gripper,
+                    h.runs_with.drift,
+                    h.runs_with.nudge,
+                    h.turbidity_spikes.count
+                )?;
+            }
+            if let Some(d) = &f.detector {
+                writeln!(
+                    out,
+                    "  detector faults realised: {} of {} detections dropped, {} inflated, {} \
+                     false positives in {} frames",
+                    d.dropped, d.real_detections, d.inflated, d.false_positives, d.frames
+                )?;
+            }
+        }
+        for t in r.per_trial.iter().filter(|t| !t.ok || t.failure.is_some()) {
             writeln!(
                 out,
                 "  trial {} ({}): {}",
                 t.trial,
                 t.class,
-                t.error.as_deref().unwrap_or("")
+                t.failure.as_deref().or(t.error.as_deref()).unwrap_or("")
             )?;
         }
         Ok(())
