@@ -25,6 +25,7 @@ use crate::gripper::SimGripper;
 use crate::laser_scan::{ScanSimulator, StripeConfig};
 use crate::nav_sensors::{NavSensorConfig, NavSensorSim, TruthState};
 use crate::raycast::Capsule;
+use crate::referee::segment_point_distance;
 use crate::scene::{Material, Scene};
 use crate::vehicle::{SimVehicle, SimVehicleConfig};
 use crate::SimError;
@@ -796,18 +797,6 @@ impl UvmsWorld {
         }
         self.touching = keys;
     }
-}
-
-/// Distance from `p` to the segment `a`–`b`.
-fn segment_point_distance(a: &Point3<f64>, b: &Point3<f64>, p: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let s = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * s)).norm()
 }
 
 impl Clock for UvmsWorld {

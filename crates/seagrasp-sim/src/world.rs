@@ -3,11 +3,15 @@
 use crate::arm::{ServoConfig, SimArm};
 use crate::grasp::{check_grasp, may_reach_fingers, GraspCheck, JawGeometry};
 use crate::gripper::SimGripper;
+use crate::referee::{
+    Body, BodyCapsule, ContactNow, InvalidCommand, InvalidReason, Obstacle, RefereeConfig,
+    RefereeReport, RefereeState,
+};
 use crate::render::Renderer;
 use crate::scene::{ObjectClass, Scene};
 use crate::SimError;
 use nalgebra::Point3;
-use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
+use seagrasp_arm::{forward_kinematics, ArmData, ArmModel, DhVariable};
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::{
     check_command, ArmDriver, CameraSource, Clock, Frame, GripperDriver, GripperState, HalError,
@@ -32,6 +36,8 @@ pub struct SimConfig {
     pub parallel_render: bool,
     /// The gripper's jaws, for judging grasps ([`crate::grasp`]).
     pub jaws: JawGeometry,
+    /// How the referee judges commands and contacts ([`crate::referee`]).
+    pub referee: RefereeConfig,
 }
 
 impl Default for SimConfig {
@@ -44,6 +50,7 @@ impl Default for SimConfig {
             initial_gripper_rad: 0.0,
             parallel_render: true,
             jaws: JawGeometry::default(),
+            referee: RefereeConfig::default(),
         }
     }
 }
@@ -127,6 +134,8 @@ pub struct SimWorld {
     contact: Option<(usize, GraspCheck)>,
     /// Every closing of the gripper, for the referee.
     attempts: Vec<GraspAttempt>,
+    /// Commands and contacts judged ([`crate::referee`]).
+    referee: RefereeState,
 }
 
 impl SimWorld {
@@ -181,6 +190,7 @@ impl SimWorld {
             held: None,
             contact: None,
             attempts: Vec::new(),
+            referee: RefereeState::new(config.referee),
         })
     }
 
@@ -269,6 +279,224 @@ impl SimWorld {
     /// Every closing of the gripper so far, judged when it started (ground truth).
     pub fn grasp_attempts(&self) -> &[GraspAttempt] {
         &self.attempts
+    }
+
+    /// The referee's verdicts so far: invalid commands and collisions ([`crate::referee`];
+    /// ground truth, for experiments — a mission never sees it).
+    pub fn referee(&self) -> &RefereeReport {
+        &self.referee.report
+    }
+
+    /// The arm's bodies as the referee sees them now: each body's name (`"link k"`, `"palm"`,
+    /// `"fixed finger"`, `"moving finger"`) and its capsules in the world frame.
+    pub fn referee_bodies(&mut self) -> Vec<(String, Vec<BodyCapsule>)> {
+        self.bodies()
+            .into_iter()
+            .map(|b| (b.label(), b.capsules))
+            .collect()
+    }
+
+    /// The arm's bodies now (module [`crate::referee`]).
+    fn bodies(&mut self) -> Vec<Body> {
+        self.true_fk();
+        let base = self.scene.arm_base;
+        let cfg = self.referee.config;
+        let r = cfg.link_radius_m;
+        let frames = self.data.frames();
+        let gripper_row = self
+            .model
+            .rows
+            .iter()
+            .position(|row| matches!(row.variable, DhVariable::Gripper { .. }));
+        let last = gripper_row.unwrap_or(frames.len().saturating_sub(1));
+        let origin = |k: usize| base * Point3::from(frames[k].translation.vector);
+        let mut bodies = Vec::with_capacity(frames.len() + 2);
+        let mut prev = origin(0);
+        for k in 1..=last.min(frames.len().saturating_sub(1)) {
+            let p = origin(k);
+            if (p - prev).norm() > 1e-6 {
+                bodies.push(Body {
+                    name: "link",
+                    index: bodies.len() + 1,
+                    capsules: vec![BodyCapsule {
+                        a: prev,
+                        b: p,
+                        radius_m: r,
+                    }],
+                    finger: false,
+                });
+                prev = p;
+            }
+        }
+        let (Some(row), Some(g)) = (gripper_row, self.gripper.as_ref()) else {
+            return bodies;
+        };
+        let d = self.model.rows[row].d_m;
+        let hinge = base * frames[row] * nalgebra::Isometry3::translation(0.0, 0.0, d);
+        let h = hinge * Point3::origin();
+        if (h - prev).norm() > 1e-6 {
+            bodies.push(Body {
+                name: "palm",
+                index: 0,
+                capsules: vec![BodyCapsule {
+                    a: prev,
+                    b: h,
+                    radius_m: r,
+                }],
+                finger: false,
+            });
+        }
+        let t = cfg.finger_thickness_m / 2.0;
+        let z = hinge.rotation * nalgebra::Vector3::z();
+        let edge = z * (self.jaws.finger_width_m / 2.0 - t).max(0.0);
+        for (name, phi) in [("fixed finger", 0.0), ("moving finger", g.angle_rad())] {
+            let dir = hinge.rotation * nalgebra::Vector3::new(phi.cos(), phi.sin(), 0.0);
+            let tip = h + dir * self.jaws.finger_length_m;
+            let capsules = [edge, -edge, nalgebra::Vector3::zeros()]
+                .iter()
+                .map(|e| BodyCapsule {
+                    a: h + e,
+                    b: tip + e,
+                    radius_m: t,
+                })
+                .collect();
+            bodies.push(Body {
+                name,
+                index: 0,
+                capsules,
+                finger: true,
+            });
+        }
+        bodies
+    }
+
+    /// The referee's look at the world after a physics step ending at `t_s`: joint limits and
+    /// contacts.
+    fn referee_step(&mut self, t_s: f64) {
+        self.referee
+            .joints(t_s, self.arm.true_positions(), &self.model.joints);
+        let bodies = self.bodies();
+        let pool = self.scene.pool;
+        let (x0, x1) = (
+            pool.centre_x_m - pool.length_m / 2.0,
+            pool.centre_x_m + pool.length_m / 2.0,
+        );
+        let plane = |normal: nalgebra::Vector3<f64>, offset_m: f64| Obstacle::HalfSpace {
+            normal,
+            offset_m,
+        };
+        let v = nalgebra::Vector3::new;
+        let walls = [
+            ("floor", plane(v(0.0, 0.0, 1.0), 0.0)),
+            ("wall x-", plane(v(1.0, 0.0, 0.0), x0)),
+            ("wall x+", plane(v(-1.0, 0.0, 0.0), -x1)),
+            ("wall y-", plane(v(0.0, 1.0, 0.0), -pool.width_m / 2.0)),
+            ("wall y+", plane(v(0.0, -1.0, 0.0), -pool.width_m / 2.0)),
+        ];
+        let held = self.held.map(|(i, _)| i);
+        // The grasp target: the held object, or while the gripper closes, the object the
+        // current attempt judged.
+        let closing = self.gripper.as_ref().is_some_and(|g| g.duty() > 0.0);
+        let target = held.or_else(|| {
+            let name = self.attempts.last()?.object.as_ref()?;
+            closing
+                .then(|| self.scene.objects.iter().position(|o| &o.name == name))
+                .flatten()
+        });
+        let mut now: Vec<ContactNow> = Vec::new();
+        for b in &bodies {
+            let deepest = |o: &Obstacle| {
+                b.capsules
+                    .iter()
+                    .map(|c| o.depth(c))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
+            for (name, o) in &walls {
+                if *name == "floor" && b.name == "link" && b.index == 1 {
+                    continue; // the base stands on its plate on the floor
+                }
+                let d = deepest(o);
+                if d > 0.0 {
+                    now.push((b.label(), (*name).to_string(), d, false));
+                }
+            }
+            for (i, obj) in self.scene.objects.iter().enumerate() {
+                if held == Some(i) && !b.finger {
+                    continue; // carried by the gripper
+                }
+                let aabb = obj.mesh.aabb();
+                let centre = Point3::from((aabb.min.coords + aabb.max.coords) / 2.0);
+                let half = aabb.size() / 2.0;
+                let world_from_box =
+                    obj.pose * nalgebra::Isometry3::translation(centre.x, centre.y, centre.z);
+                // Far from the body's capsules: skip the exact test.
+                let c = world_from_box * Point3::origin();
+                let reach = half.norm()
+                    + obj
+                        .markers
+                        .iter()
+                        .map(|m| m.offset_m.norm() + m.radius_m)
+                        .fold(0.0, f64::max)
+                    + centre.coords.norm();
+                if b.capsules.iter().all(|k| {
+                    crate::referee::segment_point_distance(&k.a, &k.b, &c) > reach + k.radius_m
+                }) {
+                    continue;
+                }
+                let mut d = deepest(&Obstacle::Box {
+                    world_from_box,
+                    half_extents_m: half,
+                });
+                for m in &obj.markers {
+                    d = d.max(deepest(&Obstacle::Sphere {
+                        centre: obj.pose * Point3::from(m.offset_m),
+                        radius_m: m.radius_m,
+                    }));
+                }
+                if d > 0.0 {
+                    let allowed = b.finger && target == Some(i);
+                    now.push((b.label(), obj.name.clone(), d, allowed));
+                }
+            }
+        }
+        self.referee.contacts(t_s, now);
+    }
+
+    /// Judges a joint-velocity command before the simulator takes (or refuses) it.
+    fn judge_command(&mut self, qdot: &[f64]) {
+        let t_s = self.time_s;
+        let dof = self.model.dof();
+        if qdot.len() != dof {
+            self.referee.invalid(InvalidCommand {
+                t_s,
+                joint: "arm".into(),
+                value: qdot.len() as f64,
+                limit: dof as f64,
+                reason: InvalidReason::WrongLength,
+            });
+            return;
+        }
+        let tol = 1.0 + self.referee.config.velocity_tolerance;
+        let bad = qdot.iter().zip(&self.model.joints).find_map(|(v, j)| {
+            let limit = j.max_velocity_rad_s;
+            if !v.is_finite() {
+                Some((j, *v, InvalidReason::NonFinite))
+            } else if v.abs() > limit * tol {
+                Some((j, *v, InvalidReason::TooFast))
+            } else {
+                None
+            }
+        });
+        if let Some((j, value, reason)) = bad {
+            let c = InvalidCommand {
+                t_s,
+                joint: j.name.clone(),
+                value,
+                limit: j.max_velocity_rad_s,
+                reason,
+            };
+            self.referee.invalid(c);
+        }
     }
 
     /// Records what lies in the jaws as they start closing.
@@ -473,13 +701,14 @@ impl Clock for SimWorld {
             return Ok(());
         }
         let h = dt_s / steps as f64;
-        for _ in 0..steps {
+        for i in 0..steps {
             self.update_contact();
             self.arm.step(h);
             if let Some(g) = &mut self.gripper {
                 g.step(h);
             }
             self.update_held();
+            self.referee_step(self.time_s + h * (i + 1) as f64);
         }
         self.time_s += dt_s;
         Ok(())
@@ -500,6 +729,9 @@ impl ArmDriver for SimWorld {
     }
 
     fn command_velocities(&mut self, qdot_rad_s: &[f64]) -> Result<(), HalError> {
+        // The referee first: a non-finite command is refused below (the last command stays in
+        // force), a too-fast one clamped by the servos; both are counted.
+        self.judge_command(qdot_rad_s);
         check_command("joint velocity", qdot_rad_s, self.model.dof())?;
         self.arm.set_command(qdot_rad_s);
         Ok(())
@@ -508,6 +740,19 @@ impl ArmDriver for SimWorld {
 
 impl GripperDriver for SimWorld {
     fn set_pwm(&mut self, duty: f64) -> Result<(), HalError> {
+        if !(duty.is_finite() && (-1.0..=1.0).contains(&duty)) {
+            self.referee.invalid(InvalidCommand {
+                t_s: self.time_s,
+                joint: "gripper".into(),
+                value: duty,
+                limit: 1.0,
+                reason: if duty.is_finite() {
+                    InvalidReason::DutyOutOfRange
+                } else {
+                    InvalidReason::NonFinite
+                },
+            });
+        }
         seagrasp_hal::check_duty("gripper PWM duty", duty)?;
         let closing = self.gripper.as_ref().is_some_and(|g| g.duty() > 0.0);
         if duty > 0.0 && !closing && self.gripper.is_some() {
