@@ -15,7 +15,7 @@ use seagrasp_ranging::{
     paper_estimate, seagrasp_estimate, NoiseModel, ObjectModel, PaperConfig, SeagraspConfig,
     SeagraspEstimator,
 };
-use seagrasp_sim::{FaultRecord, FaultySim};
+use seagrasp_sim::{FaultRecord, FaultySim, RefereeReport};
 use seagrasp_sim::{Scene, SimConfig, SimWorld, WaterOptics};
 use seagrasp_vision::{DetectorSpec, FaultInjector, FaultStats, TrackerConfig};
 use serde::{Deserialize, Serialize};
@@ -151,14 +151,23 @@ pub struct TrialRecord {
     pub turbidity: f64,
     /// The mission ran to its end without an error.
     pub ok: bool,
-    /// Case study 2: grasped and retrieved (closed on something, the object moved > 0.15 m).
+    /// Case study 2: grasped and retrieved (closed on something, the object moved > 0.15 m)
+    /// without a collision.
     pub success: bool,
     /// The mission's error, when it failed.
     pub error: Option<String>,
-    /// Case study 2: why the trial did not grasp and retrieve its object (the mission's error,
-    /// or what the grasp left), `None` for a success.
+    /// Case study 2: grasped and retrieved, collisions or not (what `success` was before the
+    /// referee).
+    pub grasped: bool,
+    /// Case study 2, when not a success: why (the mission's error; not grasped and retrieved;
+    /// the first collision — each that applies, `; `-separated).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The simulator's referee on every command and physics step (ground truth,
+    /// [`seagrasp_sim::referee`]): `invalid_commands` and `collisions` with their first
+    /// examples.
+    #[serde(flatten)]
+    pub checks: RefereeReport,
     /// Stationary samples taken.
     pub samples: usize,
     /// The samples, as `seagrasp estimate` reads them: `t_s, x, y, z, qw, qx, qy, qz, u, v, w, h`
@@ -274,6 +283,9 @@ pub struct Referee {
     pub object_in_gripper_m: Option<[f64; 3]>,
     /// The object was held after closing.
     pub held: bool,
+    /// Simulated time the gripper started closing, seconds (to place the referee's collisions
+    /// before or after it).
+    pub closing_t_s: Option<f64>,
 }
 
 /// The angle between two axes (headings mod π), radians in [0, π/2].
@@ -360,10 +372,17 @@ pub struct CaseReport {
     pub faults_realised: Option<RealisedFaults>,
     /// The detector (`classical` or `onnx:PATH`).
     pub detector: String,
-    /// Case study 2: trials grasped and retrieved.
+    /// Case study 2: trials grasped and retrieved without a collision.
     pub successes: Option<usize>,
+    /// Case study 2: trials grasped and retrieved, collisions or not (the successes before the
+    /// referee).
+    pub grasped: Option<usize>,
     /// Trials whose mission ran to its end.
     pub completed: usize,
+    /// Invalid commands over all trials (the referee, [`seagrasp_sim::referee`]).
+    pub invalid_commands: usize,
+    /// Collisions (contact episodes of the arm with the pool or an object) over all trials.
+    pub collisions: usize,
     /// Distance RMSE of both estimators.
     pub rmse_m: RmseByEstimator,
     /// The footprint's scores.
@@ -461,7 +480,10 @@ pub fn case_report(
         }),
         detector: cfg.detector.to_string(),
         successes: grasp.then(|| records.iter().filter(|r| r.success).count()),
+        grasped: grasp.then(|| records.iter().filter(|r| r.grasped).count()),
         completed: records.iter().filter(|r| r.ok).count(),
+        invalid_commands: records.iter().map(|r| r.checks.invalid_commands).sum(),
+        collisions: records.iter().map(|r| r.checks.collisions).sum(),
         rmse_m: RmseByEstimator {
             paper: RmseTable::of(&records, |d| d.1),
             seagrasp: RmseTable::of(&records, |d| d.2),
@@ -717,6 +739,7 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
             misalignment_rad: check.map(|c| c.misalignment_rad),
             object_in_gripper_m: attempt.and_then(|a| a.object_in_gripper_m),
             held: attempt.is_some_and(|a| a.held),
+            closing_t_s: attempt.map(|a| a.t_s),
         }
     });
     let footprint = est.estimate().ok().and_then(|e| e.footprint).map(|f| {
@@ -740,12 +763,33 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
     };
     let class = obj.class.name().to_string();
+    let checks = world.referee().clone();
     let closed = log.closed_at_rad;
-    let success = grasp && ok && closed.is_some_and(|g| g > 0.05) && moved > 0.15;
-    let failure = (grasp && !success).then(|| match (&error, closed) {
-        (Some(e), _) => e.clone(),
-        (None, Some(g)) if g <= 0.05 => format!("the jaws closed on nothing (at {g:.3} rad)"),
-        (None, _) => format!("the object was not carried off (it moved {moved:.3} m)"),
+    let grasped = grasp && ok && closed.is_some_and(|g| g > 0.05) && moved > 0.15;
+    let success = grasped && checks.collisions == 0;
+    let failure = (grasp && !success).then(|| {
+        let mut why = Vec::new();
+        match (&error, closed) {
+            (Some(e), _) => why.push(e.clone()),
+            (None, Some(g)) if g <= 0.05 => {
+                why.push(format!("the jaws closed on nothing (at {g:.3} rad)"))
+            }
+            (None, _) if !grasped => {
+                why.push(format!("the object was not carried off (it moved {moved:.3} m)"))
+            }
+            _ => {}
+        }
+        if let Some(c) = checks.collision_examples.first() {
+            why.push(format!(
+                "collision: {} with {} at {:.2} s, {:.1} mm deep ({} in all)",
+                c.link,
+                c.what,
+                c.t_s,
+                1e3 * c.depth_m,
+                checks.collisions
+            ));
+        }
+        why.join("; ")
     });
     Ok(TrialRecord {
         trial: k,
@@ -754,8 +798,10 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
         turbidity,
         ok,
         success,
+        grasped,
         error,
         failure,
+        checks,
         samples: log.samples.len(),
         sample_rows: log
             .samples

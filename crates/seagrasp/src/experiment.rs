@@ -278,8 +278,24 @@ impl Report for CaseText {
             }
         )?;
         if let Some(s) = r.successes {
-            writeln!(out, "  grasped and retrieved: {s}/{}", r.trials)?;
+            writeln!(
+                out,
+                "  grasped and retrieved without a collision: {s}/{}",
+                r.trials
+            )?;
         }
+        if let Some(g) = r.grasped {
+            writeln!(
+                out,
+                "  grasped and retrieved, collisions or not: {g}/{}",
+                r.trials
+            )?;
+        }
+        writeln!(
+            out,
+            "  referee: {} invalid commands, {} collisions",
+            r.invalid_commands, r.collisions
+        )?;
         writeln!(out, "  distance RMSE       fish        skeleton    total")?;
         for (name, t) in [
             ("paper (Eqs. 1–9)", &r.rmse_m.paper),
@@ -344,6 +360,29 @@ impl Report for CaseText {
                 t.class,
                 t.failure.as_deref().or(t.error.as_deref()).unwrap_or("")
             )?;
+        }
+        for t in &r.per_trial {
+            let k = &t.checks;
+            if let Some(c) = k.collision_examples.first() {
+                writeln!(
+                    out,
+                    "  trial {} ({}): {} collisions, first {} with {} at {:.2} s, {:.1} mm deep",
+                    t.trial,
+                    t.class,
+                    k.collisions,
+                    c.link,
+                    c.what,
+                    c.t_s,
+                    1e3 * c.depth_m
+                )?;
+            }
+            if let Some(c) = k.invalid_command_examples.first() {
+                writeln!(
+                    out,
+                    "  trial {} ({}): {} invalid commands, first at {:.2} s: {} = {} ({:?}, limit {})",
+                    t.trial, t.class, k.invalid_commands, c.t_s, c.joint, c.value, c.reason, c.limit
+                )?;
+            }
         }
         Ok(())
     }
