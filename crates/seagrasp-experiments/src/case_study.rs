@@ -516,7 +516,8 @@ pub fn distance_rmse(
 }
 
 /// One case-study-2 trial (grasp, no faults, turbidity up to 0.2) of experiment seed `seed`, for
-/// `seagrasp bench grasp`: its simulated time, the frames it rendered and whether it succeeded.
+/// `seagrasp bench grasp`: its simulated time, the frames it rendered and whether it grasped
+/// and retrieved the object (collisions or not: [`TrialRecord::grasped`]).
 ///
 /// # Errors
 /// As [`run_trial`].
@@ -529,7 +530,7 @@ pub fn bench_grasp_trial(seed: u64, k: usize) -> Result<(f64, u64, bool), Experi
         detector: DetectorSpec::Classical,
     };
     let r = run_trial(&cfg, true, k)?;
-    Ok((r.sim_time_s, r.frames, r.success))
+    Ok((r.sim_time_s, r.frames, r.grasped))
 }
 
 /// Case study 1's distances from the arm's base to the object, metres (drawn uniformly). Paper
