@@ -55,7 +55,7 @@
 
 use nalgebra::{Point3, Vector3};
 use seagrasp_geometry::Pose;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How the referee judges (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,7 +86,7 @@ impl Default for RefereeConfig {
 }
 
 /// Why a command (or a joint) was judged invalid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum InvalidReason {
@@ -103,7 +103,7 @@ pub enum InvalidReason {
 }
 
 /// One invalid command (or joint excursion).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InvalidCommand {
     /// Simulated time, seconds.
     pub t_s: f64,
@@ -118,7 +118,7 @@ pub struct InvalidCommand {
 }
 
 /// One collision: a contact episode between a body of the arm and an obstacle.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Collision {
     /// Simulated time the contact began, seconds.
     pub t_s: f64,
@@ -131,7 +131,7 @@ pub struct Collision {
 }
 
 /// The referee's totals and first examples.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RefereeReport {
     /// Invalid commands (and joint excursions).
     pub invalid_commands: usize,
