@@ -60,6 +60,7 @@
 
 #![deny(missing_docs)]
 
+pub mod bodies;
 mod config;
 mod control;
 pub mod dynamics;

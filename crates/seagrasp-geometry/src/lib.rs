@@ -11,6 +11,8 @@
 //!   non-convergence,
 //! * ray casting primitives ([`raycast`]): the ray–box slab test and Möller–Trumbore
 //!   ray–triangle intersection,
+//! * capsules against half-spaces, boxes and spheres ([`shapes`]): signed distances and
+//!   penetration depths,
 //! * run-time selection of AVX2 for vectorised loops ([`simd`]), shared by the renderer and
 //!   the detector.
 //!
@@ -23,6 +25,7 @@ pub mod image_box;
 pub mod optics;
 pub mod ray;
 pub mod raycast;
+pub mod shapes;
 pub mod simd;
 
 pub use camera::{BrownConrady, CameraModel, PinholeIntrinsics};

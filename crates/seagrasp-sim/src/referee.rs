@@ -19,25 +19,22 @@
 //! guards the simulator itself; a joint leaving its range counts once per excursion.
 //!
 //! ## Collisions
-//! SeaArm-2 as capsules, the way the planner sees an arm (`seagrasp-plan`'s `PlanningRobot`: one
-//! capsule between consecutive DH frame origins; the simulator may not depend on the planner,
-//! so the few lines of geometry are here): `link k` is the `k`-th capsule between consecutive
-//! distinct frame origins from frame 0 up to the gripper row's frame, radius
-//! [`RefereeConfig::link_radius_m`] (0.03 m, the radius `seagrasp-experiments`' SeaArm-2
-//! planning problem gives every link); `palm` runs from there to the hinge
-//! ([`crate::grasp`]'s hinge frame H); each finger (`fixed finger`, `moving finger`) is a plate
-//! from the hinge to [`crate::grasp::JawGeometry::finger_length_m`] along its polar angle in H
-//! (0 and the opening angle), `finger_width_m` wide along the hinge and
-//! [`RefereeConfig::finger_thickness_m`] thick, as three capsules (its two long edges and its
-//! centre line) of half that thickness.
+//! SeaArm-2 as capsules, the way the planner sees an arm and the mission's grasp planner plans
+//! with ([`seagrasp_arm::bodies`]: one capsule between consecutive distinct DH frame origins
+//! from frame 0 up to the gripper row's frame, radius [`RefereeConfig::link_radius_m`], 0.03 m,
+//! the radius `seagrasp-experiments`' SeaArm-2 planning problem gives every link; `palm` from
+//! there to the hinge, [`crate::grasp`]'s hinge frame H; each finger, `fixed finger` and
+//! `moving finger`, a plate from the hinge to [`crate::grasp::JawGeometry::finger_length_m`]
+//! along its polar angle in H, 0 and the opening angle, `finger_width_m` wide along the hinge
+//! and [`RefereeConfig::finger_thickness_m`] thick, as three capsules of half that thickness).
 //!
-//! Obstacles: the pool's floor (`z = 0`) and its four walls (planes), and every scene object
-//! as its mesh's bounding box in the object frame (an outer bound: a contact with the box may
-//! be a near miss of the mesh, never the other way round) plus its markers (spheres).
-//! Penetration depth of a capsule: its radius minus the signed distance of its axis from the
-//! obstacle (the box's signed distance is convex along the axis, so its minimum is found by a
-//! golden-section search); depth > 0 is contact: a capsule of radius r whose lowest point is
-//! 1 mm above the floor is not in contact, 1 mm below it is, 1 mm deep.
+//! Obstacles: the pool's floor (`z = 0`) and its four walls (planes), and every scene object:
+//! its mesh's bounding box is the broad phase, and a capsule that enters the box is judged on
+//! the mesh itself (the capsule's radius less its axis' distance from the nearest triangle,
+//! [`seagrasp_geometry::shapes::capsule_mesh_depth`]), plus its markers (spheres).
+//! Penetration depth of a capsule: its radius minus the distance of its axis from the
+//! obstacle; depth > 0 is contact: a capsule of radius r whose lowest point is 1 mm above the
+//! floor is not in contact, 1 mm below it is, 1 mm deep.
 //!
 //! A **collision** is a contact episode: a body entering contact with an obstacle counts once,
 //! until it leaves it; its record keeps the largest depth of the episode. Not collisions:
@@ -53,8 +50,7 @@
 //! A finger or the palm touching the target *before* closing, or a finger touching the floor
 //! at any time, is a collision. Self-collision between links is not judged.
 
-use nalgebra::{Point3, Vector3};
-use seagrasp_geometry::Pose;
+pub use seagrasp_geometry::shapes::{segment_point_distance, Capsule as BodyCapsule, Obstacle};
 use serde::{Deserialize, Serialize};
 
 /// How the referee judges (see the module docs).
@@ -141,114 +137,6 @@ pub struct RefereeReport {
     pub collisions: usize,
     /// The first few of them.
     pub collision_examples: Vec<Collision>,
-}
-
-/// A capsule: the points within `radius_m` of the segment `a`–`b` (world frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyCapsule {
-    /// One end of the axis.
-    pub a: Point3<f64>,
-    /// The other end.
-    pub b: Point3<f64>,
-    /// Radius, metres.
-    pub radius_m: f64,
-}
-
-/// What a body may touch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Obstacle {
-    /// The half-space behind a plane: points `p` with `normal · p < offset` are inside
-    /// (`normal` unit, pointing into the free space).
-    HalfSpace {
-        /// Unit normal, pointing out of the obstacle.
-        normal: Vector3<f64>,
-        /// The plane is `normal · p = offset_m`.
-        offset_m: f64,
-    },
-    /// A box: `world_from_box` places its centre and axes.
-    Box {
-        /// Pose of the box centre.
-        world_from_box: Pose,
-        /// Half the edge lengths, metres.
-        half_extents_m: Vector3<f64>,
-    },
-    /// A sphere.
-    Sphere {
-        /// Centre.
-        centre: Point3<f64>,
-        /// Radius, metres.
-        radius_m: f64,
-    },
-}
-
-/// Signed distance of `p` from the box of half extents `h` centred at the origin (negative
-/// inside).
-fn box_sdf(p: &Vector3<f64>, h: &Vector3<f64>) -> f64 {
-    let q = p.abs() - h;
-    q.sup(&Vector3::zeros()).norm() + q.max().min(0.0)
-}
-
-/// Distance from `p` to the segment `a`–`b`.
-pub(crate) fn segment_point_distance(a: &Point3<f64>, b: &Point3<f64>, p: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let s = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * s)).norm()
-}
-
-impl Obstacle {
-    /// Smallest signed distance (negative inside) of the segment `a`–`b` from the obstacle.
-    pub fn segment_distance(&self, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-        match self {
-            Obstacle::HalfSpace { normal, offset_m } => {
-                (normal.dot(&a.coords) - offset_m).min(normal.dot(&b.coords) - offset_m)
-            }
-            Obstacle::Sphere { centre, radius_m } => {
-                segment_point_distance(a, b, centre) - radius_m
-            }
-            Obstacle::Box {
-                world_from_box,
-                half_extents_m,
-            } => {
-                let inv = world_from_box.inverse();
-                let (a, b) = ((inv * a).coords, (inv * b).coords);
-                let f = |t: f64| box_sdf(&(a + (b - a) * t), half_extents_m);
-                // The signed distance of a convex set is convex, and so along a segment:
-                // golden-section search for its minimum over t ∈ [0, 1] (to 1e-9 of the
-                // segment's length: 45 iterations), then the better of that and the ends.
-                let g = 0.5 * (5f64.sqrt() - 1.0);
-                let (mut lo, mut hi) = (0.0f64, 1.0f64);
-                let mut x1 = hi - g * (hi - lo);
-                let mut x2 = lo + g * (hi - lo);
-                let (mut f1, mut f2) = (f(x1), f(x2));
-                for _ in 0..45 {
-                    if f1 <= f2 {
-                        hi = x2;
-                        x2 = x1;
-                        f2 = f1;
-                        x1 = hi - g * (hi - lo);
-                        f1 = f(x1);
-                    } else {
-                        lo = x1;
-                        x1 = x2;
-                        f1 = f2;
-                        x2 = lo + g * (hi - lo);
-                        f2 = f(x2);
-                    }
-                }
-                f1.min(f2).min(f(0.0)).min(f(1.0))
-            }
-        }
-    }
-
-    /// Penetration depth of the capsule into the obstacle, metres (≤ 0: no contact).
-    pub fn depth(&self, c: &BodyCapsule) -> f64 {
-        c.radius_m - self.segment_distance(&c.a, &c.b)
-    }
 }
 
 /// One body of the arm this step: its name and capsules.
@@ -367,71 +255,6 @@ impl RefereeState {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn floor() -> Obstacle {
-        Obstacle::HalfSpace {
-            normal: Vector3::z(),
-            offset_m: 0.0,
-        }
-    }
-
-    fn capsule(a: [f64; 3], b: [f64; 3], r: f64) -> BodyCapsule {
-        BodyCapsule {
-            a: Point3::from(a),
-            b: Point3::from(b),
-            radius_m: r,
-        }
-    }
-
-    #[test]
-    fn a_capsule_1_mm_above_the_floor_is_clear_and_1_mm_into_it_is_1_mm_deep() {
-        // Radius 2 cm, axis horizontal at 21 mm: lowest point 1 mm above the floor.
-        let above = capsule([0.0, 0.0, 0.021], [0.1, 0.0, 0.021], 0.02);
-        assert!((floor().depth(&above) + 0.001).abs() < 1e-12);
-        // Axis at 19 mm: 1 mm into the floor.
-        let into = capsule([0.0, 0.0, 0.019], [0.1, 0.0, 0.019], 0.02);
-        assert!((floor().depth(&into) - 0.001).abs() < 1e-12);
-        // Tilted: only the lower end counts (z = 0.015 → 5 mm deep).
-        let tilted = capsule([0.0, 0.0, 0.015], [0.1, 0.0, 0.3], 0.02);
-        assert!((floor().depth(&tilted) - 0.005).abs() < 1e-12);
-    }
-
-    #[test]
-    fn capsule_against_a_turned_box_matches_hand_geometry() {
-        // A 0.2 × 0.1 × 0.04 box centred at (1, 0, 0.02), turned 90° about z: it spans
-        // x ∈ [0.95, 1.05], y ∈ [−0.1, 0.1], z ∈ [0, 0.04].
-        let b = Obstacle::Box {
-            world_from_box: nalgebra::Isometry3::new(
-                Vector3::new(1.0, 0.0, 0.02),
-                Vector3::z() * std::f64::consts::FRAC_PI_2,
-            ),
-            half_extents_m: Vector3::new(0.1, 0.05, 0.02),
-        };
-        // A vertical capsule of radius 1 cm over the box's top, its lower end 11 mm above it:
-        // 1 mm clear.
-        let clear = capsule([1.0, 0.05, 0.051], [1.0, 0.05, 0.3], 0.01);
-        assert!((b.depth(&clear) + 0.001).abs() < 1e-9);
-        // Lowered to 9 mm above: 1 mm deep.
-        let touch = capsule([1.0, 0.05, 0.049], [1.0, 0.05, 0.3], 0.01);
-        assert!((b.depth(&touch) - 0.001).abs() < 1e-9);
-        // A horizontal capsule passing the box's +x face (axis 3 mm off it, at x = 1.053,
-        // radius 1 cm): 7 mm deep, found in the middle of the segment.
-        let side = capsule([1.053, -0.5, 0.02], [1.053, 0.5, 0.02], 0.01);
-        assert!((b.depth(&side) - 0.007).abs() < 1e-9);
-        // Through the box: deeper than the radius (axis 2 cm inside the top at its centre).
-        let through = capsule([0.5, 0.0, 0.02], [1.5, 0.0, 0.02], 0.01);
-        assert!((b.depth(&through) - 0.03).abs() < 1e-9);
-    }
-
-    #[test]
-    fn capsule_against_a_sphere() {
-        let s = Obstacle::Sphere {
-            centre: Point3::new(0.0, 0.0, 0.0),
-            radius_m: 0.01,
-        };
-        let c = capsule([-1.0, 0.0, 0.025], [1.0, 0.0, 0.025], 0.016);
-        assert!((s.depth(&c) - 0.001).abs() < 1e-12);
-    }
 
     #[test]
     fn an_episode_counts_once_and_allowed_episodes_not_at_all() {

@@ -11,7 +11,7 @@ use crate::render::Renderer;
 use crate::scene::{ObjectClass, Scene};
 use crate::SimError;
 use nalgebra::Point3;
-use seagrasp_arm::{forward_kinematics, ArmData, ArmModel, DhVariable};
+use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::{
     check_command, ArmDriver, CameraSource, Clock, Frame, GripperDriver, GripperState, HalError,
@@ -296,78 +296,39 @@ impl SimWorld {
             .collect()
     }
 
-    /// The arm's bodies now (module [`crate::referee`]).
+    /// The arm's bodies now (module [`crate::referee`]; [`seagrasp_arm::bodies`]).
     fn bodies(&mut self) -> Vec<Body> {
         self.true_fk();
-        let base = self.scene.arm_base;
         let cfg = self.referee.config;
-        let r = cfg.link_radius_m;
-        let frames = self.data.frames();
-        let gripper_row = self
-            .model
-            .rows
-            .iter()
-            .position(|row| matches!(row.variable, DhVariable::Gripper { .. }));
-        let last = gripper_row.unwrap_or(frames.len().saturating_sub(1));
-        let origin = |k: usize| base * Point3::from(frames[k].translation.vector);
-        let mut bodies = Vec::with_capacity(frames.len() + 2);
-        let mut prev = origin(0);
-        for k in 1..=last.min(frames.len().saturating_sub(1)) {
-            let p = origin(k);
-            if (p - prev).norm() > 1e-6 {
-                bodies.push(Body {
-                    name: "link",
-                    index: bodies.len() + 1,
-                    capsules: vec![BodyCapsule {
-                        a: prev,
-                        b: p,
-                        radius_m: r,
-                    }],
-                    finger: false,
-                });
-                prev = p;
-            }
-        }
-        let (Some(row), Some(g)) = (gripper_row, self.gripper.as_ref()) else {
-            return bodies;
+        let geometry = seagrasp_arm::bodies::BodyGeometry {
+            link_radius_m: cfg.link_radius_m,
+            finger_length_m: self.jaws.finger_length_m,
+            finger_width_m: self.jaws.finger_width_m,
+            finger_thickness_m: cfg.finger_thickness_m,
         };
-        let d = self.model.rows[row].d_m;
-        let hinge = base * frames[row] * nalgebra::Isometry3::translation(0.0, 0.0, d);
-        let h = hinge * Point3::origin();
-        if (h - prev).norm() > 1e-6 {
-            bodies.push(Body {
-                name: "palm",
-                index: 0,
-                capsules: vec![BodyCapsule {
-                    a: prev,
-                    b: h,
-                    radius_m: r,
-                }],
-                finger: false,
-            });
-        }
-        let t = cfg.finger_thickness_m / 2.0;
-        let z = hinge.rotation * nalgebra::Vector3::z();
-        let edge = z * (self.jaws.finger_width_m / 2.0 - t).max(0.0);
-        for (name, phi) in [("fixed finger", 0.0), ("moving finger", g.angle_rad())] {
-            let dir = hinge.rotation * nalgebra::Vector3::new(phi.cos(), phi.sin(), 0.0);
-            let tip = h + dir * self.jaws.finger_length_m;
-            let capsules = [edge, -edge, nalgebra::Vector3::zeros()]
-                .iter()
-                .map(|e| BodyCapsule {
-                    a: h + e,
-                    b: tip + e,
-                    radius_m: t,
-                })
-                .collect();
-            bodies.push(Body {
-                name,
-                index: 0,
-                capsules,
-                finger: true,
-            });
-        }
-        bodies
+        seagrasp_arm::bodies::arm_bodies(
+            &self.model,
+            self.data.frames(),
+            &self.scene.arm_base,
+            self.gripper.as_ref().map(|g| g.angle_rad()),
+            &geometry,
+        )
+        .into_iter()
+        .map(|b| Body {
+            name: match b.kind {
+                seagrasp_arm::bodies::BodyKind::Link(_) => "link",
+                seagrasp_arm::bodies::BodyKind::Palm => "palm",
+                seagrasp_arm::bodies::BodyKind::FixedFinger => "fixed finger",
+                _ => "moving finger",
+            },
+            index: match b.kind {
+                seagrasp_arm::bodies::BodyKind::Link(k) => k,
+                _ => 0,
+            },
+            finger: b.kind.is_finger(),
+            capsules: b.capsules,
+        })
+        .collect()
     }
 
     /// The referee's look at the world after a physics step ending at `t_s`: joint limits and
@@ -443,10 +404,25 @@ impl SimWorld {
                 }) {
                     continue;
                 }
-                let mut d = deepest(&Obstacle::Box {
+                // The box is the broad phase; a capsule into it is judged on the mesh.
+                let bx = Obstacle::Box {
                     world_from_box,
                     half_extents_m: half,
-                });
+                    rounding_m: 0.0,
+                };
+                let mut d = b
+                    .capsules
+                    .iter()
+                    .filter(|c| bx.depth(c) > 0.0)
+                    .map(|c| {
+                        seagrasp_geometry::shapes::capsule_mesh_depth(
+                            c,
+                            &obj.pose,
+                            &obj.mesh.positions,
+                            &obj.mesh.triangles,
+                        )
+                    })
+                    .fold(f64::NEG_INFINITY, f64::max);
                 for m in &obj.markers {
                     d = d.max(deepest(&Obstacle::Sphere {
                         centre: obj.pose * Point3::from(m.offset_m),
