@@ -775,9 +775,9 @@ pub fn run_trial(args: &CaseConfig, grasp: bool, k: usize) -> Result<TrialRecord
             (None, Some(g)) if g <= 0.05 => {
                 why.push(format!("the jaws closed on nothing (at {g:.3} rad)"))
             }
-            (None, _) if !grasped => {
-                why.push(format!("the object was not carried off (it moved {moved:.3} m)"))
-            }
+            (None, _) if !grasped => why.push(format!(
+                "the object was not carried off (it moved {moved:.3} m)"
+            )),
             _ => {}
         }
         if let Some(c) = checks.collision_examples.first() {

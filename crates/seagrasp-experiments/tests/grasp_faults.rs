@@ -67,6 +67,13 @@ fn a_nudged_object_is_looked_at_again_before_the_grasp() {
     let hw = rec.faults.as_ref().unwrap().hardware.as_ref().unwrap();
     assert!(hw.nudged_at_s.is_some());
     // Either the nudge came after the last sample and the check caught it, or before and the
-    // samples saw the object where it now lies: in both cases the grasp succeeds.
-    assert!(rec.success, "{:?} {:?}", rec.error, rec.mission);
+    // samples saw the object where it now lies: in both cases the mission grasps where the
+    // object now lies, or the planner refuses that pose (a finger would press into the
+    // floor there), and nothing touches anything.
+    let refused = rec
+        .error
+        .as_deref()
+        .is_some_and(|e| e.contains("into the floor") || e.contains("no grasp clears"));
+    assert!(rec.success || refused, "{:?} {:?}", rec.error, rec.mission);
+    assert_eq!(rec.checks.collisions, 0, "{:?}", rec.checks);
 }

@@ -124,6 +124,15 @@ fn run_with<V: Perception>(
         let fishp = world.scene().objects[0].pose.translation.vector;
         eprintln!("fish at {fishp:?}");
     }
+    // Whatever the outcome, nothing of the arm touched the floor or an object it should not
+    // have (the simulator's referee, on ground truth).
+    let referee = world.referee().clone();
+    assert_eq!(referee.collisions, 0, "{:?}", referee.collision_examples);
+    assert_eq!(
+        referee.invalid_commands, 0,
+        "{:?}",
+        referee.invalid_command_examples
+    );
     let truth = world.ground_truth();
     let summary = match &result {
         Ok(log) => format!(
@@ -164,9 +173,15 @@ fn grasps_and_retrieves_a_fish_in_front() {
     assert!(ok, "{msg}");
 }
 
+/// How many of `grasps_fish_at_several_poses`' five poses grasp: (0.30, 0.05, 0.3) and
+/// (0.38, 0, 1.0); the planner refuses the other three, whose clear grasps would press a finger
+/// 4–45 mm into the floor.
+const MIN_GRASPED_OF_5: usize = 2;
+
 #[test]
 fn grasps_fish_at_several_poses() {
     let mut failures = Vec::new();
+    let mut grasped = 0;
     for (i, (x, y, yaw)) in [
         (0.30, 0.05, 0.3),
         (0.36, -0.04, 2.0),
@@ -179,16 +194,27 @@ fn grasps_fish_at_several_poses() {
     {
         let (ok, msg) = run(*x, *y, *yaw, i as u64);
         eprintln!("({x}, {y}, {yaw}): {ok} {msg}");
-        if !ok {
+        if ok {
+            grasped += 1;
+        } else if !refused(&msg) {
             failures.push(msg);
         }
     }
+    // Every pose grasps, or the planner refuses it (SeaArm-2's jaws would press a finger into
+    // the floor across its reach); the poses along the reach grasp.
     assert!(failures.is_empty(), "{failures:#?}");
+    assert!(grasped >= MIN_GRASPED_OF_5, "{grasped} of 5 grasped");
+}
+
+/// The grasp planner's refusals: no configuration clear of floor and object.
+fn refused(msg: &str) -> bool {
+    msg.contains("into the floor") || msg.contains("no grasp clears")
 }
 
 #[test]
 fn grasps_with_the_real_detector_and_tracker() {
     let mut failures = Vec::new();
+    let mut grasped = 0;
     for (i, (x, y, yaw, skel)) in [
         (0.34, 0.02, 1.4, false),
         (0.32, -0.05, 0.6, true),
@@ -200,9 +226,12 @@ fn grasps_with_the_real_detector_and_tracker() {
         let mut p = seagrasp_mission::perception::VisionPerception::classical().unwrap();
         let (ok, msg) = run_with(*x, *y, *yaw, 10 + i as u64, &mut p, *skel);
         eprintln!("vision ({x}, {y}, {yaw}, skeleton {skel}): {ok} {msg}");
-        if !ok {
+        if ok {
+            grasped += 1;
+        } else if !refused(&msg) {
             failures.push(msg);
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+    assert!(grasped >= 2, "{grasped} of 3 grasped");
 }

@@ -10,7 +10,7 @@ fn grasp_trials(n: usize) -> CaseReport {
         trials: n,
         seed: 0,
         turbidity_max: 0.2,
-        faults: false,
+        faults: seagrasp_experiments::faults::FaultProfile::none(),
         detector: DetectorSpec::Classical,
     };
     let indices: Vec<usize> = (0..n).collect();
@@ -53,12 +53,17 @@ fn grasp_trials_give_no_invalid_command_and_report_every_collision() {
     );
 }
 
-/// What issue 16 asks of the grasp mission: no contact at all. It fails today: the mission's
-/// descent drives the open jaws' fixed fingertip about 4 cm into the floor (and through the
-/// object's box), and closing the moving finger another 1–2 cm; see the crate README.
+/// What issue 16 asks of the grasp mission: no contact at all. The grasp planner keeps every
+/// body of the arm off the floor and the object, or refuses the grasp with its reason.
 #[test]
-#[ignore = "the grasp mission's fingers enter the floor (issue 16 item 3's finding)"]
 fn grasp_trials_make_no_contact() {
     let r = grasp_trials(3);
     assert_eq!(r.collisions, 0, "{:?}", r.per_trial[0].checks);
+    for t in &r.per_trial {
+        assert!(
+            t.success || t.failure.is_some(),
+            "trial {} failed without a reason",
+            t.trial
+        );
+    }
 }

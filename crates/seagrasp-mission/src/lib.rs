@@ -149,6 +149,32 @@ pub enum MissionError {
         /// Position error of the best IK solution, metres.
         position_error_m: f64,
     },
+    /// Every configuration that holds the object between the jaws, clear of it and with the
+    /// links off the floor, would press a finger into the floor: SeaArm-2's four joints
+    /// cannot point its 10 cm jaws down steeply enough there ([`grasp::GraspPlanner`]).
+    #[error(
+        "every grasp found would press a finger {:.1} mm into the floor", 1e3 * depth_m
+    )]
+    FingersIntoFloor {
+        /// How deep the best configuration's fingers would press, metres.
+        depth_m: f64,
+    },
+    /// No configuration near the object keeps every body of the arm off the floor and the
+    /// object with the object between the open jaws, or no clear descent reaches it
+    /// ([`grasp::GraspPlanner`]).
+    #[error(
+        "no grasp clears the floor and the object (best clearance {clearance_m:.4} m over \
+         {evaluated} configurations; rejected: {why})"
+    )]
+    NoClearGrasp {
+        /// The best configuration's clearance, metres (negative: in contact; −∞: none
+        /// qualified).
+        clearance_m: f64,
+        /// Configurations scored.
+        evaluated: usize,
+        /// How many were rejected for what.
+        why: String,
+    },
 }
 
 /// Parameters of the Base and Search modes.

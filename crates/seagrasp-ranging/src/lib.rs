@@ -197,6 +197,9 @@ pub struct ObjectEstimate {
     /// Standard deviations of `position_base_m` per base axis, metres, where the estimator
     /// propagates its covariance (seagrasp's does; the paper's Eqs. (1)–(9) give none).
     pub position_std_m: Option<[f64; 3]>,
+    /// Length and width of the object's footprint on the floor, metres, where the estimator
+    /// fits one (seagrasp's `Footprint` under the on-plane model).
+    pub footprint_m: Option<[f64; 2]>,
 }
 
 /// An incremental size and distance estimator, as the mission uses it: push a sample at every

@@ -315,6 +315,7 @@ impl RangeEstimator for PaperEstimator {
             distance_m: e.distance_m,
             position_base_m: e.position_base_m,
             position_std_m: None,
+            footprint_m: None,
         })
     }
 

@@ -69,8 +69,9 @@ pub struct GraspConfig {
     /// hinge did: 40/43 grasps against 37/43 on the first 43 trials of `experiment grasp
     /// --seed 11 --turbidity-max 0.6`).
     pub grip_point_m: [f64; 3],
-    /// Height of the pre-grasp point above the object, metres.
-    pub pregrasp_height_m: f64,
+    /// The grasp planner: where the jaws go so that nothing of the arm touches the floor or
+    /// the object ([`super::GraspPlanner`]; the pre-grasp height is its).
+    pub planner: super::PlannerConfig,
     /// PWM duty closing the gripper (caps the force at this fraction of stall).
     pub grip_duty: f64,
     /// Deposit configuration, radians.
@@ -147,7 +148,7 @@ impl Default for GraspConfig {
             step_turn_weight: 0.3,
             sideways_step_m: 0.05,
             grip_point_m: [0.04, 0.0, 0.0],
-            pregrasp_height_m: 0.07,
+            planner: super::PlannerConfig::default(),
             grip_duty: 0.4,
             deposit_q_rad: vec![1.4, 1.35, -1.85, 0.0],
             move_gain_per_s: 2.0,

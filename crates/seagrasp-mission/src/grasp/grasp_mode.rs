@@ -1,23 +1,28 @@
 //! Mode 4, Grasp (paper 1, Table IV): the object's position from the estimator, its heading
-//! from the image, inverse kinematics for the jaws around it, open, approach, descend, close.
+//! from the image, a planned configuration for the jaws around it ([`super::GraspPlanner`]),
+//! open, approach, descend, close.
 
+use super::plan::{GraspPlanner, PlanObject};
 use super::runner::Runner;
 use super::{GraspObserver, MissionState, Perception};
 use crate::{MissionError, Mode};
 use nalgebra::{Point3, Vector3};
-use seagrasp_arm::ik::{solve_ik, IkGoal, RollGoal};
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::{ArmDriver, CameraSource, Clock, GripperDriver};
 use seagrasp_ranging::{BoxPx, ObjectEstimate};
 
 /// Grasp: the heading is the axial mean of the samples' image orientations back-projected onto
-/// the horizontal plane through `estimate`'s position; inverse kinematics (Eq. (19) iterated,
-/// [`seagrasp_arm::ik`]) puts the jaws around the object with the hinge along it, at the object
-/// and `pregrasp_height_m` above it; open, approach from above, descend, close with a PWM duty
-/// that limits the force. Returns the pre-grasp configuration (Retrieve lifts back to it).
+/// the horizontal plane through `estimate`'s position; the planner
+/// ([`super::GraspPlanner`], around inverse kinematics, Eq. (19) iterated,
+/// [`seagrasp_arm::ik`]) puts the jaws around the object with the hinge along it, every body of
+/// the arm clear of the floor and the object, and plans a clear descent from above; open at
+/// the pre-grasp point, descend, close with a PWM duty that limits the force (stopped before
+/// the moving finger would reach the floor). Returns the pre-grasp configuration (Retrieve
+/// lifts back to it).
 ///
 /// # Errors
-/// [`MissionError::Unreachable`] if no IK solution puts the jaws on the object, and the tick's
+/// [`MissionError::Unreachable`] if no IK solution puts the jaws on the object,
+/// [`MissionError::NoClearGrasp`] if none does so clear of floor and object, and the tick's
 /// errors.
 pub(super) fn grasp<P, V, F>(
     r: &mut Runner<'_, P, V, F>,
@@ -33,68 +38,43 @@ where
     let cfg = &st.cfg;
     // 4) Grasp: the heading checked by `trust::check` (the views' outlier-free axial mean).
     let start = r.ctl.platform.now_s();
-    let p_obj = estimate.position_base_m;
+    let object = PlanObject::new(
+        &cfg.planner,
+        estimate.position_base_m,
+        yaw,
+        estimate.footprint_m,
+        cfg.floor_z_m,
+    );
+    let p_obj = object.centre_base_m;
     r.io.log.grasp_target_base_m = Some([p_obj.x, p_obj.y, p_obj.z]);
     r.io.log.grasp_yaw_rad = Some(yaw);
-    let grip = Point3::from(cfg.grip_point_m);
-    let solve = |target: Point3<f64>| -> Result<Vec<f64>, MissionError> {
-        let goal = IkGoal {
-            frame: r.gripper_frame,
-            point_in_frame: grip,
-            target,
-            axes: vec![],
-            rolls: vec![RollGoal {
-                about: Vector3::x(),
-                hinge: Vector3::y(),
-                target: Vector3::new(yaw.cos(), yaw.sin(), 0.0),
-                weight: 0.1,
-            }],
-        };
-        let aim = target.y.atan2(target.x);
-        let mut best: Option<seagrasp_arm::ik::IkSolution> = None;
-        for seed in [
-            [aim, 1.0, -2.0, 0.0],
-            [aim, 0.5, -1.5, 0.0],
-            [aim, 0.2, -1.0, 0.0],
-            [aim, 1.2, -2.3, 1.0],
-            [aim, 0.8, -1.8, -1.0],
-        ] {
-            if let Ok(sol) = solve_ik(r.ctl.model, &goal, &seed, 1.0, 1e-6, 400) {
-                let cost = sol.position_error_m
-                    + 0.05 * sol.roll_errors_rad.first().copied().unwrap_or(0.0);
-                if best.as_ref().is_none_or(|b| {
-                    cost < b.position_error_m
-                        + 0.05 * b.roll_errors_rad.first().copied().unwrap_or(0.0)
-                }) {
-                    best = Some(sol);
-                }
-            }
-        }
-        match best {
-            Some(s) if s.position_error_m < 0.01 => Ok(s.q),
-            Some(s) => Err(MissionError::Unreachable {
-                position_error_m: s.position_error_m,
-            }),
-            None => Err(MissionError::Unreachable {
-                position_error_m: f64::INFINITY,
-            }),
-        }
-    };
-    let q_grasp = solve(p_obj)?;
-    let q_pre = solve(p_obj + Vector3::new(0.0, 0.0, cfg.pregrasp_height_m))?;
+    let planner = GraspPlanner::new(r.ctl.model, r.gripper_frame, cfg.floor_z_m, &cfg.planner);
+    let plan = planner.plan(&object, Point3::from(cfg.grip_point_m))?;
+    r.io.log.grasp_clearance_m = Some(plan.clearance_m);
+    let q_pre = plan
+        .descent
+        .first()
+        .cloned()
+        .unwrap_or_else(|| plan.q_grasp.clone());
     // Open, approach, wait until open (measuring the motor's strength), descend, close.
     let g0 = r.ctl.platform.read_gripper()?;
     let tick0 = r.io.log.gripper_rad.len();
     r.ctl.platform.set_pwm(-1.0)?;
     r.move_to(Mode::Grasp, &q_pre)?;
     let duty = open_fully(r, cfg, g0.angle_rad, g0.t_s, tick0)?;
-    r.move_to(Mode::Grasp, &q_grasp)?;
+    for q in plan.descent.iter().skip(1) {
+        r.move_to(Mode::Grasp, q)?;
+    }
+    r.move_to(Mode::Grasp, &plan.q_grasp)?;
     r.ctl.platform.set_pwm(duty)?;
     let t3 = r.ctl.platform.now_s();
     let mut still = 0.0;
     loop {
         r.tick(Mode::Grasp, &mut |q, _, _| Ok(vec![0.0; q.len()]))?;
         let g = r.ctl.platform.read_gripper()?;
+        if g.angle_rad <= plan.close_stop_rad && g.velocity_rad_s < 0.0 {
+            r.ctl.platform.set_pwm(0.0)?;
+        }
         still = if g.velocity_rad_s.abs() < 1e-3 {
             still + 1.0 / cfg.search.control_rate_hz
         } else {

@@ -98,6 +98,9 @@ pub struct GraspLog {
     pub gripper_strength: Option<f64>,
     /// The PWM duty the gripper closed with (raised above `grip_duty` for a weak motor).
     pub grip_duty: Option<f64>,
+    /// The planned grasp's clearance from floor and object, metres
+    /// ([`super::GraspPlan::clearance_m`]).
+    pub grasp_clearance_m: Option<f64>,
     /// The agreement of the views' headings the grasp used: the mean resultant length of the
     /// kept views' doubled angles (1: all agree), and how many of the views were kept.
     pub heading_agreement: Option<(f64, usize, usize)>,

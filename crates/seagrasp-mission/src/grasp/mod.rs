@@ -24,6 +24,7 @@ mod config;
 mod distance;
 mod grasp_mode;
 mod log;
+mod plan;
 mod retrieve;
 mod runner;
 mod search;
@@ -36,6 +37,7 @@ pub use log::{
     on_frame, GraspFailure, GraspLog, GraspObserver, NoObserver, OnFrame, Perception,
     PerceptionError, Sighting,
 };
+pub use plan::{GraspPlan, GraspPlanner, PlanObject, PlannerConfig};
 pub use trust::{robust_axial_mean, RobustHeading};
 
 use crate::{MissionError, Mode};

@@ -129,6 +129,10 @@ impl RangeEstimator for SeagraspEstimator {
             distance_m: e.distance_m.value,
             position_base_m: e.position_base_m,
             position_std_m: Some(e.position_base_std_m.into()),
+            footprint_m: e
+                .footprint
+                .map(|f| [f.length_m.value, f.width_m.value])
+                .filter(|[l, w]| l.is_finite() && w.is_finite() && *l > 0.0 && *w > 0.0),
         })
     }
 
