@@ -20,7 +20,8 @@ fn grasps_with_a_weak_gripper_and_a_camera_that_drops_frames() {
     let dir = std::env::temp_dir().join(format!("seagrasp-grasp-faults-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let profile = dir.join("faults.toml");
-    // A motor at 8 % squeezes 0.4 duty × 40 N × 0.08 = 1.3 N, under the 2 N that holds (the
+    // Trial 1 (trial 0 lies across the reach, where the planner refuses every grasp). A motor
+    // at 8 % squeezes 0.4 duty × 40 N × 0.08 = 1.3 N, under the 2 N that holds (the
     // simulator's jaws): only raising the duty to 1 (3.2 N) grasps. One frame in five lost.
     std::fs::write(
         &profile,
@@ -30,7 +31,7 @@ fn grasps_with_a_weak_gripper_and_a_camera_that_drops_frames() {
     )
     .unwrap();
     let faults = FaultProfile::select("camera,gripper", Some(&profile)).unwrap();
-    let rec = run_trial(&config(faults), true, 0).unwrap();
+    let rec = run_trial(&config(faults), true, 1).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     let m = &rec.mission;
     println!("{:?} {:?}", rec.error, m);

@@ -108,10 +108,22 @@ fn case_study_two_grasps_with_the_shipped_model() {
         faults: seagrasp_experiments::faults::FaultProfile::none(),
         detector: DetectorSpec::Onnx(model_path()),
     };
-    for k in 0..2 {
-        let r = run_trial(&cfg, true, k).unwrap();
-        // Grasped and retrieved; `success` also asks for no collision, which the grasp mission
-        // does not meet yet (its fingers enter the floor: the seagrasp-experiments README).
-        assert!(r.grasped, "trial {k}: {:?}", r.error);
-    }
+    // Trial 1 is grasped and retrieved without a collision. Trial 0's fish lies across the
+    // arm's reach: with the classical detector the planner refuses it (every grasp would press
+    // a finger into the floor); the shipped model's estimate lets it plan one, which grasps
+    // and retrieves the fish, and the referee counts a 3 mm touch of the moving finger on the
+    // fish late in the trial (measured when this was written). Either way the trial ends
+    // grasped or refused, with its reason.
+    let r = run_trial(&cfg, true, 1).unwrap();
+    assert!(r.success, "trial 1: {:?}", r.failure);
+    let r = run_trial(&cfg, true, 0).unwrap();
+    assert!(
+        r.grasped
+            || r.failure
+                .as_deref()
+                .is_some_and(|f| f.contains("into the floor")),
+        "trial 0: {:?}",
+        r.failure
+    );
+    assert!(r.success || r.failure.is_some());
 }

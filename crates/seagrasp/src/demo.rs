@@ -70,6 +70,10 @@ pub struct DemoReport {
     gripper_closed_at_rad: Option<f64>,
     held_at_end: Option<String>,
     grasped: bool,
+    /// The simulator's referee: invalid commands and collisions (`seagrasp_sim::referee`).
+    invalid_commands: usize,
+    collisions: usize,
+    referee: seagrasp_sim::RefereeReport,
     logged_objects: Vec<TrackRef>,
     samples: usize,
     distance_m: Vec<DistanceReport>,
@@ -110,6 +114,25 @@ impl Report for DemoReport {
                 mm(&d.paper),
                 mm(&d.seagrasp)
             )?;
+        }
+        writeln!(
+            out,
+            "  referee: {} invalid commands, {} collisions{}",
+            self.invalid_commands,
+            self.collisions,
+            self.referee
+                .collision_examples
+                .first()
+                .map_or(String::new(), |c| format!(
+                    " (first: {} with {} at {:.2} s, {:.1} mm deep)",
+                    c.link,
+                    c.what,
+                    c.t_s,
+                    1e3 * c.depth_m
+                ))
+        )?;
+        if let Some(e) = &self.error {
+            writeln!(out, "  mission: {e}")?;
         }
         writeln!(
             out,
@@ -298,6 +321,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
         gripper_closed_at_rad: log.closed_at_rad,
         held_at_end: held.map(|i| world.scene().objects[i].name.clone()),
         grasped: log.closed_at_rad.is_some_and(|g| g > 0.05),
+        invalid_commands: world.referee().invalid_commands,
+        collisions: world.referee().collisions,
+        referee: world.referee().clone(),
         logged_objects: log
             .logged
             .iter()

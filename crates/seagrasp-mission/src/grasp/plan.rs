@@ -918,6 +918,10 @@ mod tests {
                     planned += 1;
                 }
                 Err(MissionError::FingersIntoFloor { depth_m }) => assert!(depth_m > 0.0),
+                // The approach along the jaws out of reach: also a refusal with its reason.
+                Err(MissionError::Unreachable { position_error_m }) => {
+                    assert!(position_error_m >= 0.01)
+                }
                 Err(e) => panic!("({x}, {y}, {yaw}): {e}"),
             }
         }
