@@ -164,9 +164,12 @@ pub fn closest_point_on_triangle(
     a + ab * (vb / denom) + ac * (vc / denom)
 }
 
-/// Distance between the segments `p1 q1` and `p2 q2` (Ericson 2005, §5.1.9; a degenerate
-/// segment is a point).
-pub fn segment_segment_distance(
+/// Squared distance between the segments `p1`–`q1` and `p2`–`q2` (Ericson, *Real-Time
+/// Collision Detection*, §5.1.9): the closest points `p1 + s d1`, `p2 + t d2` minimise
+/// `|r + s d1 − t d2|²` over `s, t ∈ [0, 1]`; the unconstrained `s` is clamped, `t` follows from
+/// it and, when clamped, `s` is recomputed. Parallel segments (`a e − b² = 0`) start from
+/// `s = 0`; zero-length segments are points. Hand-written: one small closed form, no GJK.
+pub fn segment_segment_distance_sq(
     p1: &Point3<f64>,
     q1: &Point3<f64>,
     p2: &Point3<f64>,
@@ -174,35 +177,34 @@ pub fn segment_segment_distance(
 ) -> f64 {
     let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
     let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-    let eps = 1e-30;
-    let (s, t) = if a <= eps && e <= eps {
+    const EPS: f64 = 1e-18;
+    let (s, t) = if a <= EPS && e <= EPS {
         (0.0, 0.0)
-    } else if a <= eps {
+    } else if a <= EPS {
         (0.0, (f / e).clamp(0.0, 1.0))
     } else {
         let c = d1.dot(&r);
-        if e <= eps {
+        if e <= EPS {
             ((-c / a).clamp(0.0, 1.0), 0.0)
         } else {
             let b = d1.dot(&d2);
             let denom = a * e - b * b;
-            let mut s = if denom > eps {
+            let s = if denom > EPS * a * e {
                 ((b * f - c * e) / denom).clamp(0.0, 1.0)
             } else {
                 0.0
             };
-            let mut t = (b * s + f) / e;
+            let t = (b * s + f) / e;
             if t < 0.0 {
-                t = 0.0;
-                s = (-c / a).clamp(0.0, 1.0);
+                ((-c / a).clamp(0.0, 1.0), 0.0)
             } else if t > 1.0 {
-                t = 1.0;
-                s = ((b - c) / a).clamp(0.0, 1.0);
+                (((b - c) / a).clamp(0.0, 1.0), 1.0)
+            } else {
+                (s, t)
             }
-            (s, t)
         }
     };
-    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
+    ((p1 + d1 * s) - (p2 + d2 * t)).norm_squared()
 }
 
 /// Distance between the segment `p q` and the triangle `a b c`: 0 where the segment crosses
@@ -225,7 +227,7 @@ pub fn segment_triangle_distance(
         .norm()
         .min((closest_point_on_triangle(q, a, b, c) - q).norm());
     for (u, v) in [(a, b), (b, c), (c, a)] {
-        best = best.min(segment_segment_distance(p, q, u, v));
+        best = best.min(segment_segment_distance_sq(p, q, u, v).sqrt());
     }
     best
 }
@@ -300,12 +302,13 @@ mod tests {
         let (p, q) = (Point3::new(0.2, -0.4, -0.3), Point3::new(0.8, -0.4, -0.3));
         assert!((segment_triangle_distance(&p, &q, &a, &b, &c) - 0.5).abs() < 1e-12);
         // Skew segments: x axis and a line along y at z = 2 over x = 0.5: 2 apart.
-        let d = segment_segment_distance(
+        let d = segment_segment_distance_sq(
             &Point3::new(0.0, 0.0, 0.0),
             &Point3::new(1.0, 0.0, 0.0),
             &Point3::new(0.5, -1.0, 2.0),
             &Point3::new(0.5, 1.0, 2.0),
-        );
+        )
+        .sqrt();
         assert!((d - 2.0).abs() < 1e-12);
     }
 

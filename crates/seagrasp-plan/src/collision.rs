@@ -12,6 +12,8 @@
 use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
+/// The planner's capsule test, in `seagrasp-geometry` beside the referee's shapes.
+pub use seagrasp_geometry::shapes::segment_segment_distance_sq;
 use seagrasp_geometry::Pose;
 use seagrasp_map::{OcTreeKey, OccupancyOcTree, TREE_DEPTH};
 
@@ -104,49 +106,6 @@ impl Obb {
             half_extents_m: size_m * 0.5,
         })
     }
-}
-
-/// Squared distance between the segments `p1`–`q1` and `p2`–`q2` (Ericson, *Real-Time
-/// Collision Detection*, §5.1.9): the closest points `p1 + s d1`, `p2 + t d2` minimise
-/// `|r + s d1 − t d2|²` over `s, t ∈ [0, 1]`; the unconstrained `s` is clamped, `t` follows from
-/// it and, when clamped, `s` is recomputed. Parallel segments (`a e − b² = 0`) start from
-/// `s = 0`; zero-length segments are points. Hand-written: one small closed form, no GJK.
-pub fn segment_segment_distance_sq(
-    p1: &Point3<f64>,
-    q1: &Point3<f64>,
-    p2: &Point3<f64>,
-    q2: &Point3<f64>,
-) -> f64 {
-    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
-    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-    const EPS: f64 = 1e-18;
-    let (s, t) = if a <= EPS && e <= EPS {
-        (0.0, 0.0)
-    } else if a <= EPS {
-        (0.0, (f / e).clamp(0.0, 1.0))
-    } else {
-        let c = d1.dot(&r);
-        if e <= EPS {
-            ((-c / a).clamp(0.0, 1.0), 0.0)
-        } else {
-            let b = d1.dot(&d2);
-            let denom = a * e - b * b;
-            let s = if denom > EPS * a * e {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let t = (b * s + f) / e;
-            if t < 0.0 {
-                ((-c / a).clamp(0.0, 1.0), 0.0)
-            } else if t > 1.0 {
-                (((b - c) / a).clamp(0.0, 1.0), 1.0)
-            } else {
-                (s, t)
-            }
-        }
-    };
-    ((p1 + d1 * s) - (p2 + d2 * t)).norm_squared()
 }
 
 /// Squared distance between the segment `a`–`b` and the axis-aligned box `[min, max]` (0 when

@@ -139,25 +139,6 @@ pub struct RefereeReport {
     pub collision_examples: Vec<Collision>,
 }
 
-/// One body of the arm this step: its name and capsules.
-#[derive(Debug, Clone)]
-pub(crate) struct Body {
-    pub name: &'static str,
-    pub index: usize,
-    pub capsules: Vec<BodyCapsule>,
-    pub finger: bool,
-}
-
-impl Body {
-    pub(crate) fn label(&self) -> String {
-        if self.name == "link" {
-            format!("link {}", self.index)
-        } else {
-            self.name.to_string()
-        }
-    }
-}
-
 /// A contact this step: (body label, obstacle label, depth, allowed if it begins now).
 pub(crate) type ContactNow = (String, String, f64, bool);
 

@@ -4,13 +4,14 @@ use crate::arm::{ServoConfig, SimArm};
 use crate::grasp::{check_grasp, may_reach_fingers, GraspCheck, JawGeometry};
 use crate::gripper::SimGripper;
 use crate::referee::{
-    Body, BodyCapsule, ContactNow, InvalidCommand, InvalidReason, Obstacle, RefereeConfig,
-    RefereeReport, RefereeState,
+    BodyCapsule, ContactNow, InvalidCommand, InvalidReason, Obstacle, RefereeConfig, RefereeReport,
+    RefereeState,
 };
 use crate::render::Renderer;
 use crate::scene::{ObjectClass, Scene};
 use crate::SimError;
 use nalgebra::Point3;
+use seagrasp_arm::bodies::{Body, BodyKind};
 use seagrasp_arm::{forward_kinematics, ArmData, ArmModel};
 use seagrasp_geometry::{CameraModel, Pose};
 use seagrasp_hal::{
@@ -292,7 +293,7 @@ impl SimWorld {
     pub fn referee_bodies(&mut self) -> Vec<(String, Vec<BodyCapsule>)> {
         self.bodies()
             .into_iter()
-            .map(|b| (b.label(), b.capsules))
+            .map(|b| (b.kind.label(), b.capsules))
             .collect()
     }
 
@@ -313,22 +314,6 @@ impl SimWorld {
             self.gripper.as_ref().map(|g| g.angle_rad()),
             &geometry,
         )
-        .into_iter()
-        .map(|b| Body {
-            name: match b.kind {
-                seagrasp_arm::bodies::BodyKind::Link(_) => "link",
-                seagrasp_arm::bodies::BodyKind::Palm => "palm",
-                seagrasp_arm::bodies::BodyKind::FixedFinger => "fixed finger",
-                _ => "moving finger",
-            },
-            index: match b.kind {
-                seagrasp_arm::bodies::BodyKind::Link(k) => k,
-                _ => 0,
-            },
-            finger: b.kind.is_finger(),
-            capsules: b.capsules,
-        })
-        .collect()
     }
 
     /// The referee's look at the world after a physics step ending at `t_s`: joint limits and
@@ -373,16 +358,16 @@ impl SimWorld {
                     .fold(f64::NEG_INFINITY, f64::max)
             };
             for (name, o) in &walls {
-                if *name == "floor" && b.name == "link" && b.index == 1 {
+                if *name == "floor" && b.kind == BodyKind::Link(1) {
                     continue; // the base stands on its plate on the floor
                 }
                 let d = deepest(o);
                 if d > 0.0 {
-                    now.push((b.label(), (*name).to_string(), d, false));
+                    now.push((b.kind.label(), (*name).to_string(), d, false));
                 }
             }
             for (i, obj) in self.scene.objects.iter().enumerate() {
-                if held == Some(i) && !b.finger {
+                if held == Some(i) && !b.kind.is_finger() {
                     continue; // carried by the gripper
                 }
                 let aabb = obj.mesh.aabb();
@@ -430,8 +415,8 @@ impl SimWorld {
                     }));
                 }
                 if d > 0.0 {
-                    let allowed = b.finger && target == Some(i);
-                    now.push((b.label(), obj.name.clone(), d, allowed));
+                    let allowed = b.kind.is_finger() && target == Some(i);
+                    now.push((b.kind.label(), obj.name.clone(), d, allowed));
                 }
             }
         }

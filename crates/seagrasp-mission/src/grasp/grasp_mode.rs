@@ -16,8 +16,7 @@ use seagrasp_ranging::{BoxPx, ObjectEstimate};
 /// ([`super::GraspPlanner`], around inverse kinematics, Eq. (19) iterated,
 /// [`seagrasp_arm::ik`]) puts the jaws around the object with the hinge along it, every body of
 /// the arm clear of the floor and the object, and plans a clear descent from above; open at
-/// the pre-grasp point, descend, close with a PWM duty that limits the force (stopped before
-/// the moving finger would reach the floor). Returns the pre-grasp configuration (Retrieve
+/// the pre-grasp point, descend, close with a PWM duty that limits the force. Returns the pre-grasp configuration (Retrieve
 /// lifts back to it).
 ///
 /// # Errors
@@ -72,9 +71,6 @@ where
     loop {
         r.tick(Mode::Grasp, &mut |q, _, _| Ok(vec![0.0; q.len()]))?;
         let g = r.ctl.platform.read_gripper()?;
-        if g.angle_rad <= plan.close_stop_rad && g.velocity_rad_s < 0.0 {
-            r.ctl.platform.set_pwm(0.0)?;
-        }
         still = if g.velocity_rad_s.abs() < 1e-3 {
             still + 1.0 / cfg.search.control_rate_hz
         } else {

@@ -15,11 +15,15 @@
 //!
 //! while the hinge stays within [`PlannerConfig::max_misalignment_rad`] of the object's long
 //! axis and the moving finger can close past where it meets the object without reaching the
-//! floor. The object is a box: the estimate's position and heading, its footprint (length,
+//! floor (the search weighs how deep the fingers would press heavily; a plan whose fingers
+//! would press deeper than [`PlannerConfig::finger_floor_allowance_m`] is refused). The
+//! object is a rounded box: the estimate's position and heading, its footprint (length,
 //! width) where the estimator fitted one, and an assumed height, standing on the known floor,
-//! grown by [`PlannerConfig::position_margin_m`] for the estimate's error. The descent from
-//! the pre-grasp point is planned too: waypoints straight down onto the grasp, each checked
-//! with the jaws open, and the joint-space segments between them at a few points.
+//! grown by [`PlannerConfig::position_margin_m`] for the estimate's error. The search is
+//! centred on the IK solutions with the hinge along the object either way round (the jaws
+//! turned half a turn put the other finger lower). The approach from the pre-grasp point is
+//! planned too: waypoints back along the jaws' bisector and up, each checked with the jaws
+//! open, and the joint-space segments between them at a few points.
 
 use crate::MissionError;
 use nalgebra::{Point3, Vector3};
@@ -172,9 +176,6 @@ pub struct GraspPlan {
     /// The descent: the pre-grasp configuration first, then waypoints down to (not
     /// including) the grasp.
     pub descent: Vec<Vec<f64>>,
-    /// Opening below which the closing must stop to keep the moving finger off the floor,
-    /// radians (0: it may close fully).
-    pub close_stop_rad: f64,
     /// The plan's clearance (module docs), metres.
     pub clearance_m: f64,
     /// Heading of the hinge about the base's z, radians.
@@ -195,15 +196,12 @@ struct Score {
     /// The smallest clearance (module docs), metres; `−∞` when the object is not between the
     /// fingers or the hinge is misaligned.
     clearance_m: f64,
-    /// Closing stop (see [`GraspPlan::close_stop_rad`]).
-    close_stop_rad: f64,
     /// How deep the fingers would press into the floor, metres (0: clear).
     finger_floor_depth_m: f64,
 }
 
 /// The parts of a configuration's score.
 #[derive(Debug, Clone, Copy)]
-#[allow(dead_code)]
 struct Measures {
     links_floor_m: f64,
     object_m: f64,
@@ -356,7 +354,6 @@ impl<'a> GraspPlanner<'a> {
             return Ok(GraspPlan {
                 q_grasp: q0,
                 descent: vec![q_pre],
-                close_stop_rad: 0.0,
                 clearance_m: f64::NAN,
                 finger_floor_depth_m: f64::NAN,
                 hinge_heading_rad: object.yaw_rad,
@@ -537,7 +534,6 @@ impl<'a> GraspPlanner<'a> {
         Ok(GraspPlan {
             q_grasp,
             descent,
-            close_stop_rad: score.close_stop_rad,
             clearance_m: score.clearance_m,
             finger_floor_depth_m: score.finger_floor_depth_m,
             hinge_heading_rad: axis.y.atan2(axis.x),
@@ -595,15 +591,9 @@ impl<'a> GraspPlanner<'a> {
 
     /// Everything the score of configuration `q` is made of (module docs), `None` if the
     /// kinematics fail.
-    /// With `fast`, stops at the first hard limit missed (the rest of the measures then
-    /// unset: infinite or zero).
-    fn measure(
-        &self,
-        data: &mut ArmData,
-        q: &[f64],
-        object: &PlanObject,
-        fast: bool,
-    ) -> Option<Measures> {
+    /// Stops at the first hard limit missed (the rest of the measures then unset: infinite
+    /// or zero).
+    fn measure(&self, data: &mut ArmData, q: &[f64], object: &PlanObject) -> Option<Measures> {
         let obstacle = object.obstacle();
         let cl = self.clearances(data, q, self.open_rad, &obstacle)?;
         let hinge = cl.hinge;
@@ -626,10 +616,9 @@ impl<'a> GraspPlanner<'a> {
             finger_floor_depth_m: f64::INFINITY,
         };
         let min = self.cfg.min_clearance_m;
-        if fast
-            && (m.links_floor_m < min
-                || m.object_m < min
-                || m.misalignment_rad > self.cfg.max_misalignment_rad)
+        if m.links_floor_m < min
+            || m.object_m < min
+            || m.misalignment_rad > self.cfg.max_misalignment_rad
         {
             return Some(m);
         }
@@ -678,17 +667,15 @@ impl<'a> GraspPlanner<'a> {
         m.sector_m = sector;
         m.off_centre_m = c.z.abs();
         m.depth_m = bodies.finger_length_m - self.cfg.tip_margin_m - c.x.hypot(c.y);
-        if fast
-            && (inside == 0
-                || sector < min
-                || m.off_centre_m > self.cfg.max_off_centre_m
-                || m.depth_m < min)
+        if inside == 0
+            || sector < min
+            || m.off_centre_m > self.cfg.max_off_centre_m
+            || m.depth_m < min
         {
             return Some(m);
         }
-        // The fingertips may touch the floor (a grasp off the floor closes along it): how
-        // deep they would press, over the closing sweep down to where the moving finger meets
-        // the object (near φ_hi − max(φ_lo, 0)).
+        // How deep the fingers would press into the floor, over the closing sweep down to
+        // where the moving finger meets the object (near φ_hi − max(φ_lo, 0)).
         let contact = if inside > 0 {
             (phi_hi - phi_lo.max(0.0)).max(0.0)
         } else {
@@ -707,9 +694,7 @@ impl<'a> GraspPlanner<'a> {
 
     /// The score of the grasp configuration `q` (module docs), or why it does not qualify.
     fn score(&self, data: &mut ArmData, q: &[f64], object: &PlanObject) -> Result<Score, Reject> {
-        let m = self
-            .measure(data, q, object, true)
-            .ok_or(Reject::Kinematics)?;
+        let m = self.measure(data, q, object).ok_or(Reject::Kinematics)?;
         let min = self.cfg.min_clearance_m;
         if m.links_floor_m < min {
             return Err(Reject::Floor);
@@ -729,8 +714,6 @@ impl<'a> GraspPlanner<'a> {
         if !m.finger_floor_depth_m.is_finite() {
             return Err(Reject::Kinematics);
         }
-        // The fingertips pressing into the floor cost what they press, metre for metre of
-        // the other clearances.
         let clearance = m
             .links_floor_m
             .min(m.object_m)
@@ -743,7 +726,6 @@ impl<'a> GraspPlanner<'a> {
             value: clearance - 10.0 * (m.finger_floor_depth_m + min).max(0.0),
             clearance_m: clearance,
             finger_floor_depth_m: m.finger_floor_depth_m,
-            close_stop_rad: 0.0,
         })
     }
 
