@@ -41,6 +41,8 @@ def main() -> int:
     ap.add_argument("--images", type=int, default=3000, help="rendered images (train + val)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the rendered training set")
     ap.add_argument("--turbidity-max", type=float, default=0.9)
+    ap.add_argument("--close-fraction", type=float, default=0.0,
+                    help="fraction of views stepped close to the object (seagrasp sim dataset --close-fraction)")
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--imgsz", type=int, default=320, help="network input side, pixels")
     ap.add_argument("--batch", type=int, default=32)
@@ -57,7 +59,8 @@ def main() -> int:
     t0 = time.time()
     subprocess.run(
         [a.seagrasp, "sim", "dataset", "--out", str(data), "--images", str(a.images), "--seed", str(a.seed),
-         "--turbidity-max", str(a.turbidity_max), "--val-fraction", "0.1"],
+         "--turbidity-max", str(a.turbidity_max), "--val-fraction", "0.1",
+         "--close-fraction", str(a.close_fraction)],
         check=True,
     )
     t_data = time.time() - t0
@@ -90,7 +93,7 @@ def main() -> int:
         "model": Path(a.out).name,
         "layout": "models/seagrasp-det.yaml (YOLOv8, width 0.125, depth 0.33)",
         "data": {"command": f"seagrasp sim dataset --images {a.images} --seed {a.seed} "
-                            f"--turbidity-max {a.turbidity_max} --val-fraction 0.1",
+                            f"--turbidity-max {a.turbidity_max} --val-fraction 0.1 --close-fraction {a.close_fraction}",
                  "seconds": round(t_data, 1)},
         "train": {"init": a.init, "hours": a.hours, "epochs": a.epochs, "imgsz": a.imgsz, "batch": a.batch, "seconds": round(t_train, 1),
                   "device": "cpu", "threads": torch.get_num_threads(), "machine": platform.machine()},

@@ -16,6 +16,9 @@
 //!   rolled ±0.4 rad), with the camera above the floor and looking down and, in three views of
 //!   four, that object's centre in the middle half of the image, as Search and Distance centre
 //!   it (the other views catch objects at the border, as the Search sweep does);
+//! - with probability `close_fraction` (0 by default), the camera moved along its line of sight
+//!   to 0.12–0.35 m from that object, as the Distance mode's steps bring it, so that the object
+//!   nearly fills the frame;
 //! - the sensor noise.
 //!
 //! Boxes are the extents of each object's *visible pixels* in the render
@@ -89,6 +92,11 @@ pub struct DatasetConfig {
     pub min_pixels: usize,
     /// Image file format.
     pub format: ImageFormat,
+    /// Fraction of images, in [0, 1], whose camera is moved along its line of sight to 0.12–0.35 m
+    /// from the object it looks at, as the Distance mode's steps bring it, so that the object
+    /// nearly fills the frame. 0 draws no extra random number: the data set is the same bytes as
+    /// before this field existed.
+    pub close_fraction: f64,
 }
 
 impl Default for DatasetConfig {
@@ -101,6 +109,7 @@ impl Default for DatasetConfig {
             val_fraction: 0.2,
             min_pixels: 12,
             format: ImageFormat::Png,
+            close_fraction: 0.0,
         }
     }
 }
@@ -139,6 +148,13 @@ impl DatasetConfig {
         }
         if self.min_pixels == 0 {
             return invalid("min_pixels", "0".into(), "must be at least 1");
+        }
+        if !(self.close_fraction.is_finite() && (0.0..=1.0).contains(&self.close_fraction)) {
+            return invalid(
+                "close_fraction",
+                self.close_fraction.to_string(),
+                "must be in [0, 1]",
+            );
         }
         Ok(())
     }
@@ -243,7 +259,8 @@ pub fn labels_of(map: &VisibilityMap, scene: &Scene, min_pixels: usize) -> Vec<L
 pub struct DatasetView {
     /// The scene (pool, objects, distractors, water, lighting).
     pub scene: Scene,
-    /// SeaArm-2's joint angles, radians.
+    /// SeaArm-2's joint angles, radians (for a close view, those before the camera was moved
+    /// closer: [`DatasetConfig::close_fraction`]).
     pub q_rad: Vec<f64>,
     /// The camera's optical frame in the world.
     pub world_from_optical: Pose,
@@ -286,7 +303,12 @@ pub fn draw_view(cfg: &DatasetConfig, index: usize) -> Result<DatasetView, Exper
     scene.camera.lamp.intensity *= rng.random_range(0.6..1.4);
     scene.ambient = scene.ambient.map(|a| a * rng.random_range(0.5..1.5));
     scene.camera.exposure *= rng.random_range(0.8..1.25);
-    let (q_rad, world_from_optical) = draw_arm_pose(&mut rng, &scene);
+    let (q_rad, mut world_from_optical, target) = draw_arm_pose(&mut rng, &scene);
+    if cfg.close_fraction > 0.0 && rng.random_bool(cfg.close_fraction) {
+        if let Some(t) = target {
+            world_from_optical = closer(&world_from_optical, &t, rng.random_range(0.12..0.35));
+        }
+    }
     Ok(DatasetView {
         scene,
         q_rad,
@@ -339,12 +361,29 @@ pub(crate) fn add_distractors(rng: &mut ChaCha8Rng, scene: &mut Scene) {
     }
 }
 
-/// A joint configuration near the mission's and its camera pose: joint 1 towards a random
+/// The camera pose moved along the line from the camera to `target` until it is `distance_m`
+/// from it (never further than it was, never below 5 cm over the target), orientation kept: the
+/// target's centre stays on the same pixel, as when the Distance mode steps towards an object.
+fn closer(world_from_optical: &Pose, target: &Vector3<f64>, distance_m: f64) -> Pose {
+    let c = world_from_optical.translation.vector;
+    let ray = c - target;
+    let d0 = ray.norm();
+    if d0 <= f64::EPSILON || ray.z <= 0.0 {
+        return *world_from_optical;
+    }
+    // The smallest scale that keeps the camera 5 cm over the target.
+    let s = (distance_m / d0).max(0.05 / ray.z).min(1.0);
+    let mut out = *world_from_optical;
+    out.translation.vector = target + ray * s;
+    out
+}
+
+/// A joint configuration near the mission's, its camera pose and the object it was turned to: joint 1 towards a random
 /// labelled object (or anywhere in the Search sweep), joints 2–3 between the base pose and the
 /// Distance mode's closer poses, the wrist rolled; redrawn until the camera is above the floor
 /// looking down and, in three views of four, the object's centre is in the middle half of the
 /// image, as Search and Distance keep it (the base pose after 64 tries).
-fn draw_arm_pose(rng: &mut ChaCha8Rng, scene: &Scene) -> (Vec<f64>, Pose) {
+fn draw_arm_pose(rng: &mut ChaCha8Rng, scene: &Scene) -> (Vec<f64>, Pose, Option<Vector3<f64>>) {
     let base = seagrasp_mission::SearchConfig::default().base_q_rad;
     let targets: Vec<Vector3<f64>> = scene
         .objects
@@ -388,11 +427,11 @@ fn draw_arm_pose(rng: &mut ChaCha8Rng, scene: &Scene) -> (Vec<f64>, Pose) {
             })
         };
         if !centred || target.as_ref().is_none_or(in_middle) {
-            return (q, pose);
+            return (q, pose, target);
         }
     }
     let pose = arm_camera_pose(scene, &base).unwrap_or_else(Pose::identity);
-    (base, pose)
+    (base, pose, target)
 }
 
 /// One rendered sample: the encoded image file and its labels.

@@ -306,3 +306,75 @@ fn a_smaller_run_into_the_same_folder_leaves_exactly_its_own_files() {
         std::fs::remove_dir_all(d).unwrap();
     }
 }
+
+#[test]
+fn close_views_step_along_the_line_of_sight_and_leave_the_rest_of_the_view_alone() {
+    use seagrasp_experiments::dataset::draw_view;
+    let far = cfg(40, 17);
+    let near = DatasetConfig {
+        close_fraction: 1.0,
+        ..cfg(40, 17)
+    };
+    let (mut moved, mut area_far, mut area_near) = (0, 0.0, 0.0);
+    for i in 0..far.images {
+        let (a, b) = (draw_view(&far, i).unwrap(), draw_view(&near, i).unwrap());
+        // The same scene, joints and orientation: only the camera's position may differ.
+        assert_eq!(a.q_rad, b.q_rad);
+        assert_eq!(a.scene.objects.len(), b.scene.objects.len());
+        assert!(
+            a.world_from_optical
+                .rotation
+                .angle_to(&b.world_from_optical.rotation)
+                < 1e-12
+        );
+        let (ca, cb) = (
+            a.world_from_optical.translation.vector,
+            b.world_from_optical.translation.vector,
+        );
+        if (ca - cb).norm() < 1e-12 {
+            continue;
+        }
+        moved += 1;
+        // Moved towards one labelled object along the line through it: that object's centre
+        // projects to the same pixel, and the camera ends 0.12–0.35 m from it (or 5 cm over it).
+        let cam = a.scene.camera.model;
+        let target = a
+            .scene
+            .objects
+            .iter()
+            .map(|o| o.pose.translation.vector)
+            .find(|t| (ca - t).cross(&(cb - t)).norm() < 1e-9 && (cb - t).norm() < (ca - t).norm())
+            .expect("the camera moved along the line to an object");
+        let d = (cb - target).norm();
+        assert!(
+            (0.12 - 1e-9..=0.35 + 1e-9).contains(&d) || (cb.z - target.z - 0.05).abs() < 1e-9,
+            "{d}"
+        );
+        let px = |p: &Pose| {
+            cam.project(&(p.inverse() * nalgebra::Point3::from(target)))
+                .unwrap()
+        };
+        assert!((px(&a.world_from_optical) - px(&b.world_from_optical)).norm() < 1e-6);
+        let area = |v: &seagrasp_experiments::dataset::DatasetView| {
+            labels(&v.scene, &v.world_from_optical)
+                .iter()
+                .map(|l| l.w * l.h)
+                .fold(0.0, f64::max)
+        };
+        area_far += area(&a);
+        area_near += area(&b);
+    }
+    assert!(moved >= 25, "{moved} of 40 views had an object to step to");
+    assert!(
+        area_near > 3.0 * area_far,
+        "the largest box grows: {area_far} → {area_near}"
+    );
+    let bad = DatasetConfig {
+        close_fraction: 1.5,
+        ..cfg(1, 1)
+    };
+    match write_dataset(&bad, &tmp("badclose")) {
+        Err(ExperimentError::InvalidArgument { field, .. }) => assert_eq!(field, "close_fraction"),
+        other => panic!("{other:?}"),
+    }
+}

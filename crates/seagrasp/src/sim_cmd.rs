@@ -266,6 +266,7 @@ fn dataset(a: &DatasetArgs) -> Result<DatasetReport> {
         turbidity_max: a.turbidity_max,
         val_fraction: a.val_fraction,
         min_pixels: a.min_pixels,
+        close_fraction: a.close_fraction,
         format: match a.format {
             DatasetFormat::Png => ImageFormat::Png,
             DatasetFormat::Jpeg => ImageFormat::Jpeg,

@@ -60,6 +60,10 @@ pub struct DatasetArgs {
     /// Fewest visible pixels an object needs for a label.
     #[arg(long, default_value_t = 12)]
     pub min_pixels: usize,
+    /// Fraction of images, 0 to 1, with the camera moved along its line of sight to 0.12–0.35 m
+    /// from the object, as the Distance mode's steps bring it (the object nearly fills the frame).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub close_fraction: f64,
     /// Image file format.
     #[arg(long, value_enum, default_value_t = DatasetFormat::Png)]
     pub format: DatasetFormat,
