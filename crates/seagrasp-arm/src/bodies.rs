@@ -84,19 +84,19 @@ pub struct Body {
     pub capsules: Vec<Capsule>,
 }
 
-/// The hinge frame H: the gripper row's frame moved along its z by the row's `d` (`None` for
-/// an arm without a gripper row or frames too few).
+/// The hinge frame H: the gripper row's frame moved along its z by the row's `d` (0 for a URDF
+/// row; `None` for an arm without a gripper row or frames too few).
 pub fn hinge_frame(model: &ArmModel, frames: &[Pose]) -> Option<Pose> {
     let row = gripper_row(model)?;
     let f = frames.get(row)?;
-    Some(f * Isometry3::translation(0.0, 0.0, model.rows[row].d_m))
+    Some(f * Isometry3::translation(0.0, 0.0, model.rows[row].as_dh().map_or(0.0, |r| r.d_m)))
 }
 
 fn gripper_row(model: &ArmModel) -> Option<usize> {
     model
         .rows
         .iter()
-        .position(|row| matches!(row.variable, DhVariable::Gripper { .. }))
+        .position(|row| matches!(row.variable(), DhVariable::Gripper { .. }))
 }
 
 /// The arm's bodies (module docs) from `frames` (base frame, as

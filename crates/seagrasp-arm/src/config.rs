@@ -38,7 +38,7 @@ use serde::{Deserialize, Serialize};
 use nalgebra::Vector3;
 
 use crate::{
-    ArmError, ArmInertia, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec, LinkInertia,
+    ArmError, ArmInertia, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec, LinkInertia, Row,
 };
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -256,6 +256,37 @@ impl ArmModel {
         &self,
         inertia: Option<&ArmInertia>,
     ) -> Result<String, ArmError> {
+        let mut raw_rows = Vec::with_capacity(self.rows.len());
+        for (i, row) in self.rows.iter().enumerate() {
+            let Some(r) = row.as_dh() else {
+                return Err(ArmError::Config {
+                    source_name: self.name.clone(),
+                    field: format!("rows[{i}]"),
+                    message: "a URDF joint has no DH form: write this arm as URDF \
+                              (`ArmModel::to_urdf_string`, `seagrasp arm show --urdf`)"
+                        .to_owned(),
+                    source: None,
+                });
+            };
+            let (joint, gripper, scale) = match r.variable {
+                DhVariable::Fixed => (None, None, None),
+                DhVariable::Joint { index, scale } => {
+                    (Some(index), None, (scale != 1.0).then_some(scale))
+                }
+                DhVariable::Gripper { scale } => {
+                    (None, Some(true), (scale != 1.0).then_some(scale))
+                }
+            };
+            raw_rows.push(RawRow {
+                d_m: r.d_m,
+                theta_offset_rad: r.theta_offset_rad,
+                a_m: r.a_m,
+                alpha_rad: r.alpha_rad,
+                joint,
+                gripper,
+                scale,
+            });
+        }
         let raw = RawModel {
             links: inertia
                 .map(|i| {
@@ -283,30 +314,7 @@ impl ArmModel {
                     max_velocity_rad_s: j.max_velocity_rad_s,
                 })
                 .collect(),
-            rows: self
-                .rows
-                .iter()
-                .map(|r| {
-                    let (joint, gripper, scale) = match r.variable {
-                        DhVariable::Fixed => (None, None, None),
-                        DhVariable::Joint { index, scale } => {
-                            (Some(index), None, (scale != 1.0).then_some(scale))
-                        }
-                        DhVariable::Gripper { scale } => {
-                            (None, Some(true), (scale != 1.0).then_some(scale))
-                        }
-                    };
-                    RawRow {
-                        d_m: r.d_m,
-                        theta_offset_rad: r.theta_offset_rad,
-                        a_m: r.a_m,
-                        alpha_rad: r.alpha_rad,
-                        joint,
-                        gripper,
-                        scale,
-                    }
-                })
-                .collect(),
+            rows: raw_rows,
             gripper: self.gripper.as_ref().map(|g| RawGripper {
                 closed_rad: g.closed_rad,
                 open_rad: g.open_rad,
@@ -350,13 +358,13 @@ fn from_raw(raw: RawModel, source: &str) -> Result<ArmModel, ArmError> {
             }
             (None, false, None) => DhVariable::Fixed,
         };
-        rows.push(DhRow {
+        rows.push(Row::Dh(DhRow {
             d_m: r.d_m,
             theta_offset_rad: r.theta_offset_rad,
             a_m: r.a_m,
             alpha_rad: r.alpha_rad,
             variable,
-        });
+        }));
     }
     Ok(ArmModel {
         name: raw.name,

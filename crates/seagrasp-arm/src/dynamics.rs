@@ -136,6 +136,13 @@ pub fn arm_reaction(
     }
     arm.check_q(qdot, "qdot")?;
     arm.check_q(qddot, "qddot")?;
+    if let Some(k) = arm.rows.iter().position(|r| r.as_dh().is_none()) {
+        return Err(ArmError::InvalidModel {
+            field: format!("rows[{k}]"),
+            value: "a URDF joint".to_owned(),
+            reason: "the recursive Newton–Euler pass here is written for DH rows only".to_owned(),
+        });
+    }
     check_finite("vehicle.velocity", vehicle.velocity.as_slice())?;
     check_finite("vehicle.acceleration", vehicle.acceleration.as_slice())?;
     check_finite(
@@ -175,7 +182,7 @@ pub fn arm_reaction(
     for (k, row) in arm.rows.iter().enumerate() {
         let prev = &frames[k];
         let z = prev.rotation * Vector3::z();
-        let (rate, accel) = match row.variable {
+        let (rate, accel) = match row.variable() {
             DhVariable::Joint { index, scale } => (
                 scale * qdot.get(index).copied().unwrap_or(0.0),
                 scale * qddot.get(index).copied().unwrap_or(0.0),
@@ -222,7 +229,8 @@ pub fn arm_reaction(
             let r = frames[k + 1].translation.vector - frames[k].translation.vector;
             n += cross(&r, &f);
             // Row k (0-based) turns frames > k about z_k through o_k.
-            if let Some(DhVariable::Joint { index, scale }) = arm.rows.get(k).map(|r| r.variable) {
+            if let Some(DhVariable::Joint { index, scale }) = arm.rows.get(k).map(|r| r.variable())
+            {
                 let z = frames[k].rotation * Vector3::z();
                 if let Some(t) = joint_torques_nm.get_mut(index) {
                     *t = scale * z.dot(&n);

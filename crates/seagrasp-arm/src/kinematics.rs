@@ -3,32 +3,39 @@
 use nalgebra::{Matrix6xX, Point3, Vector3};
 use seagrasp_geometry::Pose;
 
+use crate::model::UrdfMotion;
 use crate::model::{check_finite, dh_isometry};
-use crate::{ArmError, ArmModel, DhRow, DhVariable};
+use crate::{ArmError, ArmModel, DhVariable, Row};
 
 /// Per-row constants derived from the model, cached so the hot path needs one `sin_cos` per
 /// moving row and none for fixed rows.
 #[derive(Debug, Clone, Copy)]
 struct RowCache {
     /// The row these constants were computed from (re-checked on every FK call).
-    row: DhRow,
-    /// `(sin α/2, cos α/2)`.
+    row: Row,
+    /// `(sin α/2, cos α/2)` of a DH row.
     half_alpha: (f64, f64),
     /// The full transform of a [`DhVariable::Fixed`] row (identity for moving rows).
     fixed: Pose,
 }
 
 impl RowCache {
-    fn new(row: &DhRow) -> Self {
-        let half_alpha = (0.5 * row.alpha_rad).sin_cos();
-        let fixed = match row.variable {
-            DhVariable::Fixed => dh_isometry(
-                row.d_m,
-                row.a_m,
-                (0.5 * row.theta_offset_rad).sin_cos(),
-                half_alpha,
-            ),
-            _ => Pose::identity(),
+    fn new(row: &Row) -> Self {
+        let (half_alpha, fixed) = match row {
+            Row::Dh(r) => {
+                let half_alpha = (0.5 * r.alpha_rad).sin_cos();
+                let fixed = match r.variable {
+                    DhVariable::Fixed => dh_isometry(
+                        r.d_m,
+                        r.a_m,
+                        (0.5 * r.theta_offset_rad).sin_cos(),
+                        half_alpha,
+                    ),
+                    _ => Pose::identity(),
+                };
+                (half_alpha, fixed)
+            }
+            Row::Urdf(u) => ((0.0, 1.0), u.origin),
         };
         Self {
             row: *row,
@@ -130,9 +137,9 @@ fn check_data(model: &ArmModel, data: &ArmData) -> Result<(), ArmError> {
     Ok(())
 }
 
-/// Forward kinematics: for every row the transform `T_{i-1}^i` of Eq. (14) of paper 1
-/// (standard DH, `Rz(θ)·Tz(d)·Tx(a)·Rx(α)`), chained as in Eq. (15) into
-/// `data.frames()[k] = T_0^k` for all `k = 0..=rows`.
+/// Forward kinematics: for every row the transform `T_{i-1}^i` — Eq. (14) of paper 1 for a DH
+/// row (`Rz(θ)·Tz(d)·Tx(a)·Rx(α)`), `origin · M(axis, x)` for a URDF joint ([`crate::UrdfRow`])
+/// — chained as in Eq. (15) into `data.frames()[k] = T_0^k` for all `k = 0..=rows`.
 ///
 /// θ of each row is `theta_offset_rad + scale·q[index]` for joint rows and
 /// `theta_offset_rad + scale·gripper_rad` for gripper rows. `gripper_rad` is used as given (not
@@ -155,22 +162,27 @@ pub fn forward_kinematics(
         if cache.row != *row {
             *cache = RowCache::new(row);
         }
-        let local = match row.variable {
-            DhVariable::Fixed => cache.fixed,
-            DhVariable::Joint { index, scale } => {
+        let local = match (row, row.variable()) {
+            (_, DhVariable::Fixed) => cache.fixed,
+            (Row::Dh(dh), DhVariable::Joint { index, scale }) => {
                 let Some(&qi) = q.get(index) else {
-                    return Err(ArmError::InvalidModel {
-                        field: format!("rows[{r}].joint"),
-                        value: index.to_string(),
-                        reason: format!("joint index out of range: the arm has {} joints", q.len()),
-                    });
+                    return Err(joint_out_of_range(r, index, q.len()));
                 };
-                let theta = row.theta_offset_rad + scale * qi;
-                dh_isometry(row.d_m, row.a_m, (0.5 * theta).sin_cos(), cache.half_alpha)
+                let theta = dh.theta_offset_rad + scale * qi;
+                dh_isometry(dh.d_m, dh.a_m, (0.5 * theta).sin_cos(), cache.half_alpha)
             }
-            DhVariable::Gripper { scale } => {
-                let theta = row.theta_offset_rad + scale * gripper_rad;
-                dh_isometry(row.d_m, row.a_m, (0.5 * theta).sin_cos(), cache.half_alpha)
+            (Row::Dh(dh), DhVariable::Gripper { scale }) => {
+                let theta = dh.theta_offset_rad + scale * gripper_rad;
+                dh_isometry(dh.d_m, dh.a_m, (0.5 * theta).sin_cos(), cache.half_alpha)
+            }
+            (Row::Urdf(u), DhVariable::Joint { index, scale }) => {
+                let Some(&qi) = q.get(index) else {
+                    return Err(joint_out_of_range(r, index, q.len()));
+                };
+                cache.fixed * u.motion_at(u.offset + scale * qi)
+            }
+            (Row::Urdf(u), DhVariable::Gripper { scale }) => {
+                cache.fixed * u.motion_at(u.offset + scale * gripper_rad)
             }
         };
         current *= local;
@@ -180,6 +192,14 @@ pub fn forward_kinematics(
     data.gripper_rad = gripper_rad;
     data.computed = true;
     Ok(())
+}
+
+fn joint_out_of_range(row: usize, index: usize, dof: usize) -> ArmError {
+    ArmError::InvalidModel {
+        field: format!("rows[{row}].joint"),
+        value: index.to_string(),
+        reason: format!("joint index out of range: the arm has {dof} joints"),
+    }
 }
 
 /// The z axis of a pose's rotation, read straight from the quaternion.
@@ -217,27 +237,46 @@ fn jacobian_into(
     };
     let p_target = target.translation.vector;
     out.fill(0.0);
-    // Row r (1-based) applies Rz(θ_r) about the z axis of frame r − 1, so a joint driving row r
-    // moves frame `frame` only when r ≤ frame.
-    for (prev, row) in frames.iter().zip(&model.rows).take(frame) {
-        if let DhVariable::Joint { index, scale } = row.variable {
-            if index >= out.ncols() {
-                return Err(ArmError::BufferSize {
-                    what: "jacobian columns (joint index of a row)",
-                    expected: index + 1,
-                    got: out.ncols(),
-                });
-            }
-            let z = z_axis(prev);
-            let lin = z.cross(&(p_target - prev.translation.vector));
-            let mut col = out.column_mut(index);
-            col[0] += scale * lin.x;
-            col[1] += scale * lin.y;
-            col[2] += scale * lin.z;
-            col[3] += scale * z.x;
-            col[4] += scale * z.y;
-            col[5] += scale * z.z;
+    // Row r (1-based) moves frame r and everything after it, so a joint driving row r moves
+    // frame `frame` only when r ≤ frame. A DH row turns about the z axis of frame r − 1 through
+    // its origin; a URDF joint turns about (or slides along) its axis, fixed in frame r, through
+    // frame r's origin.
+    for (k, row) in model.rows.iter().enumerate().take(frame) {
+        let DhVariable::Joint { index, scale } = row.variable() else {
+            continue;
+        };
+        if index >= out.ncols() {
+            return Err(ArmError::BufferSize {
+                what: "jacobian columns (joint index of a row)",
+                expected: index + 1,
+                got: out.ncols(),
+            });
         }
+        let (lin, ang) = match row {
+            Row::Dh(_) => {
+                let prev = &frames[k];
+                let z = z_axis(prev);
+                (z.cross(&(p_target - prev.translation.vector)), z)
+            }
+            Row::Urdf(u) => {
+                let child = &frames[k + 1];
+                let axis = child.rotation * u.axis;
+                match u.motion {
+                    UrdfMotion::Revolute => {
+                        (axis.cross(&(p_target - child.translation.vector)), axis)
+                    }
+                    UrdfMotion::Prismatic => (axis, Vector3::zeros()),
+                    UrdfMotion::Fixed => continue,
+                }
+            }
+        };
+        let mut col = out.column_mut(index);
+        col[0] += scale * lin.x;
+        col[1] += scale * lin.y;
+        col[2] += scale * lin.z;
+        col[3] += scale * ang.x;
+        col[4] += scale * ang.y;
+        col[5] += scale * ang.z;
     }
     Ok(())
 }
@@ -246,9 +285,11 @@ fn jacobian_into(
 /// of paper 1, `σ̇ = J q̇`): rows 0..3 linear velocity (m/s per rad/s), rows 3..6 angular
 /// velocity.
 ///
-/// A row `r` driven by joint `j` with scale `s` rotates about the z axis `z` of frame `r − 1`
+/// A DH row `r` driven by joint `j` with scale `s` rotates about the z axis `z` of frame `r − 1`
 /// through its origin `p_{r−1}`, so column `j` gains `s·[z × (p_frame − p_{r−1}); z]` when
-/// `r ≤ frame` and nothing otherwise. Gripper rows contribute nothing (the gripper is not a
+/// `r ≤ frame` and nothing otherwise. A URDF row turns about its axis `a` (in world
+/// coordinates) through frame `r`'s origin, `s·[a × (p_frame − p_r); a]`, or slides along it,
+/// `s·[a; 0]`; a `mimic` row adds to the column of the joint it mimics. Gripper rows contribute nothing (the gripper is not a
 /// joint of the Jacobian). Requires [`forward_kinematics`] on `data` first; `out` must have
 /// `dof` columns. Does not allocate.
 pub fn frame_jacobian(

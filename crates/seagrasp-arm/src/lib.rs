@@ -79,4 +79,6 @@ pub use control::{
 pub use error::ArmError;
 pub use inertia::{ArmInertia, LinkInertia};
 pub use kinematics::{forward_kinematics, frame_jacobian, ArmData};
-pub use model::{dh_matrix, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec};
+pub use model::{
+    dh_matrix, ArmModel, DhRow, DhVariable, GripperSpec, JointSpec, Row, UrdfMotion, UrdfRow,
+};

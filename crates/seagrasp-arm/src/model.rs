@@ -1,14 +1,15 @@
-//! The immutable description of an arm: DH table, joint limits, gripper and named frames.
+//! The immutable description of an arm: its rows (DH rows, or URDF joints), joint limits,
+//! gripper and named frames.
 
 use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Matrix4, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Matrix4, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use seagrasp_geometry::Pose;
 
 use crate::ArmError;
 
-/// What drives the θ of one DH row.
+/// What drives the θ of one DH row (or the coordinate of one URDF joint row, [`UrdfRow`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DhVariable {
     /// θ is the constant `theta_offset_rad`.
@@ -124,16 +125,173 @@ pub(crate) fn dh_isometry(d_m: f64, a_m: f64, (sh, ch): (f64, f64), (sa, ca): (f
     Pose::from_parts(Translation3::new(a_m * cos_t, a_m * sin_t, d_m), rotation)
 }
 
-/// Limits of one revolute joint of the arm.
+/// How a URDF joint row moves its child frame ([`UrdfRow`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UrdfMotion {
+    /// A rotation about the axis (URDF `revolute` and `continuous`), radians.
+    Revolute,
+    /// A translation along the axis (URDF `prismatic`), metres.
+    Prismatic,
+    /// No motion (URDF `fixed`).
+    Fixed,
+}
+
+/// One joint of a URDF chain as a row: `T_{parent}^{child} = origin · M(axis, x)` with
+/// `x = offset + scale · q[index]` (or `· gripper`) and `M` a rotation about `axis` by `x`
+/// ([`UrdfMotion::Revolute`]) or a translation along it by `x` ([`UrdfMotion::Prismatic`]),
+/// the convention of the URDF specification (`<joint>`: `origin`, `axis`, `mimic`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UrdfRow {
+    /// The joint's `origin`: the child frame at `x = 0` in the parent link's frame.
+    pub origin: Pose,
+    /// The joint's `axis` in the joint (child) frame, a unit vector.
+    pub axis: Vector3<f64>,
+    /// What the joint does.
+    pub motion: UrdfMotion,
+    /// Added to `scale · q[index]`: a `mimic` joint's offset (0 otherwise), radians or metres.
+    pub offset: f64,
+    /// What drives `x` (`DhVariable::Fixed` for a fixed joint). A `mimic` joint is driven by the
+    /// joint it mimics, with its multiplier as the scale.
+    pub variable: DhVariable,
+    /// `true` for a `mimic` joint: it shares its joint index with the joint it mimics.
+    pub mimic: bool,
+}
+
+impl UrdfRow {
+    /// A fixed joint at `origin` (no motion).
+    pub fn fixed(origin: Pose) -> Self {
+        Self {
+            origin,
+            axis: Vector3::z(),
+            motion: UrdfMotion::Fixed,
+            offset: 0.0,
+            variable: DhVariable::Fixed,
+            mimic: false,
+        }
+    }
+
+    /// `M(axis, x)` at joint coordinate `x`: rotation about the axis (radians) or translation
+    /// along it (metres); the identity for a fixed joint.
+    pub fn motion_at(&self, x: f64) -> Pose {
+        match self.motion {
+            UrdfMotion::Revolute => Pose::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&Unit::new_unchecked(self.axis), x),
+            ),
+            UrdfMotion::Prismatic => Pose::from_parts(
+                Translation3::from(self.axis * x),
+                UnitQuaternion::identity(),
+            ),
+            UrdfMotion::Fixed => Pose::identity(),
+        }
+    }
+}
+
+/// One row of an arm's chain: frame `k + 1` is frame `k` moved by row `k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Row {
+    /// A standard Denavit–Hartenberg row (Eq. (14) of paper 1).
+    Dh(DhRow),
+    /// A URDF joint (origin, axis, motion).
+    Urdf(UrdfRow),
+}
+
+impl From<DhRow> for Row {
+    fn from(r: DhRow) -> Self {
+        Row::Dh(r)
+    }
+}
+
+impl From<UrdfRow> for Row {
+    fn from(r: UrdfRow) -> Self {
+        Row::Urdf(r)
+    }
+}
+
+impl Row {
+    /// What drives the row.
+    pub fn variable(&self) -> DhVariable {
+        match self {
+            Row::Dh(r) => r.variable,
+            Row::Urdf(r) => r.variable,
+        }
+    }
+
+    /// The DH row, if this is one.
+    pub fn as_dh(&self) -> Option<&DhRow> {
+        match self {
+            Row::Dh(r) => Some(r),
+            Row::Urdf(_) => None,
+        }
+    }
+
+    /// The DH row, mutably, if this is one.
+    pub fn as_dh_mut(&mut self) -> Option<&mut DhRow> {
+        match self {
+            Row::Dh(r) => Some(r),
+            Row::Urdf(_) => None,
+        }
+    }
+
+    /// The URDF joint, if this is one.
+    pub fn as_urdf(&self) -> Option<&UrdfRow> {
+        match self {
+            Row::Urdf(r) => Some(r),
+            Row::Dh(_) => None,
+        }
+    }
+
+    /// The row's transform `T_k^{k+1}` for joint vector `q` and gripper angle `gripper_rad`
+    /// (Eq. (14) of paper 1 for a DH row), or `None` when its joint index is outside `q`.
+    pub fn transform_at(&self, q: &[f64], gripper_rad: f64) -> Option<Pose> {
+        match self {
+            Row::Dh(r) => r.theta_rad(q, gripper_rad).map(|t| r.transform(t)),
+            Row::Urdf(r) => {
+                let x = match r.variable {
+                    DhVariable::Fixed => 0.0,
+                    DhVariable::Joint { index, scale } => r.offset + scale * q.get(index)?,
+                    DhVariable::Gripper { scale } => r.offset + scale * gripper_rad,
+                };
+                Some(r.origin * r.motion_at(x))
+            }
+        }
+    }
+
+    /// An upper bound of the distance between the origins of the row's two frames, whatever
+    /// the joints do: `√(a² + d²)` for a DH row (exact), `|origin|` for a revolute or fixed URDF
+    /// joint (exact), `|origin| + max(|lower|, |upper|)` for a prismatic one driven by a joint of
+    /// `joints` (`f64::INFINITY` when the joint is unknown).
+    pub fn length_bound_m(&self, joints: &[JointSpec]) -> f64 {
+        match self {
+            Row::Dh(r) => r.a_m.hypot(r.d_m),
+            Row::Urdf(r) => {
+                let o = r.origin.translation.vector.norm();
+                match (r.motion, r.variable) {
+                    (UrdfMotion::Prismatic, DhVariable::Joint { index, scale }) => {
+                        joints.get(index).map_or(f64::INFINITY, |j| {
+                            o + (scale * j.lower_rad).abs().max((scale * j.upper_rad).abs())
+                                + r.offset.abs()
+                        })
+                    }
+                    (UrdfMotion::Prismatic, _) => f64::INFINITY,
+                    _ => o,
+                }
+            }
+        }
+    }
+}
+
+/// Limits of one joint of the arm: revolute (radians), or prismatic (a URDF arm's; then the
+/// `_rad` fields hold metres and m/s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointSpec {
     /// Joint name (e.g. `"q1"`).
     pub name: String,
-    /// Lower position limit, radians.
+    /// Lower position limit, radians (metres for a prismatic joint).
     pub lower_rad: f64,
-    /// Upper position limit, radians.
+    /// Upper position limit, radians (metres for a prismatic joint).
     pub upper_rad: f64,
-    /// Largest allowed speed magnitude, rad/s.
+    /// Largest allowed speed magnitude, rad/s (m/s for a prismatic joint).
     pub max_velocity_rad_s: f64,
 }
 
@@ -149,8 +307,9 @@ pub struct GripperSpec {
     pub max_velocity_rad_s: f64,
 }
 
-/// The immutable description of a serial arm (Pinocchio's `Model`): DH table, joints, optional
-/// gripper and named frames.
+/// The immutable description of a serial arm (Pinocchio's `Model`): its rows (a DH table, or
+/// the joints of a URDF chain: [`ArmModel::from_urdf_str`]), joints, optional gripper and
+/// named frames.
 ///
 /// Frame 0 is the base; frame `k` is reached after applying rows `1..=k`, so the pose of frame
 /// `k` in the base is `T_0^k` of Eq. (15) of paper 1. Mutable results live in
@@ -159,8 +318,8 @@ pub struct GripperSpec {
 pub struct ArmModel {
     /// Human-readable name of the arm.
     pub name: String,
-    /// DH rows, row `i` (1-based in the paper) at index `i − 1`.
-    pub rows: Vec<DhRow>,
+    /// The rows, row `i` (1-based in the paper's DH table) at index `i − 1`.
+    pub rows: Vec<Row>,
     /// The joints, in the order of the joint vector `q`.
     pub joints: Vec<JointSpec>,
     /// The gripper, if the arm has one. Rows driven by [`DhVariable::Gripper`] require it.
@@ -209,7 +368,10 @@ impl ArmModel {
                 alpha_rad: -FRAC_PI_2,
                 variable: DhVariable::Gripper { scale: 0.5 },
             },
-        ];
+        ]
+        .into_iter()
+        .map(Row::from)
+        .collect();
         let named_frames = [("camera".to_owned(), 8), ("gripper".to_owned(), 10)]
             .into_iter()
             .collect();
@@ -270,7 +432,10 @@ impl ArmModel {
             DhRow::joint(0.0, 0.262 - FRAC_PI_2, 0.077, -FRAC_PI_2, 2),
             DhRow::joint(0.320, 0.0, 0.0, 0.0, 3),
             DhRow::fixed(0.07, 0.0, 0.0, 0.0),
-        ];
+        ]
+        .into_iter()
+        .map(Row::from)
+        .collect();
         let named_frames = [
             ("base", 0),
             ("shoulder", 1),
@@ -311,7 +476,8 @@ impl ArmModel {
     }
 
     /// Checks that the model is consistent: every number finite, `lower_rad < upper_rad`,
-    /// speeds `> 0`, non-zero scales, joint indices `< dof`, each joint driven by exactly one row,
+    /// speeds `> 0`, non-zero scales, unit URDF axes, joint indices `< dof`, each joint driven
+    /// by exactly one row (and any number of URDF `mimic` rows),
     /// gripper rows only when a gripper is present, named frames within `0..=rows.len()` and
     /// not spelled as numbers, unique joint names.
     ///
@@ -366,14 +532,36 @@ impl ArmModel {
         let dof = self.dof();
         let mut driven_by: Vec<Option<usize>> = vec![None; dof];
         for (r, row) in self.rows.iter().enumerate() {
-            finite(|| format!("rows[{r}].d_m"), row.d_m)?;
-            finite(
-                || format!("rows[{r}].theta_offset_rad"),
-                row.theta_offset_rad,
-            )?;
-            finite(|| format!("rows[{r}].a_m"), row.a_m)?;
-            finite(|| format!("rows[{r}].alpha_rad"), row.alpha_rad)?;
-            match row.variable {
+            let mimic = match row {
+                Row::Dh(row) => {
+                    finite(|| format!("rows[{r}].d_m"), row.d_m)?;
+                    finite(
+                        || format!("rows[{r}].theta_offset_rad"),
+                        row.theta_offset_rad,
+                    )?;
+                    finite(|| format!("rows[{r}].a_m"), row.a_m)?;
+                    finite(|| format!("rows[{r}].alpha_rad"), row.alpha_rad)?;
+                    false
+                }
+                Row::Urdf(u) => {
+                    let t = u.origin.translation.vector;
+                    let q = u.origin.rotation.quaternion().coords;
+                    for (i, v) in t.iter().chain(q.iter()).enumerate() {
+                        finite(|| format!("rows[{r}].origin[{i}]"), *v)?;
+                    }
+                    finite(|| format!("rows[{r}].offset"), u.offset)?;
+                    let n = u.axis.norm();
+                    if !(n.is_finite() && (n - 1.0).abs() < 1e-9) {
+                        return Err(invalid(
+                            format!("rows[{r}].axis"),
+                            format!("{:?}", u.axis.as_slice()),
+                            "must be a unit vector".to_owned(),
+                        ));
+                    }
+                    u.mimic
+                }
+            };
+            match row.variable() {
                 DhVariable::Fixed => {}
                 DhVariable::Joint { index, scale } => {
                     finite(|| format!("rows[{r}].scale"), scale)?;
@@ -394,6 +582,7 @@ impl ArmModel {
                                 ),
                             ))
                         }
+                        Some(_) if mimic => {}
                         Some(Some(prev)) => {
                             return Err(invalid(
                                 format!("rows[{r}].joint"),

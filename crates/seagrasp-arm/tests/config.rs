@@ -63,11 +63,11 @@ fn toml_round_trip_preserves_models() {
     m.rows.pop();
     m.named_frames.remove("gripper");
     m.named_frames.insert("wrist".into(), 7);
-    m.rows[3].variable = DhVariable::Joint {
+    m.rows[3].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 1,
         scale: -2.5,
     };
-    m.rows[0].d_m = 0.1 + 0.2; // not exactly representable: must still round-trip bit-exactly
+    m.rows[0].as_dh_mut().unwrap().d_m = 0.1 + 0.2; // not exactly representable: must still round-trip bit-exactly
     assert_eq!(m.validate(), Ok(()));
     let text = m.to_toml_string().unwrap();
     assert!(!text.contains("[gripper]"), "{text}");

@@ -107,7 +107,7 @@ fn static_moment_at_zero_configuration_by_hand() {
 fn one_link(m: f64, l: f64, izz: f64) -> (UvmsModel, ArmInertia) {
     let arm = ArmModel {
         name: "rod".to_owned(),
-        rows: vec![DhRow::joint(0.0, 0.0, l, 0.0, 0)],
+        rows: vec![DhRow::joint(0.0, 0.0, l, 0.0, 0).into()],
         joints: vec![JointSpec {
             name: "q".to_owned(),
             lower_rad: -3.0,

@@ -199,6 +199,7 @@ fn fk_literal(model: &ArmModel, q: &[f64], g: f64) -> Vec<Matrix4<f64>> {
     let mut m = Matrix4::identity();
     let mut out = vec![m];
     for row in &model.rows {
+        let row = row.as_dh().unwrap();
         let theta = match row.variable {
             DhVariable::Fixed => row.theta_offset_rad,
             DhVariable::Joint { index, scale } => row.theta_offset_rad + scale * q[index],
@@ -343,7 +344,7 @@ fn jacobian_scale_multiplies_the_column() {
     let mut model = ArmModel::seaarm2();
     let q = [0.3, 0.5, -0.7, 0.2];
     let j1 = model.jacobian(&q, 0.0, 8).unwrap();
-    model.rows[4].variable = DhVariable::Joint {
+    model.rows[4].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 2,
         scale: 3.0,
     };
@@ -387,7 +388,7 @@ fn fk_picks_up_model_changes_after_data_creation() {
     let mut model = ArmModel::seaarm2();
     let mut data = ArmData::new(&model);
     forward_kinematics(&model, &mut data, &[0.0; 4], 0.0).unwrap();
-    model.rows[7].a_m = 0.1; // camera 4 cm further along X
+    model.rows[7].as_dh_mut().unwrap().a_m = 0.1; // camera 4 cm further along X
     forward_kinematics(&model, &mut data, &[0.0; 4], 0.0).unwrap();
     assert_relative_eq!(
         data.frame(8).unwrap().translation.vector,
@@ -548,22 +549,22 @@ fn seaarm2_preset_is_valid_and_validate_catches_inconsistencies() {
     m.joints[3].max_velocity_rad_s = -1.0;
     assert_eq!(field_of(&m), "joints[3].max_velocity_rad_s");
     let mut m = ArmModel::seaarm2();
-    m.rows[2].a_m = f64::NAN;
+    m.rows[2].as_dh_mut().unwrap().a_m = f64::NAN;
     assert_eq!(field_of(&m), "rows[2].a_m");
     let mut m = ArmModel::seaarm2();
-    m.rows[4].variable = DhVariable::Joint {
+    m.rows[4].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 4,
         scale: 1.0,
     };
     assert_eq!(field_of(&m), "rows[4].joint");
     let mut m = ArmModel::seaarm2();
-    m.rows[4].variable = DhVariable::Joint {
+    m.rows[4].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 1,
         scale: 1.0,
     }; // q2 twice, q3 never
     assert_eq!(field_of(&m), "rows[4].joint");
     let mut m = ArmModel::seaarm2();
-    m.rows[4].variable = DhVariable::Fixed; // q3 never driven
+    m.rows[4].as_dh_mut().unwrap().variable = DhVariable::Fixed; // q3 never driven
     assert_eq!(field_of(&m), "joints[2]");
     let mut m = ArmModel::seaarm2();
     m.gripper = None;
@@ -572,7 +573,7 @@ fn seaarm2_preset_is_valid_and_validate_catches_inconsistencies() {
     m.named_frames.insert("tool".into(), 11);
     assert_eq!(field_of(&m), "frames.tool");
     let mut m = ArmModel::seaarm2();
-    m.rows[0].variable = DhVariable::Joint {
+    m.rows[0].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 0,
         scale: 0.0,
     };
@@ -584,7 +585,7 @@ fn model_with_bad_joint_index_does_not_panic_in_fk() {
     // An unvalidated model whose row points past q: an error, not a panic.
     let mut model = ArmModel::seaarm2();
     let mut data = ArmData::new(&model);
-    model.rows[6].variable = DhVariable::Joint {
+    model.rows[6].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 9,
         scale: 1.0,
     };
@@ -594,7 +595,7 @@ fn model_with_bad_joint_index_does_not_panic_in_fk() {
     ));
     let mut model = ArmModel::seaarm2();
     forward_kinematics(&model, &mut data, &[0.0; 4], 0.0).unwrap();
-    model.rows[6].variable = DhVariable::Joint {
+    model.rows[6].as_dh_mut().unwrap().variable = DhVariable::Joint {
         index: 9,
         scale: 1.0,
     };

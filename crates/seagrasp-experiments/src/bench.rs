@@ -493,7 +493,14 @@ pub fn problem_text(
     ));
     w(format!("base_from_arm {}", pose_line(&robot.base_from_arm)));
     w(format!("rows {}", robot.arm.rows.len()));
-    for r in &robot.arm.rows {
+    for (k, row) in robot.arm.rows.iter().enumerate() {
+        let Some(r) = row.as_dh() else {
+            return Err(ExperimentError::InvalidArgument {
+                field: "robot",
+                value: format!("rows[{k}]: a URDF joint"),
+                reason: "the peer reads DH rows only".into(),
+            });
+        };
         let j = match r.variable {
             DhVariable::Fixed => -1,
             DhVariable::Joint { index, scale: 1.0 } => index as i64,

@@ -116,8 +116,8 @@ pub fn pan_tilt_unit() -> ArmModel {
     ArmModel {
         name: "pan_tilt".to_owned(),
         rows: vec![
-            DhRow::joint(0.06, 0.0, 0.0, FRAC_PI_2, 0),
-            DhRow::joint(0.0, 0.0, 0.04, 0.0, 1),
+            DhRow::joint(0.06, 0.0, 0.0, FRAC_PI_2, 0).into(),
+            DhRow::joint(0.0, 0.0, 0.04, 0.0, 1).into(),
         ],
         joints: vec![joint("pan"), joint("tilt")],
         gripper: None,

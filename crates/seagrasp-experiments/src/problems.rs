@@ -58,14 +58,14 @@ pub fn tank_8dof() -> Result<PlanningProblem, PlanError> {
 pub fn seaarm2_4dof() -> Result<PlanningProblem, PlanError> {
     let mut arm = ArmModel::seaarm2();
     arm.rows
-        .retain(|r| !matches!(r.variable, DhVariable::Gripper { .. }));
+        .retain(|r| !matches!(r.variable(), DhVariable::Gripper { .. }));
     arm.gripper = None;
     arm.named_frames.retain(|_, f| *f <= 9);
     let radii = arm
         .rows
         .iter()
         .map(|r| {
-            if r.a_m == 0.0 && r.d_m == 0.0 {
+            if r.length_bound_m(&[]) == 0.0 {
                 0.0
             } else {
                 0.03

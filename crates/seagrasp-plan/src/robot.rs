@@ -226,7 +226,8 @@ impl PlanningRobot {
     ///
     /// A link capsule sits at chain position `k` (DH row `k`), a head capsule at position −1
     /// (fixed to frame 0), at distance `g` from frame 0's origin (0 for links). Link `k`'s
-    /// length `√(a_k² + d_k²)` does not depend on the joints, so between capsules at positions
+    /// length `√(a_k² + d_k²)` (a URDF joint's: `|origin|`, or its upper bound for a prismatic
+    /// joint: [`seagrasp_arm::Row::length_bound_m`]) does not depend on the joints, so between capsules at positions
     /// `i < j` the chain is `L = Σ_{i<k<j} √(a_k² + d_k²)` long whatever the joints, and the
     /// pair is skipped when `L + g_i + g_j ≤ r_i + r_j` (they always overlap where they join).
     /// Two head capsules never move against each other and are skipped too.
@@ -248,7 +249,12 @@ impl PlanningRobot {
             .sqrt();
             caps.push((-1, c.radius_m, g));
         }
-        let len: Vec<f64> = self.arm.rows.iter().map(|r| r.a_m.hypot(r.d_m)).collect();
+        let len: Vec<f64> = self
+            .arm
+            .rows
+            .iter()
+            .map(|r| r.length_bound_m(&self.arm.joints))
+            .collect();
         let mut pairs = Vec::new();
         for i in 0..caps.len() {
             for j in i + 1..caps.len() {

@@ -508,11 +508,11 @@ impl SimWorld {
     }
 
     /// `world_from_hinge`: the gripper's hinge frame (frame `gripper − 1` moved along its z by
-    /// the gripper row's `d`, see [`crate::grasp`]).
+    /// the gripper row's `d`, 0 for a URDF row; see [`crate::grasp`]).
     pub fn world_from_hinge(&mut self) -> Option<Pose> {
         self.true_fk();
         let k = self.gripper_frame?.checked_sub(1)?;
-        let d = self.model.rows.get(k)?.d_m;
+        let d = self.model.rows.get(k)?.as_dh().map_or(0.0, |r| r.d_m);
         Some(
             self.scene.arm_base
                 * self.data.frames()[k]

@@ -142,17 +142,34 @@ fn jacobian(a: &FrameArgs) -> Result<JacobianReport> {
     })
 }
 
-/// One DH row of `arm show`.
+/// One row of `arm show`: DH parameters, or a URDF joint's origin, axis and motion.
 #[derive(Debug, Serialize)]
 struct DhRowReport {
-    d_m: f64,
-    theta_offset_rad: f64,
-    a_m: f64,
-    alpha_rad: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    d_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    theta_offset_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    a_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    alpha_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    urdf: Option<UrdfRowReport>,
     variable: Option<VariableReport>,
     /// The row's variable as the text table prints it.
     #[serde(skip)]
     variable_text: String,
+}
+
+/// A URDF joint row: origin (xyz in metres, URDF roll-pitch-yaw in radians), axis, motion and
+/// the mimic offset.
+#[derive(Debug, Serialize)]
+struct UrdfRowReport {
+    xyz_m: [f64; 3],
+    rpy_rad: [f64; 3],
+    axis: [f64; 3],
+    motion: &'static str,
+    offset: f64,
 }
 
 /// What moves a DH row: a joint (`joint`, `scale`) or the gripper (`gripper`, `scale`).
@@ -192,16 +209,29 @@ impl Report for ShowReport {
             "  i   d [m]     θ offset [rad]  a [m]     α [rad]   variable"
         )?;
         for (i, r) in self.rows.iter().enumerate() {
-            writeln!(
-                out,
-                "  {:<3} {:<9.4} {:<15.4} {:<9.4} {:<9.4} {}",
-                i + 1,
-                r.d_m,
-                r.theta_offset_rad,
-                r.a_m,
-                r.alpha_rad,
-                r.variable_text
-            )?;
+            match (&r.urdf, r.d_m, r.theta_offset_rad, r.a_m, r.alpha_rad) {
+                (Some(u), ..) => writeln!(
+                    out,
+                    "  {:<3} URDF {} joint: origin xyz {:?} m, rpy {:?} rad; axis {:?}; {}",
+                    i + 1,
+                    u.motion,
+                    u.xyz_m,
+                    u.rpy_rad,
+                    u.axis,
+                    r.variable_text
+                )?,
+                (None, Some(d), Some(t), Some(a), Some(al)) => writeln!(
+                    out,
+                    "  {:<3} {:<9.4} {:<15.4} {:<9.4} {:<9.4} {}",
+                    i + 1,
+                    d,
+                    t,
+                    a,
+                    al,
+                    r.variable_text
+                )?,
+                _ => {}
+            }
         }
         for j in &self.joints {
             writeln!(
@@ -223,11 +253,26 @@ fn show(a: &ShowArgs) -> Result<ShowReport> {
         .rows
         .iter()
         .map(|r| DhRowReport {
-            d_m: r.d_m,
-            theta_offset_rad: r.theta_offset_rad,
-            a_m: r.a_m,
-            alpha_rad: r.alpha_rad,
-            variable: match r.variable {
+            d_m: r.as_dh().map(|r| r.d_m),
+            theta_offset_rad: r.as_dh().map(|r| r.theta_offset_rad),
+            a_m: r.as_dh().map(|r| r.a_m),
+            alpha_rad: r.as_dh().map(|r| r.alpha_rad),
+            urdf: r.as_urdf().map(|u| {
+                let t = u.origin.translation.vector;
+                let (roll, pitch, yaw) = u.origin.rotation.euler_angles();
+                UrdfRowReport {
+                    xyz_m: [t.x, t.y, t.z],
+                    rpy_rad: [roll, pitch, yaw],
+                    axis: [u.axis.x, u.axis.y, u.axis.z],
+                    motion: match u.motion {
+                        seagrasp_arm::UrdfMotion::Revolute => "revolute",
+                        seagrasp_arm::UrdfMotion::Prismatic => "prismatic",
+                        seagrasp_arm::UrdfMotion::Fixed => "fixed",
+                    },
+                    offset: u.offset,
+                }
+            }),
+            variable: match r.variable() {
                 seagrasp_arm::DhVariable::Fixed => None,
                 seagrasp_arm::DhVariable::Joint { index, scale } => Some(VariableReport {
                     joint: Some(index),
@@ -240,7 +285,7 @@ fn show(a: &ShowArgs) -> Result<ShowReport> {
                     scale,
                 }),
             },
-            variable_text: format!("{:?}", r.variable),
+            variable_text: format!("{:?}", r.variable()),
         })
         .collect();
     Ok(ShowReport {

@@ -70,12 +70,12 @@ pub fn gantry_arm() -> PlanningRobot {
     let arm = ArmModel {
         name: "adroit-m-like".into(),
         rows: vec![
-            DhRow::joint(0.10, 0.0, 0.0, FRAC_PI_2, 0),
-            DhRow::joint(0.0, 0.0, 0.40, 0.0, 1),
-            DhRow::joint(0.0, 0.0, 0.05, FRAC_PI_2, 2),
-            DhRow::joint(0.35, 0.0, 0.0, -FRAC_PI_2, 3),
-            DhRow::joint(0.0, 0.0, 0.0, FRAC_PI_2, 4),
-            DhRow::joint(0.15, 0.0, 0.0, 0.0, 5),
+            DhRow::joint(0.10, 0.0, 0.0, FRAC_PI_2, 0).into(),
+            DhRow::joint(0.0, 0.0, 0.40, 0.0, 1).into(),
+            DhRow::joint(0.0, 0.0, 0.05, FRAC_PI_2, 2).into(),
+            DhRow::joint(0.35, 0.0, 0.0, -FRAC_PI_2, 3).into(),
+            DhRow::joint(0.0, 0.0, 0.0, FRAC_PI_2, 4).into(),
+            DhRow::joint(0.15, 0.0, 0.0, 0.0, 5).into(),
         ],
         joints: vec![
             j("q1", PI),

@@ -15,7 +15,7 @@ use seagrasp_plan::{PlanningRobot, PrismaticAxis};
 pub fn stick_robot(radius_m: f64) -> PlanningRobot {
     let arm = ArmModel {
         name: "stick".into(),
-        rows: vec![DhRow::joint(0.0, 0.0, 0.3, 0.0, 0)],
+        rows: vec![DhRow::joint(0.0, 0.0, 0.3, 0.0, 0).into()],
         joints: vec![JointSpec {
             name: "q1".into(),
             lower_rad: -PI,
