@@ -71,6 +71,7 @@ mod inertia;
 mod kinematics;
 mod model;
 pub mod task_priority;
+pub mod urdf;
 
 pub use control::{
     dls_pseudo_inverse, pose_error, ReferenceLaw, Saturation, TaskRows, TaskTarget,

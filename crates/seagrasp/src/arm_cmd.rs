@@ -1,7 +1,7 @@
-//! `seagrasp arm …`: forward kinematics, Jacobians and the DH table of an arm.
+//! `seagrasp arm …`: forward kinematics, Jacobians and the rows of an arm (DH or URDF).
 
 use crate::args::arm::{ArmCommand, FrameArgs, ShowArgs};
-use crate::load_arm;
+use crate::load_arm_with;
 use crate::output::{emit, Plain, Report};
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -16,7 +16,14 @@ pub fn run(cmd: ArmCommand) -> Result<()> {
         ArmCommand::Show(a) if a.toml => emit(
             &Plain {
                 value: (),
-                text: load_arm(&a.arm)?.to_toml_string()?,
+                text: load_arm_with(&a.arm, &a.urdf_args.options())?.to_toml_string()?,
+            },
+            false,
+        ),
+        ArmCommand::Show(a) if a.urdf => emit(
+            &Plain {
+                value: (),
+                text: load_arm_with(&a.arm, &a.urdf_args.options())?.to_urdf_string()?,
             },
             false,
         ),
@@ -73,7 +80,7 @@ impl Report for FkReport {
 }
 
 fn fk(a: &FrameArgs) -> Result<FkReport> {
-    let model = load_arm(&a.arm)?;
+    let model = load_arm_with(&a.arm, &a.urdf.options())?;
     let frame = model.frame_index(&a.frame)?;
     let pose = model
         .fk(&a.q.0, a.gripper, frame)
@@ -124,7 +131,7 @@ impl Report for JacobianReport {
 }
 
 fn jacobian(a: &FrameArgs) -> Result<JacobianReport> {
-    let model = load_arm(&a.arm)?;
+    let model = load_arm_with(&a.arm, &a.urdf.options())?;
     let frame = model.frame_index(&a.frame)?;
     let j = model
         .jacobian(&a.q.0, a.gripper, frame)
@@ -248,7 +255,7 @@ impl Report for ShowReport {
 }
 
 fn show(a: &ShowArgs) -> Result<ShowReport> {
-    let model = load_arm(&a.arm)?;
+    let model = load_arm_with(&a.arm, &a.urdf_args.options())?;
     let rows = model
         .rows
         .iter()

@@ -127,16 +127,58 @@ pub fn parse_list(s: &str) -> Result<NumList, String> {
         .map(NumList)
 }
 
-/// Loads an arm: a preset name (`seaarm2`) or a TOML file.
+/// Loads an arm: a preset name (`seaarm2`) or a TOML file (see [`load_arm_with`]).
 pub fn load_arm(spec: &str) -> Result<seagrasp_arm::ArmModel> {
+    load_arm_with(spec, &seagrasp_arm::urdf::UrdfOptions::default())
+}
+
+/// Loads an arm: a preset (`seaarm2`, `eca_arm5e`, `girona500_arm5e`: the ARM 5E on its
+/// Girona 500 mount), a URDF file (`.urdf`, read with `urdf` for its chain; what the reader
+/// assumed or could not find is printed as warnings) or a DH TOML file.
+pub fn load_arm_with(
+    spec: &str,
+    urdf: &seagrasp_arm::urdf::UrdfOptions,
+) -> Result<seagrasp_arm::ArmModel> {
+    use seagrasp_arm::ArmModel;
+    let urdf_only = urdf.tip.is_some() || urdf.gripper_joint.is_some();
+    let preset = matches!(
+        spec,
+        "seaarm2" | "seaarm-2" | "SeaArm-2" | "eca_arm5e" | "arm5e" | "girona500_arm5e"
+    );
+    if urdf_only && preset {
+        anyhow::bail!("--tip and --gripper-joint apply to URDF arms only, not the preset '{spec}'");
+    }
     match spec {
-        "seaarm2" | "seaarm-2" | "SeaArm-2" => Ok(seagrasp_arm::ArmModel::seaarm2()),
+        "seaarm2" | "seaarm-2" | "SeaArm-2" => Ok(ArmModel::seaarm2()),
+        "eca_arm5e" | "arm5e" => Ok(ArmModel::eca_arm5e()),
+        "girona500_arm5e" => {
+            let uvms = seagrasp_arm::floating::UvmsModel::girona500_arm5e();
+            Ok(uvms.arm.mounted("girona500", uvms.mount))
+        }
         path => {
             let p = std::path::Path::new(path);
             if !p.exists() {
-                anyhow::bail!("unknown arm '{path}': use the preset 'seaarm2' or a TOML file path");
+                anyhow::bail!(
+                    "unknown arm '{path}': use a preset (seaarm2, eca_arm5e, girona500_arm5e), a URDF or a TOML file path"
+                );
             }
-            Ok(seagrasp_arm::ArmModel::from_toml_file(p)?)
+            let is_urdf = p
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("urdf") || e.eq_ignore_ascii_case("xml"));
+            if is_urdf {
+                let arm = ArmModel::from_urdf_file(p, urdf)?;
+                for w in &arm.warnings {
+                    eprintln!("warning: {path}: {w}");
+                }
+                Ok(arm.model)
+            } else {
+                if urdf.tip.is_some() || urdf.gripper_joint.is_some() {
+                    anyhow::bail!(
+                        "--tip and --gripper-joint apply to URDF arms only, not '{path}'"
+                    );
+                }
+                Ok(ArmModel::from_toml_file(p)?)
+            }
         }
     }
 }

@@ -61,6 +61,63 @@ fn fk_json_matches_table_ii_by_hand() {
 }
 
 #[test]
+fn a_urdf_arm_gives_the_same_fk_json_at_its_link_frames() {
+    // SeaArm-2's shipped URDF against its DH preset, link names as frames; and the URDF the
+    // CLI writes read back by the CLI.
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../seagrasp-arm/arms/seaarm2.urdf"
+    );
+    let written = tmp("urdf").join("seaarm2.urdf");
+    let text = seagrasp(&["arm", "show", "--urdf"]);
+    assert!(text.status.success());
+    std::fs::write(&written, &text.stdout).unwrap();
+    let q = "0.3,0.9,-1.4,0.5";
+    let fk = |arm: &str, frame: &str| {
+        json(&[
+            "arm",
+            "fk",
+            "--arm",
+            arm,
+            "--q",
+            q,
+            "--gripper",
+            "0.7",
+            "--frame",
+            frame,
+            "--json",
+        ])
+    };
+    for frame in ["camera", "gripper"] {
+        let dh = fk("seaarm2", frame);
+        for file in [urdf, written.to_str().unwrap()] {
+            let u = fk(file, frame);
+            assert_eq!(u["frame_name"], frame);
+            for (a, b) in vec3(&u["position"]).iter().zip(vec3(&dh["position"])) {
+                assert!((a - b).abs() < 1e-12);
+            }
+            for (ra, rb) in u["rotation"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(dh["rotation"].as_array().unwrap())
+            {
+                for (a, b) in vec3(ra).iter().zip(vec3(rb)) {
+                    assert!((a - b).abs() < 1e-12);
+                }
+            }
+        }
+    }
+    // An unknown link is refused naming the valid ones; --tip on a TOML arm is refused.
+    fails_cleanly(
+        &["arm", "fk", "--arm", urdf, "--q", q, "--frame", "nowhere"],
+        &["camera"],
+    );
+    fails_cleanly(&["arm", "fk", "--q", q, "--tip", "x"], &["URDF arms only"]);
+    std::fs::remove_file(written).unwrap();
+}
+
+#[test]
 fn jacobian_json_matches_finite_differences_of_fk_json() {
     let q = [0.2, 0.5, -0.9, 0.3];
     let qs = |q: &[f64]| {
