@@ -26,6 +26,10 @@
 //! | `/control/tasks` | JSON (`seagrasp.TaskErrors`) | the controller's task errors ([`TaskErrorsRecord`]) |
 //! | `/mission/log` | `foxglove.Log` | phase changes and events |
 //!
+//! With [`LogProfile::Ros2`] both recorders write ROS 2 messages in CDR instead, and the bag's
+//! `metadata.yaml` beside the file ([`ros2`]; topics in [`McapRecorder`] and
+//! [`UvmsRecorder::create_with_profile`]).
+//!
 //! Times are the run's clock (simulated or hardware seconds since start) as nanoseconds since
 //! the Unix epoch, both as each message's `timestamp` and as its MCAP log time.
 //!
@@ -34,9 +38,32 @@
 //! [`McapRecorder::flush`] pushes the buffered chunk to disk so a killed process loses at most
 //! the last chunk. [`UvmsRecorder`] does the same.
 
+pub mod ros2;
 mod uvms;
 
 pub use uvms::{LogLevel, TaskErrorsRecord, UvmsRecorder};
+
+/// Which message schemas a run's MCAP is written with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogProfile {
+    /// Foxglove's protobuf schemas (the default): what Foxglove shows best.
+    #[default]
+    Foxglove,
+    /// ROS 2 message definitions and CDR, with the bag's `metadata.yaml` beside the file: what
+    /// `ros2 bag play` replays ([`ros2`]).
+    Ros2,
+}
+
+impl std::str::FromStr for LogProfile {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "foxglove" => Ok(Self::Foxglove),
+            "ros2" => Ok(Self::Ros2),
+            other => Err(format!("unknown log profile '{other}': foxglove or ros2")),
+        }
+    }
+}
 
 use foxglove::messages::{
     Color, CompressedImage, FrameTransform, FrameTransforms, ImageAnnotations, JointState,
@@ -107,6 +134,12 @@ pub struct BoxAnnotation {
     pub label: String,
     /// Outline colour, RGB in [0, 1].
     pub rgb: [f64; 3],
+    /// Class name (ROS 2 profile: the hypothesis' `class_id`).
+    pub class_id: String,
+    /// Detection confidence in [0, 1].
+    pub score: f64,
+    /// Track id, if tracked (ROS 2 profile: the detection's `id`).
+    pub track_id: Option<u64>,
 }
 
 /// The estimate after one sample, as `/estimate` carries it (SI units).
@@ -149,8 +182,17 @@ pub(crate) struct McapFile {
 impl McapFile {
     /// Creates (or truncates) `path` as `ctx`'s MCAP sink.
     pub(crate) fn create(ctx: &Arc<Context>, path: &Path) -> Result<Self, RecordError> {
+        Self::create_with_profile(ctx, path, "")
+    }
+
+    /// [`McapFile::create`] with the MCAP header's `profile` (`"ros2"` for a ROS 2 bag).
+    pub(crate) fn create_with_profile(
+        ctx: &Arc<Context>,
+        path: &Path,
+        profile: &str,
+    ) -> Result<Self, RecordError> {
         let handle = ctx
-            .mcap_writer()
+            .mcap_writer_with_options(foxglove::McapWriteOptions::new().profile(profile))
             .create_new_buffered_file(path)
             .map_err(|e| RecordError::Mcap {
                 path: path.to_path_buf(),
@@ -205,18 +247,46 @@ impl Drop for McapFile {
 
 /// Writes one run's MCAP log. Create it, feed it as the run goes, [`finish`](Self::finish) it
 /// (or let it drop: the file is finished either way).
+///
+/// With [`LogProfile::Ros2`] the topics are ROS 2's: `/camera/image/compressed`
+/// (`sensor_msgs/CompressedImage`), `/camera/detections` (`vision_msgs/Detection2DArray`),
+/// `/joint_states` (`sensor_msgs/JointState`), `/tf` (`tf2_msgs/TFMessage`), `/estimate`
+/// (`std_msgs/String`, the JSON of [`EstimateRecord`]) and `/rosout` (`rcl_interfaces/Log`);
+/// `metadata.yaml` beside the file makes its folder a rosbag2 bag (rewritten at every
+/// [`flush`](Self::flush) and at the end).
 pub struct McapRecorder {
     // Declared before the context so that it is closed while the channels are still attached.
     file: McapFile,
-    image: Channel<CompressedImage>,
-    annotations: Channel<ImageAnnotations>,
-    joints: Channel<JointStates>,
-    tf: Channel<FrameTransforms>,
-    log: Channel<Log>,
-    estimate: Arc<RawChannel>,
+    channels: Channels,
     jpeg_quality: u8,
+    finished: bool,
     _ctx: Arc<Context>,
 }
+
+enum Channels {
+    Foxglove {
+        image: Channel<CompressedImage>,
+        annotations: Channel<ImageAnnotations>,
+        joints: Channel<JointStates>,
+        tf: Channel<FrameTransforms>,
+        log: Channel<Log>,
+        estimate: Arc<RawChannel>,
+    },
+    Ros2(ros2::Channels),
+}
+
+/// The ROS 2 topics of [`McapRecorder`] and their types.
+const ROS2_TOPICS: [(&str, &str); 6] = [
+    (
+        "/camera/image/compressed",
+        "sensor_msgs/msg/CompressedImage",
+    ),
+    ("/camera/detections", "vision_msgs/msg/Detection2DArray"),
+    ("/joint_states", "sensor_msgs/msg/JointState"),
+    ("/tf", "tf2_msgs/msg/TFMessage"),
+    ("/estimate", "std_msgs/msg/String"),
+    ("/rosout", "rcl_interfaces/msg/Log"),
+];
 
 impl std::fmt::Debug for McapRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -264,12 +334,34 @@ fn transform(ts: Timestamp, parent: &str, child: &str, pose: &Isometry3<f64>) ->
 }
 
 impl McapRecorder {
-    /// Creates (or truncates) the MCAP file at `path`.
+    /// Creates (or truncates) the MCAP file at `path`, Foxglove profile.
     ///
     /// # Errors
     /// [`RecordError::Mcap`] when the file cannot be created.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
+        Self::create_with_profile(path, LogProfile::Foxglove)
+    }
+
+    /// Creates (or truncates) the MCAP file at `path` with `profile`'s schemas (for
+    /// [`LogProfile::Ros2`], also `metadata.yaml` beside it).
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`] when a file cannot be created.
+    pub fn create_with_profile(path: &Path, profile: LogProfile) -> Result<Self, RecordError> {
         let ctx = Context::new();
+        if profile == LogProfile::Ros2 {
+            let file = McapFile::create_with_profile(&ctx, path, "ros2")?;
+            let channels = Channels::Ros2(ros2::Channels::new(&ctx, path, &ROS2_TOPICS)?);
+            let rec = Self {
+                file,
+                channels,
+                jpeg_quality: 85,
+                finished: false,
+                _ctx: ctx,
+            };
+            rec.write_bag_metadata()?;
+            return Ok(rec);
+        }
         let err = |e: foxglove::FoxgloveError| RecordError::Mcap {
             path: path.to_path_buf(),
             source: Box::new(e),
@@ -287,15 +379,26 @@ impl McapRecorder {
             .map_err(err)?;
         Ok(Self {
             file,
-            image: ctx.channel_builder("/camera/image").build(),
-            annotations: ctx.channel_builder("/camera/annotations").build(),
-            joints: ctx.channel_builder("/arm/joint_states").build(),
-            tf: ctx.channel_builder("/tf").build(),
-            log: ctx.channel_builder("/mission/log").build(),
-            estimate,
+            channels: Channels::Foxglove {
+                image: ctx.channel_builder("/camera/image").build(),
+                annotations: ctx.channel_builder("/camera/annotations").build(),
+                joints: ctx.channel_builder("/arm/joint_states").build(),
+                tf: ctx.channel_builder("/tf").build(),
+                log: ctx.channel_builder("/mission/log").build(),
+                estimate,
+            },
             jpeg_quality: 85,
+            finished: false,
             _ctx: ctx,
         })
+    }
+
+    /// Writes the bag's `metadata.yaml` (ROS 2 profile; nothing otherwise).
+    fn write_bag_metadata(&self) -> Result<(), RecordError> {
+        match &self.channels {
+            Channels::Ros2(r) => r.write_metadata(&self.file.path),
+            Channels::Foxglove { .. } => Ok(()),
+        }
     }
 
     /// The file being written.
@@ -323,7 +426,44 @@ impl McapRecorder {
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, self.jpeg_quality)
             .encode_image(image)
             .map_err(|source| RecordError::Image { t_s, source })?;
-        self.image.log_with_time(
+        let (image_ch, annotations) = match &self.channels {
+            Channels::Foxglove {
+                image, annotations, ..
+            } => (image, annotations),
+            Channels::Ros2(r) => {
+                let ns = nanos(t_s);
+                let mut c = ros2::Cdr::new();
+                c.header(ns, "camera_optical");
+                c.string("jpeg");
+                c.bytes(&jpeg);
+                r.log("/camera/image/compressed", ns, &c.finish());
+                let mut c = ros2::Cdr::new();
+                c.header(ns, "camera_optical");
+                c.len(boxes.len());
+                for b in boxes {
+                    let [l, t, r, btm] = b.corners_px;
+                    c.header(ns, "camera_optical");
+                    c.len(1);
+                    c.string(&b.class_id);
+                    c.f64(b.score);
+                    // pose (unknown: identity) and covariance (zeros)
+                    c.pose(&Isometry3::identity());
+                    for _ in 0..36 {
+                        c.f64(0.0);
+                    }
+                    // bbox: centre (x, y), theta, size
+                    c.f64(0.5 * (l + r));
+                    c.f64(0.5 * (t + btm));
+                    c.f64(0.0);
+                    c.f64(r - l);
+                    c.f64(btm - t);
+                    c.string(&b.track_id.map(|i| i.to_string()).unwrap_or_default());
+                }
+                r.log("/camera/detections", ns, &c.finish());
+                return Ok(());
+            }
+        };
+        image_ch.log_with_time(
             &CompressedImage {
                 timestamp: Some(ts),
                 frame_id: "camera_optical".into(),
@@ -373,7 +513,7 @@ impl McapRecorder {
                 metadata: vec![],
             });
         }
-        self.annotations.log_with_time(&ann, nanos(t_s));
+        annotations.log_with_time(&ann, nanos(t_s));
         Ok(())
     }
 
@@ -393,6 +533,51 @@ impl McapRecorder {
         base_from_optical: Option<&Isometry3<f64>>,
     ) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
+        let (joints_ch, tf_ch) = match &self.channels {
+            Channels::Foxglove { joints, tf, .. } => (joints, tf),
+            Channels::Ros2(r) => {
+                let ns = nanos(t_s);
+                let mut c = ros2::Cdr::new();
+                c.header(ns, "base");
+                c.len(q_rad.len() + 1);
+                for i in 0..q_rad.len() {
+                    c.string(&format!("q{}", i + 1));
+                }
+                c.string("gripper");
+                let mut pos = q_rad.to_vec();
+                pos.push(gripper_rad);
+                c.f64s(&pos);
+                // Velocities of the joints only when every joint has one (ROS: all or none).
+                if qdot_rad_s.len() == q_rad.len() {
+                    let mut vel = qdot_rad_s.to_vec();
+                    vel.push(0.0);
+                    c.f64s(&vel);
+                } else {
+                    c.f64s(&[]);
+                }
+                c.f64s(&[]);
+                r.log("/joint_states", ns, &c.finish());
+                let names: Vec<String> = (1..=frames.len()).map(|k| format!("frame{k}")).collect();
+                let mut tfs: Vec<ros2::Tf<'_>> = frames
+                    .iter()
+                    .zip(&names)
+                    .map(|(p, n)| ros2::Tf {
+                        parent: "base",
+                        child: n,
+                        pose: p,
+                    })
+                    .collect();
+                if let Some(p) = base_from_optical {
+                    tfs.push(ros2::Tf {
+                        parent: "base",
+                        child: "camera_optical",
+                        pose: p,
+                    });
+                }
+                r.log("/tf", ns, &ros2::tf_message(ns, &tfs));
+                return Ok(());
+            }
+        };
         let mut joints: Vec<JointState> = q_rad
             .iter()
             .enumerate()
@@ -411,7 +596,7 @@ impl McapRecorder {
             effort: None,
             acceleration: None,
         });
-        self.joints.log_with_time(
+        joints_ch.log_with_time(
             &JointStates {
                 timestamp: Some(ts),
                 joints,
@@ -426,8 +611,7 @@ impl McapRecorder {
         if let Some(p) = base_from_optical {
             transforms.push(transform(ts, "base", "camera_optical", p));
         }
-        self.tf
-            .log_with_time(&FrameTransforms { transforms }, nanos(t_s));
+        tf_ch.log_with_time(&FrameTransforms { transforms }, nanos(t_s));
         Ok(())
     }
 
@@ -437,11 +621,15 @@ impl McapRecorder {
     /// [`RecordError::BadTime`], [`RecordError::Mcap`] if it cannot be serialised.
     pub fn estimate(&self, record: &EstimateRecord) -> Result<(), RecordError> {
         stamp(record.t_s)?;
-        let json = serde_json::to_vec(record).map_err(|e| self.file.error(e))?;
-        self.estimate.log_with_meta(
-            &json,
-            foxglove::PartialMetadata::with_log_time(nanos(record.t_s)),
-        );
+        let json = serde_json::to_string(record).map_err(|e| self.file.error(e))?;
+        let ns = nanos(record.t_s);
+        match &self.channels {
+            Channels::Foxglove { estimate, .. } => estimate.log_with_meta(
+                json.as_bytes(),
+                foxglove::PartialMetadata::with_log_time(ns),
+            ),
+            Channels::Ros2(r) => r.log("/estimate", ns, &ros2::string_message(&json)),
+        }
         Ok(())
     }
 
@@ -458,7 +646,16 @@ impl McapRecorder {
         error: bool,
     ) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
-        self.log.log_with_time(
+        let log = match &self.channels {
+            Channels::Foxglove { log, .. } => log,
+            Channels::Ros2(r) => {
+                let ns = nanos(t_s);
+                let level = if error { 40 } else { 20 };
+                r.log("/rosout", ns, &ros2::log_message(ns, level, name, text));
+                return Ok(());
+            }
+        };
+        log.log_with_time(
             &Log {
                 timestamp: Some(ts),
                 // foxglove.Log.Level: INFO = 2, ERROR = 4.
@@ -486,15 +683,29 @@ impl McapRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn flush(&self) -> Result<(), RecordError> {
-        self.file.flush()
+        self.file.flush()?;
+        self.write_bag_metadata()
     }
 
-    /// Finishes the file (summary, index, footer) and returns its path.
+    /// Finishes the file (summary, index, footer; and the bag's `metadata.yaml`) and returns
+    /// its path.
     ///
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        self.finished = true;
         self.file.close()?;
+        self.write_bag_metadata()?;
         Ok(self.file.path.clone())
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        if !self.finished {
+            // A run that failed: finish what can be finished; nobody to tell if it fails.
+            let _ = self.file.close();
+            let _ = self.write_bag_metadata();
+        }
     }
 }

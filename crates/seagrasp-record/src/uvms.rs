@@ -144,8 +144,22 @@ pub struct UvmsRecorder {
     mesh_points: Vec<Point3>,
     mesh_indices: Vec<u32>,
     hull: Option<([f64; 3], [f64; 3])>,
+    /// The ROS 2 profile's channels (`None`: Foxglove's).
+    ros2: Option<crate::ros2::Channels>,
+    finished: bool,
     _ctx: Arc<Context>,
 }
+
+/// The ROS 2 topics of [`UvmsRecorder`] and their types.
+const ROS2_TOPICS: [(&str, &str); 7] = [
+    ("/tf", "tf2_msgs/msg/TFMessage"),
+    ("/scan/points", "sensor_msgs/msg/PointCloud2"),
+    ("/amphora/estimate", "geometry_msgs/msg/PoseStamped"),
+    ("/amphora/truth", "geometry_msgs/msg/PoseStamped"),
+    ("/vehicle/thrusts", "std_msgs/msg/String"),
+    ("/control/tasks", "std_msgs/msg/String"),
+    ("/rosout", "rcl_interfaces/msg/Log"),
+];
 
 impl std::fmt::Debug for UvmsRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -158,19 +172,52 @@ impl std::fmt::Debug for UvmsRecorder {
 }
 
 impl UvmsRecorder {
-    /// Creates (or truncates) the MCAP file at `path`.
+    /// Creates (or truncates) the MCAP file at `path`, Foxglove profile.
     ///
     /// # Errors
     /// [`RecordError::Mcap`] when the file cannot be created.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
+        Self::create_with_profile(path, crate::LogProfile::Foxglove)
+    }
+
+    /// Creates (or truncates) the MCAP file at `path` with `profile`'s schemas. ROS 2:
+    /// `/tf` (`tf2_msgs/TFMessage`), `/scan/points` (`sensor_msgs/PointCloud2`),
+    /// `/amphora/estimate` and `/amphora/truth` (`geometry_msgs/PoseStamped`, the mesh and the
+    /// hull have no ROS 2 message and are left out), `/vehicle/thrusts` and `/control/tasks`
+    /// (`std_msgs/String` with the JSON), `/rosout` (`rcl_interfaces/Log`), and
+    /// `metadata.yaml` beside the file.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`] when a file cannot be created.
+    pub fn create_with_profile(
+        path: &Path,
+        profile: crate::LogProfile,
+    ) -> Result<Self, RecordError> {
         let ctx = Context::new();
         let err = |e: foxglove::FoxgloveError| RecordError::Mcap {
             path: path.to_path_buf(),
             source: Box::new(e),
         };
-        let file = McapFile::create(&ctx, path)?;
+        let ros2_profile = profile == crate::LogProfile::Ros2;
+        let file = if ros2_profile {
+            McapFile::create_with_profile(&ctx, path, "ros2")?
+        } else {
+            McapFile::create(&ctx, path)?
+        };
+        let ros2 = if ros2_profile {
+            Some(crate::ros2::Channels::new(&ctx, path, &ROS2_TOPICS)?)
+        } else {
+            None
+        };
+        // With the ROS 2 profile the Foxglove channels live in a context without the file: they
+        // never reach it, and no topic has two channels in the file's context.
+        let fox = if ros2_profile {
+            Context::new()
+        } else {
+            ctx.clone()
+        };
         let json = |topic: &str, name: &str, schema: &str| {
-            ctx.channel_builder(topic)
+            fox.channel_builder(topic)
                 .message_encoding("json")
                 .schema(Schema::new(name, "jsonschema", schema.as_bytes().to_vec()))
                 .build_raw()
@@ -180,17 +227,31 @@ impl UvmsRecorder {
         let tasks = json("/control/tasks", "seagrasp.TaskErrors", TASKS_SCHEMA)?;
         Ok(Self {
             file,
-            tf: ctx.channel_builder("/tf").build(),
-            points: ctx.channel_builder("/scan/points").build(),
-            scene: ctx.channel_builder("/amphora").build(),
-            log: ctx.channel_builder("/mission/log").build(),
+            tf: fox.channel_builder("/tf").build(),
+            points: fox.channel_builder("/scan/points").build(),
+            scene: fox.channel_builder("/amphora").build(),
+            log: fox.channel_builder("/mission/log").build(),
             thrusts,
             tasks,
             mesh_points: Vec::new(),
             mesh_indices: Vec::new(),
             hull: None,
+            ros2,
+            finished: false,
             _ctx: ctx,
         })
+        .and_then(|r: Self| {
+            r.write_bag_metadata()?;
+            Ok(r)
+        })
+    }
+
+    /// Writes the bag's `metadata.yaml` (ROS 2 profile; nothing otherwise).
+    fn write_bag_metadata(&self) -> Result<(), RecordError> {
+        match &self.ros2 {
+            Some(r) => r.write_metadata(&self.file.path),
+            None => Ok(()),
+        }
     }
 
     /// The file being written.
@@ -254,6 +315,39 @@ impl UvmsRecorder {
         vehicle_from_scanner: &Isometry3<f64>,
     ) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
+        if let Some(r) = &self.ros2 {
+            let ns = nanos(t_s);
+            let names: Vec<String> = (0..arm_frames.len()).map(|k| format!("arm_{k}")).collect();
+            let mut tfs = vec![crate::ros2::Tf {
+                parent: "tank",
+                child: "vehicle",
+                pose: tank_from_vehicle_nav,
+            }];
+            if let Some(p) = tank_from_vehicle_true {
+                tfs.push(crate::ros2::Tf {
+                    parent: "tank",
+                    child: "vehicle_true",
+                    pose: p,
+                });
+            }
+            tfs.push(crate::ros2::Tf {
+                parent: "vehicle",
+                child: "arm_base",
+                pose: vehicle_from_arm_base,
+            });
+            tfs.extend(arm_frames.iter().zip(&names).map(|(p, n)| crate::ros2::Tf {
+                parent: "arm_base",
+                child: n,
+                pose: p,
+            }));
+            tfs.push(crate::ros2::Tf {
+                parent: "vehicle",
+                child: "scanner",
+                pose: vehicle_from_scanner,
+            });
+            r.log("/tf", ns, &crate::ros2::tf_message(ns, &tfs));
+            return Ok(());
+        }
         let mut transforms: Vec<FrameTransform> = Vec::with_capacity(arm_frames.len() + 4);
         transforms.push(transform(ts, "tank", "vehicle", tank_from_vehicle_nav));
         if let Some(p) = tank_from_vehicle_true {
@@ -292,6 +386,15 @@ impl UvmsRecorder {
                     got: i.len(),
                 });
             }
+        }
+        if let Some(r) = &self.ros2 {
+            let ns = nanos(t_s);
+            r.log(
+                "/scan/points",
+                ns,
+                &crate::ros2::point_cloud(ns, "tank", points, intensity),
+            );
+            return Ok(());
         }
         let field = |name: &str, offset: u32| PackedElementField {
             name: name.into(),
@@ -376,6 +479,15 @@ impl UvmsRecorder {
         truth: Option<&Isometry3<f64>>,
     ) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
+        if let Some(r) = &self.ros2 {
+            let ns = nanos(t_s);
+            for (topic, p) in [("/amphora/estimate", estimate), ("/amphora/truth", truth)] {
+                if let Some(p) = p {
+                    r.log(topic, ns, &crate::ros2::pose_stamped(ns, "tank", p));
+                }
+            }
+            return Ok(());
+        }
         let mut update = SceneUpdate::default();
         for (id, p, colour) in [
             ("estimate", estimate, ESTIMATE_RGBA),
@@ -423,8 +535,18 @@ impl UvmsRecorder {
         value: &T,
     ) -> Result<(), RecordError> {
         stamp(t_s)?;
-        let json = serde_json::to_vec(value).map_err(|e| self.file.error(e))?;
-        channel.log_with_meta(&json, foxglove::PartialMetadata::with_log_time(nanos(t_s)));
+        let json = serde_json::to_string(value).map_err(|e| self.file.error(e))?;
+        match &self.ros2 {
+            Some(r) => r.log(
+                channel.topic(),
+                nanos(t_s),
+                &crate::ros2::string_message(&json),
+            ),
+            None => channel.log_with_meta(
+                json.as_bytes(),
+                foxglove::PartialMetadata::with_log_time(nanos(t_s)),
+            ),
+        }
         Ok(())
     }
 
@@ -463,6 +585,17 @@ impl UvmsRecorder {
     /// [`RecordError::BadTime`].
     pub fn log(&self, t_s: f64, level: LogLevel, text: &str) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
+        if let Some(r) = &self.ros2 {
+            let ns = nanos(t_s);
+            // foxglove.Log levels 1–5 (DEBUG … FATAL) are rcl_interfaces/Log's 10–50.
+            let code = u8::try_from(level.code().clamp(1, 5) * 10).unwrap_or(20);
+            r.log(
+                "/rosout",
+                ns,
+                &crate::ros2::log_message(ns, code, "mission", text),
+            );
+            return Ok(());
+        }
         self.log.log_with_time(
             &Log {
                 timestamp: Some(ts),
@@ -490,15 +623,29 @@ impl UvmsRecorder {
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn flush(&self) -> Result<(), RecordError> {
-        self.file.flush()
+        self.file.flush()?;
+        self.write_bag_metadata()
     }
 
-    /// Finishes the file (summary, index, footer) and returns its path.
+    /// Finishes the file (summary, index, footer; and the bag's `metadata.yaml`) and returns
+    /// its path.
     ///
     /// # Errors
     /// [`RecordError::Mcap`].
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        self.finished = true;
         self.file.close()?;
+        self.write_bag_metadata()?;
         Ok(self.file.path.clone())
+    }
+}
+
+impl Drop for UvmsRecorder {
+    fn drop(&mut self) {
+        if !self.finished {
+            // A run that failed: finish what can be finished; nobody to tell if it fails.
+            let _ = self.file.close();
+            let _ = self.write_bag_metadata();
+        }
     }
 }

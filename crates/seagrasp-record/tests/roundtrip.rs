@@ -38,6 +38,9 @@ fn write_some(rec: &McapRecorder) {
             corners_px: [10.0, 12.0, 40.0, 30.0],
             label: "fish #3 0.91".into(),
             rgb: [1.0, 0.6, 0.0],
+            class_id: "fish".into(),
+            score: 0.91,
+            track_id: Some(3),
         }],
     )
     .unwrap();

@@ -94,7 +94,12 @@ fn nav_pose(t: &UvmsTick) -> Pose {
 }
 
 /// Runs the amphora demo into `out` with `seed`.
-pub fn run_demo(out: &Path, seed: u64, json: bool) -> Result<()> {
+pub fn run_demo(
+    out: &Path,
+    seed: u64,
+    json: bool,
+    profile: seagrasp_record::LogProfile,
+) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let exp = AmphoraExperiment {
         trials: 1,
@@ -147,7 +152,7 @@ pub fn run_demo(out: &Path, seed: u64, json: bool) -> Result<()> {
 
     // MCAP.
     let mcap_path = out.join("run.mcap");
-    let mut rec = UvmsRecorder::create(&mcap_path)?;
+    let mut rec = UvmsRecorder::create_with_profile(&mcap_path, profile)?;
     let mesh = seagrasp_sim::TriMesh::amphora();
     let positions: Vec<[f64; 3]> = mesh.positions.iter().map(|p| [p.x, p.y, p.z]).collect();
     rec.set_object_mesh(&positions, &mesh.triangles)?;

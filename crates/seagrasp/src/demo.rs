@@ -153,7 +153,7 @@ const START_Q: [f64; 4] = [0.3, 1.2, -1.4, 0.2];
 /// Runs `seagrasp demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
     if a.mission == "amphora" {
-        return crate::amphora_demo::run_demo(&a.out, a.seed, a.json);
+        return crate::amphora_demo::run_demo(&a.out, a.seed, a.json, a.log_profile);
     }
     if !(a.frame_interval_s.is_finite() && a.frame_interval_s >= 0.0) {
         anyhow::bail!("--frame-interval-s must be ≥ 0, got {}", a.frame_interval_s);
@@ -207,7 +207,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_spinner()),
     );
     let mcap_path = a.out.join("run.mcap");
-    let recorder = McapRecorder::create(&mcap_path)?;
+    let recorder = McapRecorder::create_with_profile(&mcap_path, a.log_profile)?;
     recorder.metadata(
         "run",
         &[
@@ -424,6 +424,9 @@ impl GraspObserver for DemoObserver<'_> {
                 } else {
                     [1.0, 0.63, 0.08]
                 },
+                class_id: s.label.clone(),
+                score: s.confidence,
+                track_id: Some(s.track_id),
             })
             .collect();
         let r = self.recorder.camera_frame(frame.t_s, &frame.image, &boxes);

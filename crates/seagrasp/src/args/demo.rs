@@ -28,6 +28,11 @@ pub struct DemoArgs {
     /// `--features onnx`).
     #[arg(long, default_value = "classical")]
     pub detector: seagrasp_vision::DetectorSpec,
+    /// Message schemas of `run.mcap`: `foxglove` (Foxglove's protobuf schemas) or `ros2` (ROS 2
+    /// messages in CDR, with `metadata.yaml` beside it: the output folder is a rosbag2 bag that
+    /// `ros2 bag play` replays).
+    #[arg(long, default_value = "foxglove")]
+    pub log_profile: seagrasp_record::LogProfile,
     /// Machine-readable report on stdout.
     #[arg(long)]
     pub json: bool,

@@ -39,3 +39,32 @@ pub fn fails_cleanly(args: &[&str], must_contain: &[&str]) {
         );
     }
 }
+
+/// The Python with the independent readers (`.ci/run` sets `$SEAGRASP_PYTHON` to its venv,
+/// `target/pyoracle`); `None` when it cannot import `modules` — a loud skip on a developer
+/// machine, a failure under CI.
+pub fn python_with(test: &str, modules: &str) -> Option<std::path::PathBuf> {
+    let venv =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/pyoracle/bin/python");
+    let py: std::path::PathBuf = match std::env::var_os("SEAGRASP_PYTHON") {
+        Some(p) => p.into(),
+        None if venv.exists() => venv,
+        None => "python3".into(),
+    };
+    let ok = Command::new(&py)
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(py);
+    }
+    let msg = format!(
+        "{test}: {} cannot import {modules}: run .ci/run (it installs them into target/pyoracle)",
+        py.display()
+    );
+    if std::env::var_os("CI").is_some() {
+        panic!("{msg} (CI is set, so this is a failure)");
+    }
+    eprintln!("SKIPPED {msg}");
+    None
+}
