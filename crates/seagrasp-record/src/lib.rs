@@ -38,8 +38,78 @@
 //! [`McapRecorder::flush`] pushes the buffered chunk to disk so a killed process loses at most
 //! the last chunk. [`UvmsRecorder`] does the same.
 
+mod live;
 pub mod ros2;
 mod uvms;
+
+pub use live::LiveFeed;
+
+/// The live-only topic carrying the wall clock (JSON `{"t_s", "wall_unix_ns"}`).
+pub const LIVE_CLOCK_TOPIC: &str = "/live/wall_clock";
+
+/// The live view's server (feature `live`), held by a recorder while it serves.
+#[cfg(feature = "live")]
+pub(crate) struct Live {
+    handle: foxglove::WebSocketServerHandle,
+    clock: Arc<RawChannel>,
+    subscriptions: Arc<Subscriptions>,
+}
+
+/// Counts the channels live clients have subscribed to (the server's listener).
+#[cfg(feature = "live")]
+#[derive(Default)]
+pub(crate) struct Subscriptions(std::sync::atomic::AtomicUsize);
+
+#[cfg(feature = "live")]
+impl Subscriptions {
+    pub(crate) fn count(&self) -> usize {
+        self.0.load(std::sync::atomic::Ordering::SeqCst)
+    }
+}
+
+#[cfg(feature = "live")]
+impl foxglove::websocket::ServerListener for Subscriptions {
+    fn on_subscribe(
+        &self,
+        _client: foxglove::websocket::Client,
+        _channel: foxglove::websocket::ChannelView,
+    ) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }
+    fn on_unsubscribe(
+        &self,
+        _client: foxglove::websocket::Client,
+        _channel: foxglove::websocket::ChannelView,
+    ) {
+        // Saturating: an unsubscribe never takes the count below zero.
+        let _ = self.0.fetch_update(
+            std::sync::atomic::Ordering::SeqCst,
+            std::sync::atomic::Ordering::SeqCst,
+            |n| n.checked_sub(1),
+        );
+    }
+}
+
+/// Without the `live` feature no recorder serves (the type has no values).
+#[cfg(not(feature = "live"))]
+pub(crate) enum Live {}
+
+/// Before a live server stops: half a second for connected clients to receive what is queued
+/// for them (the server has no flush; its sender tasks drain the queues meanwhile).
+#[cfg(feature = "live")]
+pub(crate) fn linger(handle: &foxglove::WebSocketServerHandle) {
+    if handle.client_count() > 0 {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+}
+
+/// Topics under this prefix go to live clients only, never into the file.
+pub const LIVE_ONLY_PREFIX: &str = "/live/";
+
+/// Whether this build can serve a live view ([`McapRecorder::serve_live`]: the `live` feature).
+pub fn live_supported() -> bool {
+    cfg!(feature = "live")
+}
 
 pub use uvms::{LogLevel, TaskErrorsRecord, UvmsRecorder};
 
@@ -98,6 +168,15 @@ pub enum RecordError {
         /// The encoder's error.
         #[source]
         source: image::ImageError,
+    },
+    /// The live view's server could not start or publish.
+    #[error("live view {addr}: {source}")]
+    Live {
+        /// The address (or the topic) concerned.
+        addr: String,
+        /// The server's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// A time that is negative, not finite or beyond 2106 (MCAP's u32 seconds).
     #[error("time {t_s} s cannot be a log timestamp")]
@@ -193,6 +272,7 @@ impl McapFile {
     ) -> Result<Self, RecordError> {
         let handle = ctx
             .mcap_writer_with_options(foxglove::McapWriteOptions::new().profile(profile))
+            .channel_filter_fn(|c| !c.topic().starts_with(LIVE_ONLY_PREFIX))
             .create_new_buffered_file(path)
             .map_err(|e| RecordError::Mcap {
                 path: path.to_path_buf(),
@@ -260,6 +340,7 @@ pub struct McapRecorder {
     channels: Channels,
     jpeg_quality: u8,
     finished: bool,
+    live: Option<Live>,
     _ctx: Arc<Context>,
 }
 
@@ -357,6 +438,7 @@ impl McapRecorder {
                 channels,
                 jpeg_quality: 85,
                 finished: false,
+                live: None,
                 _ctx: ctx,
             };
             rec.write_bag_metadata()?;
@@ -389,8 +471,93 @@ impl McapRecorder {
             },
             jpeg_quality: 85,
             finished: false,
+            live: None,
             _ctx: ctx,
         })
+    }
+
+    /// Serves every topic live, as it is logged, on a Foxglove WebSocket server (the
+    /// `foxglove` crate's, protocol `foxglove.sdk.v1`) at `host:port` (port 0: any free one),
+    /// and adds `/live/wall_clock` (JSON `{"t_s", "wall_unix_ns"}` at every camera frame,
+    /// live clients only: a client measures its latency from it). Returns the bound port. The
+    /// server stops when the recorder finishes.
+    ///
+    /// # Errors
+    /// [`RecordError::Mcap`] (naming the log file) when the server cannot bind.
+    #[cfg(feature = "live")]
+    pub fn serve_live(&mut self, host: &str, port: u16) -> Result<u16, RecordError> {
+        let err = |e: foxglove::FoxgloveError| RecordError::Mcap {
+            path: self.file.path.clone(),
+            source: Box::new(e),
+        };
+        let clock = self
+            ._ctx
+            .channel_builder(LIVE_CLOCK_TOPIC)
+            .message_encoding("json")
+            .schema(Schema::new(
+                "seagrasp.WallClock",
+                "jsonschema",
+                br#"{"type":"object","properties":{"t_s":{"type":"number"},"wall_unix_ns":{"type":"integer"}}}"#.to_vec(),
+            ))
+            .build_raw()
+            .map_err(err)?;
+        let subscriptions = Arc::new(Subscriptions::default());
+        let handle = foxglove::WebSocketServer::new()
+            .name("seagrasp")
+            .bind(host, port)
+            .listener(subscriptions.clone())
+            .context(&self._ctx)
+            .start_blocking()
+            .map_err(err)?;
+        let port = handle.port();
+        self.live = Some(Live {
+            handle,
+            clock,
+            subscriptions,
+        });
+        Ok(port)
+    }
+
+    /// Whether a live client has subscribed to every channel (the recorder's topics and the
+    /// wall clock); `false` when not serving.
+    pub fn live_ready(&self) -> bool {
+        match &self.live {
+            #[cfg(feature = "live")]
+            Some(l) => {
+                let channels = match &self.channels {
+                    Channels::Foxglove { .. } => 6,
+                    Channels::Ros2(_) => ROS2_TOPICS.len(),
+                };
+                l.subscriptions.count() > channels
+            }
+            _ => false,
+        }
+    }
+
+    /// The wall clock on `/live/wall_clock` at run time `t_s` (when serving).
+    fn live_clock(&self, t_s: f64) {
+        #[cfg(feature = "live")]
+        if let Some(l) = &self.live {
+            let wall = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64);
+            let json = format!(r#"{{"t_s":{t_s},"wall_unix_ns":{wall}}}"#);
+            l.clock.log_with_meta(
+                json.as_bytes(),
+                foxglove::PartialMetadata::with_log_time(nanos(t_s)),
+            );
+        }
+        #[cfg(not(feature = "live"))]
+        let _ = t_s;
+    }
+
+    /// Stops the live server, if any.
+    fn stop_live(&mut self) {
+        #[cfg(feature = "live")]
+        if let Some(l) = self.live.take() {
+            linger(&l.handle);
+            l.handle.stop().wait_blocking();
+        }
     }
 
     /// Writes the bag's `metadata.yaml` (ROS 2 profile; nothing otherwise).
@@ -422,6 +589,7 @@ impl McapRecorder {
         boxes: &[BoxAnnotation],
     ) -> Result<(), RecordError> {
         let ts = stamp(t_s)?;
+        self.live_clock(t_s);
         let mut jpeg = Vec::new();
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, self.jpeg_quality)
             .encode_image(image)
@@ -694,6 +862,7 @@ impl McapRecorder {
     /// [`RecordError::Mcap`].
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
         self.finished = true;
+        self.stop_live();
         self.file.close()?;
         self.write_bag_metadata()?;
         Ok(self.file.path.clone())
@@ -702,6 +871,7 @@ impl McapRecorder {
 
 impl Drop for McapRecorder {
     fn drop(&mut self) {
+        self.stop_live();
         if !self.finished {
             // A run that failed: finish what can be finished; nobody to tell if it fails.
             let _ = self.file.close();

@@ -207,7 +207,11 @@ pub fn run(a: DemoArgs) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_spinner()),
     );
     let mcap_path = a.out.join("run.mcap");
-    let recorder = McapRecorder::create_with_profile(&mcap_path, a.log_profile)?;
+    #[allow(unused_mut)] // mutated only by the live view (feature `live`)
+    let mut recorder = McapRecorder::create_with_profile(&mcap_path, a.log_profile)?;
+    if let Some(addr) = &a.live {
+        start_live(&mut recorder, addr, a.live_wait_s)?;
+    }
     recorder.metadata(
         "run",
         &[
@@ -233,6 +237,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         font: label_font()?,
         samples: 0,
         last_flush: Instant::now(),
+        realtime_start: a.realtime.then(Instant::now),
     };
     let wall = Instant::now();
     let result = run_grasp_mission(
@@ -395,6 +400,8 @@ struct DemoObserver<'a> {
     /// When the MCAP log's buffered chunk was last pushed to disk: at least once a second of
     /// wall time, so a killed run loses at most the last second of its log.
     last_flush: Instant,
+    /// `--realtime`: the wall time the run started at (each frame waits for its time).
+    realtime_start: Option<Instant>,
 }
 
 impl DemoObserver<'_> {
@@ -429,6 +436,12 @@ impl GraspObserver for DemoObserver<'_> {
                 track_id: Some(s.track_id),
             })
             .collect();
+        if let Some(start) = self.realtime_start {
+            let due = std::time::Duration::from_secs_f64(frame.t_s.max(0.0));
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
         let r = self.recorder.camera_frame(frame.t_s, &frame.image, &boxes);
         self.keep(r);
         if frame.t_s + 1e-9 >= self.next_write_s {
@@ -506,6 +519,26 @@ impl GraspObserver for DemoObserver<'_> {
 }
 
 /// The label of a sighting as drawn on frames (paper 1, Fig. 7): class, track id, confidence.
+/// `--live ADDR`: serve the recorder's topics on a Foxglove WebSocket server at `ADDR`
+/// (`host:port`), and wait up to `wait_s` for a client before the run starts.
+fn start_live(recorder: &mut McapRecorder, addr: &str, wait_s: f64) -> Result<()> {
+    let (host, port) = crate::live_addr(addr)?;
+    #[cfg(feature = "live")]
+    {
+        let port = recorder.serve_live(&host, port)?;
+        eprintln!("live: ws://{host}:{port} (Foxglove: Open connection → Foxglove WebSocket)");
+        crate::wait_for_client(|| recorder.live_ready(), wait_s);
+        Ok(())
+    }
+    #[cfg(not(feature = "live"))]
+    {
+        let _ = (recorder, host, port, wait_s);
+        anyhow::bail!(
+            "--live needs a build with the live view: cargo build --release --features live"
+        )
+    }
+}
+
 fn sighting_label(s: &Sighting) -> String {
     format!("{} #{} {:.2}", s.label, s.track_id, s.confidence)
 }

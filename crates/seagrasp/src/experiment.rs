@@ -99,6 +99,14 @@ pub fn run(cmd: ExperimentCommand) -> Result<()> {
     emit(&report, args.json)
 }
 
+/// One finished trial as `--live` publishes it on `/experiment/trials`.
+#[derive(Serialize)]
+struct LiveTrial<'a, R> {
+    trial: usize,
+    wall_s: f64,
+    record: &'a R,
+}
+
 /// The trials a run ends with: those of its log's earlier runs and its own.
 pub struct LoggedRun<R> {
     /// Every finished trial, earlier ones first.
@@ -170,10 +178,31 @@ pub fn run_logged<R: Serialize + DeserializeOwned + Send>(
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(done.len() as u64);
+    let live = match &log.live {
+        Some(addr) => {
+            let (host, port) = crate::live_addr(addr)?;
+            let (feed, port) =
+                seagrasp_record::LiveFeed::serve(&host, port, &["/experiment/trials"])?;
+            eprintln!("live: ws://{host}:{port} (each finished trial on /experiment/trials)");
+            crate::wait_for_client(|| feed.ready(), log.live_wait_s);
+            Some(feed)
+        }
+        None => None,
+    };
     let wall = std::time::Instant::now();
     let log_one = |k: usize, wall_s: f64, r: &R| -> Result<(), ExperimentError> {
         if let Some(w) = &writer {
             w.write(k, wall_s, r)?;
+        }
+        if let Some(feed) = &live {
+            // A live client missing a trial is no reason to stop the experiment.
+            let t_ns = wall.elapsed().as_nanos() as u64;
+            let line = LiveTrial {
+                trial: k,
+                wall_s,
+                record: r,
+            };
+            let _ = feed.json("/experiment/trials", t_ns, &line);
         }
         bar.inc(1);
         Ok(())

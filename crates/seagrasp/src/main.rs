@@ -127,6 +127,22 @@ pub fn parse_list(s: &str) -> Result<NumList, String> {
         .map(NumList)
 }
 
+/// `--live HOST:PORT` split, the port a number.
+pub fn live_addr(addr: &str) -> Result<(String, u16)> {
+    addr.rsplit_once(':')
+        .and_then(|(h, p)| Some((h.to_owned(), p.parse::<u16>().ok()?)))
+        .ok_or_else(|| anyhow::anyhow!("--live {addr}: expected HOST:PORT, e.g. 127.0.0.1:8765"))
+}
+
+/// Waits up to `wait_s` seconds for `ready()` (a live client subscribed to every channel;
+/// `--live-wait-s`).
+pub fn wait_for_client(ready: impl Fn() -> bool, wait_s: f64) {
+    let start = std::time::Instant::now();
+    while !ready() && start.elapsed().as_secs_f64() < wait_s {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// Loads an arm: a preset name (`seaarm2`) or a TOML file (see [`load_arm_with`]).
 pub fn load_arm(spec: &str) -> Result<seagrasp_arm::ArmModel> {
     load_arm_with(spec, &seagrasp_arm::urdf::UrdfOptions::default())

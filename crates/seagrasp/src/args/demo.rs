@@ -33,6 +33,18 @@ pub struct DemoArgs {
     /// `ros2 bag play` replays).
     #[arg(long, default_value = "foxglove")]
     pub log_profile: seagrasp_record::LogProfile,
+    /// Stream the run live on a Foxglove WebSocket server at HOST:PORT (default
+    /// 127.0.0.1:8765; loopback unless you give another address): the log's topics as they are
+    /// written. Needs a build with `--features live`.
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR")]
+    pub live: Option<String>,
+    /// With `--live`: wait up to this many seconds for a client to connect before the run starts.
+    #[arg(long, default_value_t = 0.0)]
+    pub live_wait_s: f64,
+    /// Run at real time (each camera frame waits for its simulated time) instead of as fast as
+    /// the machine goes.
+    #[arg(long)]
+    pub realtime: bool,
     /// Machine-readable report on stdout.
     #[arg(long)]
     pub json: bool,

@@ -62,6 +62,14 @@ pub struct TrialLogArgs {
     /// `seagrasp experiment merge` joins the shards' logs.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
+    /// Stream each finished trial live (JSON on `/experiment/trials`) on a Foxglove WebSocket
+    /// server at HOST:PORT (default 127.0.0.1:8765). Needs a build with `--features live`.
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR")]
+    pub live: Option<String>,
+    /// With `--live`: wait up to this many seconds for a client to connect before the trials
+    /// start.
+    #[arg(long, default_value_t = 0.0)]
+    pub live_wait_s: f64,
 }
 
 /// `seagrasp experiment tracking`'s options.
