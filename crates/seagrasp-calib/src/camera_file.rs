@@ -93,6 +93,18 @@ pub enum CameraFileError {
     /// The camera could not be written as TOML.
     #[error("serialising the camera as TOML")]
     TomlWrite(#[source] Box<toml::ser::Error>),
+    /// The camera has a parameter the target format cannot hold.
+    #[error("{format} cannot hold {field} = {value}: {reason}")]
+    NotRepresentable {
+        /// The format (`"Kalibr camchain"`).
+        format: &'static str,
+        /// The parameter.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// Why.
+        reason: &'static str,
+    },
 }
 
 #[derive(Debug, Deserialize)]
@@ -265,6 +277,34 @@ pub fn to_opencv_yaml(cam: &CameraModel, rms_px: f64) -> String {
     )
 }
 
+/// A Kalibr camchain (`camchain.yaml`, the layout `kalibr_calibrate_cameras` writes and its
+/// tools read) with one camera `cam0`: `camera_model: pinhole`, `intrinsics: [fu, fv, pu, pv]`,
+/// `distortion_model: radtan`, `distortion_coeffs: [k1, k2, r1, r2]` (r1, r2 are OpenCV's p1,
+/// p2), `resolution: [width, height]`, `rostopic`.
+///
+/// # Errors
+/// [`CameraFileError::NotRepresentable`] for a camera with `k3 ≠ 0`: Kalibr's radtan model has
+/// no r⁶ term, and dropping it would write a different camera.
+pub fn to_kalibr_camchain(cam: &CameraModel, rostopic: &str) -> Result<String, CameraFileError> {
+    let k = &cam.intrinsics;
+    let d = &cam.distortion;
+    if d.k3 != 0.0 {
+        return Err(CameraFileError::NotRepresentable {
+            format: "Kalibr camchain",
+            field: "distortion.k3",
+            value: format!("{:?}", d.k3),
+            reason: "Kalibr's radtan model is k1, k2, r1, r2 (no r⁶ term)",
+        });
+    }
+    Ok(format!(
+        "cam0:\n  camera_model: pinhole\n  intrinsics: [{}]\n  distortion_model: radtan\n  distortion_coeffs: [{}]\n  resolution: [{}, {}]\n  rostopic: {rostopic}\n",
+        list(&[k.fx_px, k.fy_px, k.cx_px, k.cy_px]),
+        list(&[d.k1, d.k2, d.p1, d.p2]),
+        k.width_px,
+        k.height_px,
+    ))
+}
+
 /// seagrasp TOML (`[intrinsics]`, `[distortion]`), the format [`load`] reads for any other
 /// extension.
 ///
@@ -288,6 +328,39 @@ pub fn write(path: &Path, text: &str) -> Result<(), CameraFileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_kalibr_camchain_holds_the_camera_and_refuses_k3() {
+        let mut c = cam();
+        c.distortion.k3 = 0.0;
+        let text = to_kalibr_camchain(&c, "/scanner/image_raw").unwrap();
+        #[derive(Deserialize)]
+        struct Cam {
+            camera_model: String,
+            intrinsics: Vec<f64>,
+            distortion_model: String,
+            distortion_coeffs: Vec<f64>,
+            resolution: Vec<u32>,
+            rostopic: String,
+        }
+        let parsed: std::collections::BTreeMap<String, Cam> =
+            serde_yaml_ng::from_str(&text).unwrap();
+        let c0 = &parsed["cam0"];
+        let (k, d) = (&c.intrinsics, &c.distortion);
+        assert_eq!(c0.camera_model, "pinhole");
+        assert_eq!(c0.distortion_model, "radtan");
+        assert_eq!(c0.intrinsics, vec![k.fx_px, k.fy_px, k.cx_px, k.cy_px]);
+        assert_eq!(c0.distortion_coeffs, vec![d.k1, d.k2, d.p1, d.p2]);
+        assert_eq!(c0.resolution, vec![k.width_px, k.height_px]);
+        assert_eq!(c0.rostopic, "/scanner/image_raw");
+        c.distortion.k3 = 0.01;
+        match to_kalibr_camchain(&c, "/x") {
+            Err(CameraFileError::NotRepresentable { field, .. }) => {
+                assert_eq!(field, "distortion.k3")
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 
     fn cam() -> CameraModel {
         CameraModel {

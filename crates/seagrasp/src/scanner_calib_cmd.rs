@@ -9,7 +9,7 @@
 use crate::args::calib::ScannerArgs;
 use crate::calib_cmd::{spinner, Rejected};
 use crate::output::{emit, Report};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use seagrasp_calib::io::{load_scanner_data, read_board};
 use seagrasp_calib::scanner::{
     calibrate_scanner, ScannerCalibOptions, ScannerCalibration, StepReport,
@@ -167,6 +167,15 @@ fn scanner(a: &ScannerArgs) -> Result<ScannerReport> {
     let t_cal = t1.elapsed().as_secs_f64();
     if let Some(out) = &a.out {
         cal.model.save_toml(out)?;
+    }
+    // After the model: a camera Kalibr cannot hold (k3 ≠ 0) fails the run with the model kept.
+    if let Some(path) = &a.camchain {
+        let text = seagrasp_calib::camera_file::to_kalibr_camchain(
+            &cal.model.camera,
+            "/scanner/image_raw",
+        )
+        .with_context(|| format!("--camchain {}", path.display()))?;
+        seagrasp_calib::camera_file::write(path, &text)?;
     }
     Ok(ScannerReport {
         data: dir.display().to_string(),

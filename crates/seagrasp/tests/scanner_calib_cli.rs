@@ -110,6 +110,25 @@ fn scanner_data_set_and_calibration() {
     assert!((cal.mirror.step_rad - reported.mirror.step_rad).abs() < 1e-15);
     let truth = ScannerModel::from_toml_file(&dir.join("scanner/truth.toml")).unwrap();
     assert!((cal.mirror.step_rad / truth.mirror.step_rad - 1.0).abs() < 5e-3);
+    // The calibration fits k3 (≠ 0 here), which Kalibr's radtan model cannot hold: --camchain
+    // is refused by name, after the model was written.
+    std::fs::remove_file(&out).unwrap();
+    let camchain = work.join("camchain.yaml");
+    common::fails_cleanly(
+        &[
+            "calibrate",
+            "scanner",
+            "--data",
+            s(&dir),
+            "--out",
+            s(&out),
+            "--camchain",
+            s(&camchain),
+        ],
+        &["--camchain", "distortion.k3", "radtan"],
+    );
+    assert!(cal.camera.distortion.k3 != 0.0);
+    assert!(out.is_file() && !camchain.exists());
 }
 
 #[test]

@@ -59,6 +59,10 @@ pub struct ScannerArgs {
     /// Write the calibrated model (ScannerModel TOML) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write the scanner camera's calibration as a Kalibr camchain (`camchain.yaml`:
+    /// pinhole, radtan) here.
+    #[arg(long, value_name = "FILE")]
+    pub camchain: Option<PathBuf>,
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
