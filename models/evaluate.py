@@ -90,6 +90,8 @@ def main() -> int:
     ap.add_argument("--images", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=7, help="held-out seed (training used 1)")
     ap.add_argument("--turbidity-max", type=float, default=1.2, help="training drew up to 0.9")
+    ap.add_argument("--close-fraction", type=float, default=0.0,
+                    help="share of views stepped close to the object (sim dataset --close-fraction)")
     ap.add_argument("--ultralytics", action="store_true", help="also run Ultralytics' val on the ONNX model")
     ap.add_argument("--out", help="write the figures as JSON here")
     a = ap.parse_args()
@@ -98,11 +100,13 @@ def main() -> int:
     work.mkdir(parents=True, exist_ok=True)
     data = work / "holdout"
     subprocess.run([a.seagrasp, "sim", "dataset", "--out", str(data), "--images", str(a.images), "--seed",
-                    str(a.seed), "--turbidity-max", str(a.turbidity_max), "--val-fraction", "0.5"],
+                    str(a.seed), "--turbidity-max", str(a.turbidity_max), "--val-fraction", "0.5",
+                    "--close-fraction", str(a.close_fraction)],
                    check=True, stdout=subprocess.DEVNULL)
     gt, folders = coco_ground_truth(data)
     report = {"held_out": {"images": len(gt["images"]), "objects": len(gt["annotations"]), "seed": a.seed,
-                           "turbidity_max": a.turbidity_max}, "detectors": {}}
+                           "turbidity_max": a.turbidity_max, "close_fraction": a.close_fraction},
+              "detectors": {}}
     for spec in ("classical", f"onnx:{a.model}"):
         preds = work / ("preds-" + spec.split(":")[0] + ".json")
         out = subprocess.run([a.seagrasp, "detect", *map(str, folders), "--detector", spec, "--min-score", "0.001",
