@@ -97,13 +97,7 @@ impl ArmModel {
         source: &str,
         options: &UrdfOptions,
     ) -> Result<UrdfArm, ArmError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| ArmError::Config {
-            source_name: source.to_owned(),
-            field: "<document>".to_owned(),
-            message: format!("not a URDF the parser reads: {e}"),
-            source: Some(seagrasp_geometry::Cause::new(e)),
-        })?;
-        from_robot(&robot, source, options, None)
+        from_robot(&parse(text, source)?, source, options, None)
     }
 
     /// Reads a URDF file (see [`ArmModel::from_urdf_str`]); mesh files are looked for
@@ -118,13 +112,7 @@ impl ArmModel {
             source: seagrasp_geometry::Cause::new(e),
         })?;
         let source = path.display().to_string();
-        let robot = urdf_rs::read_from_string(&text).map_err(|e| ArmError::Config {
-            source_name: source.clone(),
-            field: "<document>".to_owned(),
-            message: format!("not a URDF the parser reads: {e}"),
-            source: Some(seagrasp_geometry::Cause::new(e)),
-        })?;
-        from_robot(&robot, &source, options, path.parent())
+        from_robot(&parse(&text, &source)?, &source, options, path.parent())
     }
 
     /// The arm as a URDF document (module docs), read back by [`ArmModel::from_urdf_str`] to
@@ -165,6 +153,16 @@ impl ArmModel {
             named_frames,
         }
     }
+}
+
+/// `urdf-rs`'s parse of `text`, its error naming `source`.
+fn parse(text: &str, source: &str) -> Result<urdf_rs::Robot, ArmError> {
+    urdf_rs::read_from_string(text).map_err(|e| ArmError::Config {
+        source_name: source.to_owned(),
+        field: "<document>".to_owned(),
+        message: format!("not a URDF the parser reads: {e}"),
+        source: Some(seagrasp_geometry::Cause::new(e)),
+    })
 }
 
 fn from_robot(
@@ -637,7 +635,7 @@ fn to_robot(model: &ArmModel) -> Result<urdf_rs::Robot, ArmError> {
         } else {
             child.clone()
         };
-        let mut j = match variable {
+        let j = match variable {
             DhVariable::Fixed => {
                 let full = match row {
                     Row::Dh(r) => r.transform(r.theta_offset_rad),
@@ -713,12 +711,6 @@ fn to_robot(model: &ArmModel) -> Result<urdf_rs::Robot, ArmError> {
                 j
             }
         };
-        if kind == urdf_rs::JointType::Revolute
-            && row.as_urdf().is_some()
-            && j.limit.lower >= j.limit.upper
-        {
-            j.joint_type = urdf_rs::JointType::Continuous;
-        }
         joints.push(j);
         links.push(link(&moving_to));
         if let Some(after) = after {

@@ -356,6 +356,11 @@ enum Channels {
     Ros2(ros2::Channels),
 }
 
+/// The number of [`McapRecorder`]'s Foxglove-profile topics (the fields of
+/// `Channels::Foxglove`).
+#[cfg(feature = "live")]
+const FOXGLOVE_TOPICS: usize = 6;
+
 /// The ROS 2 topics of [`McapRecorder`] and their types.
 const ROS2_TOPICS: [(&str, &str); 6] = [
     (
@@ -525,7 +530,7 @@ impl McapRecorder {
             #[cfg(feature = "live")]
             Some(l) => {
                 let channels = match &self.channels {
-                    Channels::Foxglove { .. } => 6,
+                    Channels::Foxglove { .. } => FOXGLOVE_TOPICS,
                     Channels::Ros2(_) => ROS2_TOPICS.len(),
                 };
                 l.subscriptions.count() > channels
